@@ -1,0 +1,36 @@
+# ttpjax: two commands set everything up on a fresh machine: `make demo` and `make test`.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: venv demo test test-slow studies bench lint clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/ttpjax demo
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 tests
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -q -n 2 -m slow tests
+
+studies: $(STAMP)
+	@for s in studies/*.py; do echo "== $$s"; $(BIN)/python $$s || exit 1; done
+
+bench: $(STAMP)
+	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+lint: $(STAMP)
+	$(BIN)/ruff check ttpjax tests benchmarks studies
+
+clean:
+	rm -rf $(VENV) ttpjax-demo .pytest_cache

@@ -1,0 +1,42 @@
+"""Grad-safe elementary functions (double-``where`` pattern, STYLE habit 5).
+
+Each returns finite values *and* finite gradients over the whole real line, so that
+``jax_debug_nans`` stays quiet at zero frequency, beyond cutoffs and at band edges.
+"""
+
+import jax.numpy as jnp
+
+TINY = 1e-300
+
+
+def safe_sinc(x):
+    """sinc(x) = sin(pi x)/(pi x), with the limit 1 at x = 0 (value and gradient)."""
+    small = jnp.abs(x) < 1e-4
+    xs = jnp.where(small, 1.0, x)
+    px = jnp.pi * xs
+    series = 1.0 - (jnp.pi * x) ** 2 / 6.0 + (jnp.pi * x) ** 4 / 120.0
+    return jnp.where(small, series, jnp.sin(px) / px)
+
+
+def safe_log(x, floor=TINY):
+    """log(max(x, floor)) with zero gradient below the floor."""
+    ok = x > floor
+    return jnp.where(ok, jnp.log(jnp.where(ok, x, 1.0)), jnp.log(floor))
+
+
+def safe_sqrt(x):
+    """sqrt(max(x, 0)) with zero gradient at and below zero."""
+    ok = x > 0.0
+    return jnp.where(ok, jnp.sqrt(jnp.where(ok, x, 1.0)), 0.0)
+
+
+def safe_pow(x, p):
+    """max(x, 0)**p for p > 0, with finite gradient at x = 0."""
+    ok = x > 0.0
+    return jnp.where(ok, jnp.where(ok, x, 1.0) ** p, 0.0)
+
+
+def safe_div(num, den, fallback=0.0):
+    """num/den where den != 0, else ``fallback`` (finite gradients either way)."""
+    ok = den != 0.0
+    return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)

@@ -1,0 +1,85 @@
+"""What the core model needs from any imager: MTF chains, noise sources, display, observer.
+
+Every imager front end (:mod:`ttpjax.imagers`) reduces to a :class:`System`; the core
+(:mod:`ttpjax.ctf`, :mod:`ttpjax.performance`) knows nothing else. Physical numbers are
+pytree leaves (differentiable); formula choices are static fields.
+
+Chains (MODEL.md sections 1, 3, 5):
+
+* ``h_pre``/``v_pre``: components *before* the point where noise enters (optics,
+  detector aperture, jitter). They blur the signal only.
+* ``h_post``/``v_post``: components *after* it (electronics, boost, display spot,
+  reconstruction). They filter signal and noise alike. The eye is not in the chain: the
+  core adds it from the :class:`Observer`.
+
+Signal MTF Hsys = prod(pre) * prod(post), peak-normalised (Section 4.4).
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from .mtf import MTF
+
+
+def chain_mtf(components: tuple[MTF, ...], f):
+    """Product of component MTFs at frequency f (cy/mrad); 1 for an empty chain."""
+    out = jnp.ones_like(jnp.asarray(f, dtype=float))
+    for c in components:
+        out = out * c(f)
+    return out
+
+
+class Observer(eqx.Module):
+    """The human observer: naked-eye CTF and eye MTF model (Appendix E, Eqs 4.18-4.20).
+
+    field_deg: square root of the picture area in degrees (Barten's w).
+    eyes: 1 (monocular display: CTF x sqrt(2), larger pupil) or 2.
+    ctf_model: "barten" (Appendix E, (1+u/3)^2 form) or "fit-5fl" (Eqs 4.19-4.20).
+    mtf_model: "appendix-e" (pupil-based, Eqs D.15-D.21) or "fit-5fl" (Eq 4.18).
+    """
+
+    field_deg: jnp.ndarray = eqx.field(converter=lambda x: jnp.asarray(x, float), default=10.0)
+    eyes: int = eqx.field(static=True, default=2)
+    ctf_model: str = eqx.field(static=True, default="barten")
+    mtf_model: str = eqx.field(static=True, default="appendix-e")
+
+
+class NoiseSource(eqx.Module):
+    """One noise that enters after ``pre`` and is filtered by its own post-noise MTFs.
+
+    density: noise power spectral density over signal squared, s*mrad^2 (two-sided); it
+      plays the role of rho/L^2 in Eq 4.14, Enoise/Eav^2 in Eqs 8.10-8.11, and
+      Gamma_det/SCN_TMP^2 in Eqs 9.11-9.12. The core multiplies it by alpha^2 QH QV.
+    h_filters, v_filters: the MTFs this noise passes through (eye excluded), cy/mrad.
+      A non-white noise spectrum S(f) is expressed by a component returning sqrt(S(f)).
+    """
+
+    density: jnp.ndarray
+    h_filters: tuple
+    v_filters: tuple
+
+
+class System(eqx.Module):
+    """Everything the core needs to compute CTF_sys, TTP and SRR for one design.
+
+    luminance_fL: average display luminance, fL. glare_fL: display glare, fL (Eq 4.12).
+    magnification: angular magnification SMAG (Eq 4.2): f_eye = f / SMAG.
+    contrast_gain: kappa, contrast enhancement (Eq 4.9); 1 for none.
+    sample_pitch_h_mrad, sample_pitch_v_mrad: sample spacing in mrad (1/nu), or None for an
+      unsampled imager (SRR = 0).
+    """
+
+    h_pre: tuple
+    h_post: tuple
+    v_pre: tuple
+    v_post: tuple
+    noise: tuple
+    luminance_fL: jnp.ndarray
+    magnification: jnp.ndarray
+    observer: Observer = Observer()
+    glare_fL: jnp.ndarray = 0.0
+    contrast_gain: jnp.ndarray = 1.0
+    sample_pitch_h_mrad: jnp.ndarray | None = None
+    sample_pitch_v_mrad: jnp.ndarray | None = None
