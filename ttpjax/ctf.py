@@ -1,0 +1,155 @@
+"""System contrast threshold CTF_sys (Eqs 4.9-4.15, 4.23, 8.42-8.44, 9.11-9.12).
+
+    CTFH_sys(xi) = CTF(xi/SMAG) / (M_dsp |Hsys(xi)|)
+                   * sqrt( 1/(kappa g)^2 + alpha^2 s sum_k n_k QH_k(xi) QV_k )
+
+M_dsp = (L - L_glare)/(L + L_glare) (Eq 4.12), g = 1/(p_H p_V) the peak normalisation of
+Section 4.4 (a boosted chain is scaled so that displayed modulation never exceeds 1; since
+signal and noise are scaled alike, only the eye term pays), s the noise scale of a
+contrast-enhancement mode (:mod:`ttpjax.atmosphere`), n_k the noise densities of the
+system's :class:`~ttpjax.system.NoiseSource` list. The eye/sensor split of Eqs 8.42-8.44 is
+``eye_term`` (CTF/(M_dsp Hsys)) and ``noise_term`` (alpha^2 sum n QH QV).
+
+Everything that does not depend on range is computed once, in :func:`system_curves`;
+:func:`log_ctf_sys` then combines it for any kappa and noise scale.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from ._numerics import safe_log
+from .eye import observer_ctf, observer_mtf
+from .grids import FrequencyGrid
+from .noise import bandpass_bandwidth, filtered_power, flat_bandwidth
+from .system import System, chain_mtf
+from .units import ALPHA_SQRT_HZ
+
+LOG_CTF_MAX = 700.0  # CTF_sys is clipped at e^700: "invisible" without overflow
+
+
+class Curves(eqx.Module):
+    """Range-independent model curves of one design on the grid (object space, cy/mrad).
+
+    frequency: grid nodes xi, cy/mrad. ctf_eye: naked-eye CTF at xi/SMAG.
+    mtf_h, mtf_v: un-normalised signal MTFs prod(pre) prod(post). gain: g of Section 4.4.
+    log_eye_h/v: ln(CTF/(M_dsp |Hsys|)). noise_h/v: alpha^2 sum_k n_k QH_k QV_k (Eq 4.14).
+    qh/qv: bandwidths of the first noise source (for reports), cy/mrad.
+    """
+
+    frequency: jnp.ndarray
+    ctf_eye: jnp.ndarray
+    mtf_h: jnp.ndarray
+    mtf_v: jnp.ndarray
+    gain: jnp.ndarray
+    log_eye_h: jnp.ndarray
+    log_eye_v: jnp.ndarray
+    noise_h: jnp.ndarray
+    noise_v: jnp.ndarray
+    qh: jnp.ndarray
+    qv_for_h: jnp.ndarray
+    qv: jnp.ndarray
+    qh_for_v: jnp.ndarray
+    magnification: jnp.ndarray
+    contrast_gain: jnp.ndarray
+
+
+def refined_peak(values):
+    """Maximum of samples on a uniform grid, refined by a parabola through the top 3 nodes."""
+    k = jnp.clip(jnp.argmax(values, axis=-1), 1, values.shape[-1] - 2)
+    y0 = jnp.take_along_axis(values, (k - 1)[..., None], -1)[..., 0]
+    y1 = jnp.take_along_axis(values, k[..., None], -1)[..., 0]
+    y2 = jnp.take_along_axis(values, (k + 1)[..., None], -1)[..., 0]
+    curv = y0 - 2.0 * y1 + y2
+    ok = curv < 0.0
+    delta = jnp.where(ok, (y2 - y0) ** 2 / (8.0 * jnp.where(ok, curv, -1.0)), 0.0)
+    return jnp.maximum(jnp.max(values, axis=-1), y1 - delta)
+
+
+def peak_gain(mtf_h, mtf_v):
+    """g = 1/(p_H p_V), p = max(1, peak |Hsys|): the Section 4.4 normalisation."""
+    p_h = jnp.maximum(1.0, refined_peak(jnp.abs(mtf_h)))
+    p_v = jnp.maximum(1.0, refined_peak(jnp.abs(mtf_v)))
+    return 1.0 / (p_h * p_v)
+
+
+def display_modulation(luminance_fL, glare_fL):
+    """M_dsp = (L - L_glare)/(L + L_glare) (Eq 4.12 as printed)."""
+    return (luminance_fL - glare_fL) / (luminance_fL + glare_fL)
+
+
+def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves:
+    """Evaluate every range-independent curve of ``system`` on ``grid``.
+
+    With ``frequency`` (object-space cy/mrad, 1-D) the curves are returned at those
+    frequencies instead of the grid nodes; the integrals (QH, QV, peak) still use the grid.
+    """
+    smag = jnp.asarray(system.magnification, float)
+    lum = jnp.asarray(system.luminance_fL, float)
+    f_eye = jnp.asarray(grid.f_eye)
+    xi = smag * f_eye
+    eye = observer_mtf(system.observer, f_eye, lum)
+    mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
+    mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
+    gain = peak_gain(mtf_h, mtf_v)
+    f_eval = None
+    if frequency is not None:
+        xi = jnp.abs(jnp.asarray(frequency, float)).reshape(-1)
+        f_eval = xi / smag
+        mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
+        mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
+    ctf_eye = observer_ctf(system.observer, xi / smag, lum, smag)
+    m_dsp = display_modulation(lum, jnp.asarray(system.glare_fL, float))
+    log_ctf = jnp.log(ctf_eye) - jnp.log(m_dsp)
+    noise_h = jnp.zeros_like(xi)
+    noise_v = jnp.zeros_like(xi)
+    qh = qh_v = jnp.zeros_like(xi)
+    qv_h = qv = jnp.zeros(())
+    for i, src in enumerate(system.noise):
+        xg = smag * jnp.asarray(grid.f_eye)
+        p_h = filtered_power(chain_mtf(src.h_filters, xg), eye)
+        p_v = filtered_power(chain_mtf(src.v_filters, xg), eye)
+        qh_k = bandpass_bandwidth(p_h, smag, grid, f_eval)
+        qv_k = bandpass_bandwidth(p_v, smag, grid, f_eval)
+        qv_for_h, qh_for_v = flat_bandwidth(p_v, smag, grid), flat_bandwidth(p_h, smag, grid)
+        n = ALPHA_SQRT_HZ**2 * jnp.asarray(src.density, float)
+        noise_h = noise_h + n * qh_k * qv_for_h
+        noise_v = noise_v + n * qv_k * qh_for_v
+        if i == 0:
+            qh, qv_h, qv, qh_v = qh_k, qv_for_h, qv_k, qh_for_v
+    return Curves(
+        frequency=xi,
+        ctf_eye=ctf_eye,
+        mtf_h=mtf_h,
+        mtf_v=mtf_v,
+        gain=gain,
+        log_eye_h=log_ctf - safe_log(jnp.abs(mtf_h)),
+        log_eye_v=log_ctf - safe_log(jnp.abs(mtf_v)),
+        noise_h=noise_h,
+        noise_v=noise_v,
+        qh=qh,
+        qv_for_h=qv_h,
+        qv=qv,
+        qh_for_v=qh_v,
+        magnification=smag,
+        contrast_gain=jnp.asarray(system.contrast_gain, float),
+    )
+
+
+def log_ctf_sys(log_eye, noise, gain, kappa, noise_scale=1.0):
+    """ln CTF_sys from the eye/sensor split (Eqs 8.42-8.44), clipped at LOG_CTF_MAX.
+
+    kappa and noise_scale broadcast against the frequency axis (use [..., None] for ranges).
+    """
+    k = kappa * gain
+    val = log_eye + 0.5 * jnp.log(1.0 / k**2 + noise_scale * noise)
+    return jnp.minimum(val, LOG_CTF_MAX)
+
+
+def ctf_sys(curves: Curves, kappa=None, noise_scale=1.0):
+    """(CTFH_sys, CTFV_sys) on the grid; kappa defaults to the system's contrast gain."""
+    kappa = curves.contrast_gain if kappa is None else kappa
+    h = log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, kappa, noise_scale)
+    v = log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, kappa, noise_scale)
+    return jnp.exp(h), jnp.exp(v)

@@ -1,0 +1,288 @@
+"""Probability of task performance versus range, and range at a probability.
+
+Pipeline (Sections 6.1, 8.5.3, 9.3.3): at each range R (km) the apparent contrast and
+contrast-enhancement state give CTF_sys; the TTP metric in both directions gives
+N_resolved = size sqrt(TTP_H TTP_V) / R (Eq 6.5/8.48/9.21), sampling artifacts reduce it
+to N_sampled (Eq 7.5), and the TTPF gives P (Eqs 6.6-6.7). Everything that does not
+depend on range is computed once per design.
+
+An *imager* here is a :class:`~ttpjax.system.System` or any front end with a
+``system()`` method; a front end whose system changes with range (e.g. the laser
+range-gated imager, worked in eye space) sets ``range_dependent = True`` and provides
+``system_at(range_km)``.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from ._numerics import safe_sqrt
+from .atmosphere import Atmosphere, ContrastEnhancement
+from .ctf import log_ctf_sys, system_curves
+from .grids import FrequencyGrid, default_grid
+from .metric import TASK_PRESETS, TTPF_VARIANTS, VARIANT_V50, add_chance, band_integral, ttpf
+from .sampling import sampling_factor, system_srr
+from .system import System
+
+
+def _asfloat(x):
+    return jnp.asarray(x, float)
+
+
+class Target(eqx.Module):
+    """A target: size (m, square root of the viewed area) and zero-range contrast.
+
+    contrast: C_TGT0 (Eq 6.3) for reflected light, or Delta T0/(2 SCN_TMP) for thermal
+    imagers (Section 9.3; see :meth:`thermal`).
+    """
+
+    size_m: jnp.ndarray = eqx.field(converter=_asfloat)
+    contrast: jnp.ndarray = eqx.field(converter=_asfloat)
+
+    @classmethod
+    def thermal(cls, size_m, delta_t_K, scene_contrast_temperature_K):
+        """Thermal target: C_TGT0 = Delta T0 / (2 SCN_TMP) (Section 9.3)."""
+        return cls(size_m, jnp.asarray(delta_t_K, float) / (2.0 * scene_contrast_temperature_K))
+
+
+class Task(eqx.Module):
+    """A task: V50 (cycles, chance removed), TTPF variant, chance and mistake corrections."""
+
+    v50: jnp.ndarray = eqx.field(converter=_asfloat)
+    ttpf: str = eqx.field(static=True, default="default")
+    p_chance: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    mistakes: bool = eqx.field(static=True, default=False)
+
+    def __check_init__(self):
+        if self.ttpf not in TTPF_VARIANTS:
+            raise ValueError(f"task ttpf={self.ttpf!r}: use one of {', '.join(TTPF_VARIANTS)}")
+
+    @classmethod
+    def preset(cls, name, ttpf="default", mistakes=False):
+        """A Table 6.2 task by name (see :data:`ttpjax.metric.TASK_PRESETS`)."""
+        if name not in TASK_PRESETS:
+            raise ValueError(f"task preset={name!r}: use one of {', '.join(TASK_PRESETS)}")
+        row = TASK_PRESETS[name]
+        return cls(row["v50"], ttpf, row["p_chance"], mistakes)
+
+    @classmethod
+    def variant(cls, ttpf, p_chance=0.0, mistakes=False):
+        """A task at the V50 (or N50) that a TTPF variant was fitted with."""
+        return cls(VARIANT_V50[ttpf], ttpf, p_chance, mistakes)
+
+
+class Performance(eqx.Module):
+    """Results over ranges (arrays with the shape of ``range_km``)."""
+
+    range_km: jnp.ndarray
+    contrast: jnp.ndarray
+    kappa: jnp.ndarray
+    ttp_h: jnp.ndarray
+    ttp_v: jnp.ndarray
+    ttp: jnp.ndarray
+    n_resolved: jnp.ndarray
+    n_sampled: jnp.ndarray
+    n_johnson: jnp.ndarray
+    srr_h: jnp.ndarray
+    srr_v: jnp.ndarray
+    probability: jnp.ndarray  # model probability, chance removed
+    probability_measured: jnp.ndarray  # with chance (and mistakes) put back, Eqs 6.12-6.13
+
+
+def as_system(imager) -> System:
+    """The core :class:`System` of an imager (a System, or a front end with ``system()``)."""
+    if isinstance(imager, System):
+        return imager
+    if hasattr(imager, "system"):
+        return imager.system()
+    raise TypeError(f"{type(imager).__name__} is neither a System nor has a system() method")
+
+
+def _design_terms(imager, range_km, grid):
+    """Curves and SRRs: once per design, or per range for range-dependent front ends."""
+    if getattr(imager, "range_dependent", False):
+
+        def one(r):
+            sys = imager.system_at(r)
+            return system_curves(sys, grid), system_srr(sys)
+
+        return jax.vmap(one)(range_km)
+    sys = as_system(imager)
+    return system_curves(sys, grid), system_srr(sys)
+
+
+def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits):
+    c, kappa, noise_scale = enhancement.apply(
+        target.contrast, atmosphere, range_km, curves.contrast_gain
+    )
+    smag = curves.magnification
+    out = {}
+    for axis, log_eye, noise, limit in (
+        ("h", curves.log_eye_h, curves.noise_h, limits[0]),
+        ("v", curves.log_eye_v, curves.noise_v, limits[1]),
+    ):
+        lc = log_ctf_sys(log_eye, noise, curves.gain[..., None], kappa[..., None], noise_scale[..., None])
+        d = jnp.log(c)[..., None] - lc
+        out[axis] = band_integral(d, smag, grid, limit)
+    (ttp_h, fj_h), (ttp_v, fj_v) = out["h"], out["v"]
+    ttp = safe_sqrt(ttp_h * ttp_v)
+    n_res = target.size_m * ttp / range_km
+    srr_h, srr_v = (jnp.broadcast_to(x, range_km.shape) for x in srr)
+    n_samp = n_res * sampling_factor(srr_h, srr_v)
+    n_j = target.size_m * safe_sqrt(fj_h * fj_v) / range_km
+    p = ttpf(n_j if task.ttpf == "johnson" else n_samp, task.v50, task.ttpf)
+    return Performance(
+        range_km=range_km,
+        contrast=c,
+        kappa=kappa,
+        ttp_h=ttp_h,
+        ttp_v=ttp_v,
+        ttp=ttp,
+        n_resolved=n_res,
+        n_sampled=n_samp,
+        n_johnson=n_j,
+        srr_h=srr_h,
+        srr_v=srr_v,
+        probability=p,
+        probability_measured=add_chance(p, task.p_chance, task.mistakes),
+    )
+
+
+def arrayify(tree):
+    """Turn Python float leaves into float64 arrays, so jit traces (not specialises) them."""
+    return jax.tree.map(
+        lambda x: jnp.asarray(x, float) if isinstance(x, float) else x, tree
+    )
+
+
+def _check_ranges(range_km):
+    if not isinstance(range_km, jax.core.Tracer):
+        import numpy as np
+
+        r = np.asarray(range_km, float)
+        if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 0.0):
+            raise ValueError(f"range_km={r.tolist()!r}: ranges must be finite and > 0 km")
+
+
+@eqx.filter_jit
+def _evaluate(imager, target, task, range_km, atmosphere, enhancement, grid, limits):
+    range_km = jnp.asarray(range_km, float)
+    curves, srr = _design_terms(imager, range_km, grid)
+    return _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits)
+
+
+def evaluate(
+    imager,
+    target: Target,
+    task: Task,
+    range_km,
+    *,
+    atmosphere: Atmosphere | None = None,
+    enhancement: ContrastEnhancement | None = None,
+    grid: FrequencyGrid | None = None,
+    band_limit_h=None,
+    band_limit_v=None,
+) -> Performance:
+    """Everything about task performance at each range (km): contrast, TTP, N, SRR, P.
+
+    ``band_limit_h/v`` (cy/mrad) optionally cut the TTP bands (e.g. at the half-sample
+    frequency, Appendix A). jit-compiled once per static configuration; vmap-able over
+    designs.
+    """
+    _check_ranges(range_km)
+    return _evaluate(
+        arrayify(imager),
+        arrayify(target),
+        arrayify(task),
+        jnp.asarray(range_km, float),
+        atmosphere if atmosphere is not None else Atmosphere(),
+        enhancement if enhancement is not None else ContrastEnhancement(),
+        grid if grid is not None else default_grid(),
+        (band_limit_h, band_limit_v),
+    )
+
+
+def probability(imager, target, task, range_km, **kwargs):
+    """Model probability of task performance at each range (chance removed, Eq 6.6)."""
+    return evaluate(imager, target, task, range_km, **kwargs).probability
+
+
+RANGE_SCAN = 96  # log-spaced ranges used to bracket P(R) = p before bisection
+
+
+@eqx.filter_jit
+def _range_at(imager, target, task, p, atmosphere, enhancement, grid, limits, r_min, r_max, measured):
+    p = jnp.asarray(p, float)
+    x_scan = jnp.linspace(jnp.log(r_min), jnp.log(r_max), RANGE_SCAN)
+
+    def prob(x, args):
+        imager, target, task, atmosphere, enhancement = args
+        r = jnp.exp(jnp.atleast_1d(x))
+        curves, srr = _design_terms(imager, r, grid)
+        perf = _at_ranges(curves, srr, target, task, r, atmosphere, enhancement, grid, limits)
+        out = perf.probability_measured if measured else perf.probability
+        return out.reshape(jnp.shape(x))
+
+    args = (imager, target, task, atmosphere, enhancement)
+    p_scan = prob(x_scan, args)
+    below = p_scan < p
+    k = jnp.clip(jnp.argmax(below), 1, RANGE_SCAN - 1)
+    bracketed = below[-1] & ~below[0]
+    lower, upper = x_scan[k - 1], x_scan[k]
+    sol = optx.root_find(
+        lambda x, a: prob(x, a) - p,
+        optx.Bisection(rtol=1e-12, atol=1e-12),
+        0.5 * (lower + upper),
+        args,
+        options={"lower": lower, "upper": upper},
+        throw=False,
+        max_steps=200,
+    )
+    x = jnp.where(bracketed, sol.value, jnp.where(below[0], x_scan[0], x_scan[-1]))
+    return jnp.exp(x), bracketed
+
+
+def range_at_probability(
+    imager,
+    target: Target,
+    task: Task,
+    p,
+    *,
+    atmosphere: Atmosphere | None = None,
+    enhancement: ContrastEnhancement | None = None,
+    grid: FrequencyGrid | None = None,
+    band_limit_h=None,
+    band_limit_v=None,
+    r_min_km=0.01,
+    r_max_km=100.0,
+    measured=False,
+):
+    """Range (km) at which the probability equals p, and whether [r_min, r_max] brackets it.
+
+    P(R) falls monotonically with range; the root of P(R) - p is bracketed on a log scan and
+    refined by bisection (optimistix). Its derivative with respect to any design leaf comes
+    from the implicit function theorem (optimistix's ImplicitAdjoint), not from unrolling.
+    When p is not reached inside the bracket the nearer end is returned with
+    ``bracketed = False``. ``measured=True`` solves for the probability with chance (and
+    mistakes) put back.
+    """
+    if not isinstance(p, jax.core.Tracer) and not (0.0 < float(p) < 1.0):
+        raise ValueError(f"probability p={p!r}: must lie strictly between 0 and 1")
+    if not (0.0 < r_min_km < r_max_km):
+        raise ValueError(f"range bracket [{r_min_km}, {r_max_km}] km: need 0 < r_min < r_max")
+    return _range_at(
+        arrayify(imager),
+        arrayify(target),
+        arrayify(task),
+        jnp.asarray(p, float),
+        atmosphere if atmosphere is not None else Atmosphere(),
+        enhancement if enhancement is not None else ContrastEnhancement(),
+        grid if grid is not None else default_grid(),
+        (band_limit_h, band_limit_v),
+        float(r_min_km),
+        float(r_max_km),
+        bool(measured),
+    )
