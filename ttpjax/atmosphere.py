@@ -69,7 +69,7 @@ class ContrastEnhancement(eqx.Module):
         """(C_TGT, kappa, noise_scale) at each range."""
         if self.mode == "thermal-gain":
             tau = atmosphere.transmission(range_km)
-            c = jnp.broadcast_to(contrast0, jnp.shape(range_km)) * jnp.ones_like(tau)
+            c = jnp.broadcast_to(contrast0, jnp.shape(tau))
             return c, jnp.broadcast_to(contrast_gain, c.shape), 1.0 / tau**2
         c = atmosphere.contrast(contrast0, range_km)
         if self.mode == "display":

@@ -114,20 +114,29 @@ def _design_terms(imager, range_km, grid):
     return system_curves(sys, grid), system_srr(sys)
 
 
+def _bands_one_range(log_eye_h, noise_h, log_eye_v, noise_v, gain, smag, c, kappa, scale,
+                     grid, limits):
+    """TTP and Johnson cutoff, H and V, at one range (1-D curves, scalar state)."""
+    out = []
+    for log_eye, noise, limit in ((log_eye_h, noise_h, limits[0]), (log_eye_v, noise_v, limits[1])):
+        d = jnp.log(c) - log_ctf_sys(log_eye, noise, gain, kappa, scale)
+        out.extend(band_integral(d, smag, grid, limit))
+    return tuple(out)
+
+
 def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits):
     c, kappa, noise_scale = enhancement.apply(
         target.contrast, atmosphere, range_km, curves.contrast_gain
     )
-    smag = curves.magnification
-    out = {}
-    for axis, log_eye, noise, limit in (
-        ("h", curves.log_eye_h, curves.noise_h, limits[0]),
-        ("v", curves.log_eye_v, curves.noise_v, limits[1]),
-    ):
-        lc = log_ctf_sys(log_eye, noise, curves.gain[..., None], kappa[..., None], noise_scale[..., None])
-        d = jnp.log(c)[..., None] - lc
-        out[axis] = band_integral(d, smag, grid, limit)
-    (ttp_h, fj_h), (ttp_v, fj_v) = out["h"], out["v"]
+    per_range = 0 if curves.log_eye_h.ndim == 2 else None  # range-dependent front ends
+    bands = jax.vmap(
+        lambda *a: _bands_one_range(*a, grid, limits),
+        in_axes=(per_range,) * 6 + (0, 0, 0),
+    )
+    ttp_h, fj_h, ttp_v, fj_v = bands(
+        curves.log_eye_h, curves.noise_h, curves.log_eye_v, curves.noise_v, curves.gain,
+        curves.magnification, c, kappa, noise_scale,
+    )
     ttp = safe_sqrt(ttp_h * ttp_v)
     n_res = target.size_m * ttp / range_km
     srr_h, srr_v = (jnp.broadcast_to(x, range_km.shape) for x in srr)
@@ -169,7 +178,7 @@ def _check_ranges(range_km):
 
 @eqx.filter_jit
 def _evaluate(imager, target, task, range_km, atmosphere, enhancement, grid, limits):
-    range_km = jnp.asarray(range_km, float)
+    range_km = jnp.atleast_1d(jnp.asarray(range_km, float))
     curves, srr = _design_terms(imager, range_km, grid)
     return _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits)
 
