@@ -1,0 +1,66 @@
+"""The display every imager carries: luminance, glare, spot, reconstruction, magnification.
+
+Object-space conversion: a display of height ``height_cm`` shows the vertical field of view
+``fov_v_mrad``, so 1 cm on the display is fov_v/height mrad in object space. The system
+magnification (Eq 4.2) is the display's angular height at the eye over the field of view:
+SMAG = (1000 height/viewing_distance) / fov_v (small angles). A display can instead be given
+a fixed ``magnification`` (Section 4.5 style), in which case height and distance are unused.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from .mtf import Gaussian, Reconstruction
+from .units import MRAD_PER_RAD
+
+RECONSTRUCTIONS = ("none", "replicate", "bilinear", "bicubic")
+
+
+def _asfloat(x):
+    return jnp.asarray(x, float)
+
+
+class Display(eqx.Module):
+    """A display and its viewing geometry.
+
+    luminance_fL: average luminance, fL. glare_fL: glare luminance, fL (Eq 4.12).
+    height_cm, viewing_distance_cm: display height and eye distance, cm (set SMAG).
+    magnification: if > 0, overrides the geometry (SMAG given directly).
+    spot_sigma_cm: Gaussian spot standard deviation on the display, cm (0 = ideal).
+    reconstruction: pixel reconstruction ("replicate", "bilinear", "bicubic" or "none").
+    """
+
+    luminance_fL: jnp.ndarray = eqx.field(converter=_asfloat)
+    height_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=15.0)
+    viewing_distance_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=38.1)
+    magnification: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    glare_fL: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    spot_sigma_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    reconstruction: str = eqx.field(static=True, default="replicate")
+
+    def __check_init__(self):
+        if self.reconstruction not in RECONSTRUCTIONS:
+            raise ValueError(
+                f"display.reconstruction={self.reconstruction!r}: use one of "
+                f"{', '.join(RECONSTRUCTIONS)}"
+            )
+
+    def system_magnification(self, fov_v_mrad):
+        """SMAG (Eq 4.2) for a vertical field of view in mrad."""
+        geometric = MRAD_PER_RAD * self.height_cm / self.viewing_distance_cm / fov_v_mrad
+        return jnp.where(self.magnification > 0.0, self.magnification, geometric)
+
+    def field_deg(self, aspect=1.0):
+        """Barten's w: square root of the display area in degrees at the eye."""
+        h_deg = jnp.degrees(self.height_cm / self.viewing_distance_cm)
+        return h_deg * jnp.sqrt(aspect)
+
+    def mtfs(self, fov_v_mrad, pixel_pitch_mrad):
+        """Display MTFs in object space: Gaussian spot, then pixel reconstruction."""
+        mrad_per_cm = fov_v_mrad / self.height_cm
+        out = (Gaussian(self.spot_sigma_cm * mrad_per_cm),)
+        if self.reconstruction != "none":
+            out = out + (Reconstruction(pixel_pitch_mrad, method=self.reconstruction),)
+        return out
