@@ -64,3 +64,30 @@ class Display(eqx.Module):
         if self.reconstruction != "none":
             out = out + (Reconstruction(pixel_pitch_mrad, method=self.reconstruction),)
         return out
+
+
+from .params import Domain, Param  # noqa: E402
+
+DISPLAY_DOMAIN = Domain(
+    "display",
+    (
+        Param("luminance_fL", "float", "fL", "average display luminance", low=0.0, low_open=True,
+              high=1e4),
+        Param("height_cm", "float", "cm", "display height", low=0.0, low_open=True, default=15.0),
+        Param("viewing_distance_cm", "float", "cm", "eye-to-display distance", low=0.0,
+              low_open=True, default=38.1),
+        Param("magnification", "float", "", "system magnification SMAG (0: from geometry)",
+              low=0.0, default=0.0),
+        Param("glare_fL", "float", "fL", "display glare luminance (< luminance)", low=0.0,
+              default=0.0),
+        Param("spot_sigma_cm", "float", "cm", "Gaussian spot standard deviation", low=0.0,
+              default=0.0),
+        Param("reconstruction", "str", "", "pixel reconstruction", choices=RECONSTRUCTIONS,
+              default="replicate"),
+    ),
+)
+
+
+def display_from_config(cfg: dict) -> Display:
+    """A Display from a validated ``[imager.display]`` table (values may be JAX tracers)."""
+    return Display(**cfg)

@@ -26,7 +26,7 @@ class Param:
     """One public parameter.
 
     kind: "float", "int", "bool", "str", "float-array" (1-D list of floats) or "table"
-      (a nested section validated elsewhere).
+      (a nested section validated elsewhere) or "table-list" (a list of tables).
     unit: the unit as users should read it ("" when dimensionless).
     low/high: inclusive bounds unless ``low_open``/``high_open``; None = unbounded.
     choices: allowed strings for kind "str". default: None means required (unless
@@ -52,6 +52,10 @@ class Param:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         if self.kind == "bool":
             return "true or false"
+        if self.kind == "table":
+            return "a table"
+        if self.kind == "table-list":
+            return "a list of tables"
         lo = "" if self.low is None else f"{self.low:g} {'<' if self.low_open else '<='} "
         hi = "" if self.high is None else f" {'<' if self.high_open else '<='} {self.high:g}"
         if not lo and not hi:
@@ -108,6 +112,12 @@ def check_value(path: str, value, param: Param):
         if len(value) == 0 or len(value) > param.max_length:
             _fail(path, value, param, f"expected 1 to {param.max_length} values, got {len(value)}")
         return [_check_number(f"{path}[{i}]", v, param) for i, v in enumerate(value)]
+    if param.kind == "table-list":
+        if not isinstance(value, (list, tuple)) or not all(isinstance(v, dict) for v in value):
+            _fail(path, value, param, "expected a list of tables ([[...]] in TOML)")
+        if len(value) > 64:
+            _fail(path, value, param, f"at most 64 entries, got {len(value)}")
+        return list(value)
     if param.kind == "table":
         if not isinstance(value, dict):
             _fail(path, value, param, f"expected a table, got {type(value).__name__}")

@@ -83,3 +83,30 @@ class System(eqx.Module):
     contrast_gain: jnp.ndarray = 1.0
     sample_pitch_h_mrad: jnp.ndarray | None = None
     sample_pitch_v_mrad: jnp.ndarray | None = None
+
+
+from .params import Domain, Param  # noqa: E402
+
+OBSERVER_DOMAIN = Domain(
+    "observer",
+    (
+        Param("field_deg", "float", "deg", "square root of the picture area at the eye "
+              "(default: from the display geometry)", low=0.0, low_open=True, high=180.0,
+              optional=True),
+        Param("eyes", "int", "", "1 (monocular) or 2", low=1, high=2, default=2),
+        Param("ctf_model", "str", "", "naked-eye CTF", choices=("barten", "fit-5fl"),
+              default="barten"),
+        Param("mtf_model", "str", "", "eye MTF", choices=("appendix-e", "fit-5fl"),
+              default="appendix-e"),
+    ),
+)
+
+
+def observer_from_config(cfg: dict, default_field_deg=10.0) -> Observer:
+    """An Observer from a validated ``[imager.observer]`` table."""
+    return Observer(
+        field_deg=cfg.get("field_deg", default_field_deg),
+        eyes=int(cfg.get("eyes", 2)),
+        ctf_model=cfg.get("ctf_model", "barten"),
+        mtf_model=cfg.get("mtf_model", "appendix-e"),
+    )

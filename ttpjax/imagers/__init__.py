@@ -1,5 +1,18 @@
-"""Imager front ends: physical sensor descriptions that reduce to a core System."""
+"""Imager front ends: physical sensor descriptions that reduce to a core System.
 
-from .generic import GenericImager, report_4_5_imager, report_4_5_psd
+``REGISTRY`` maps a scenario's ``imager.type`` to its front-end class.
+"""
 
-__all__ = ["GenericImager", "report_4_5_imager", "report_4_5_psd"]
+from ._base import FrontEnd
+from .generic import GenericImager, mtf_from_config, report_4_5_imager, report_4_5_psd
+
+REGISTRY = {"generic": GenericImager}
+
+__all__ = [
+    "REGISTRY",
+    "FrontEnd",
+    "GenericImager",
+    "mtf_from_config",
+    "report_4_5_imager",
+    "report_4_5_psd",
+]

@@ -10,16 +10,115 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from .. import mtf as _mtf
+from ..display import display_from_config
 from ..mtf import Gaussian
-from ..system import NoiseSource, Observer, System
+from ..params import Domain, Param, ParameterError
+from ..system import NoiseSource, Observer, System, observer_from_config
+from ._base import FrontEnd
+
+#: spec kind -> component class (spec keys are the constructor's field names).
+MTF_KINDS = {
+    "gaussian": _mtf.Gaussian,
+    "detector": _mtf.Detector,
+    "sample_hold": _mtf.SampleHold,
+    "diffraction": _mtf.Diffraction,
+    "obscured_diffraction": _mtf.ObscuredDiffraction,
+    "electronic_filter": _mtf.ElectronicFilter,
+    "charge_transfer": _mtf.ChargeTransfer,
+    "pseudo_interlace": _mtf.PseudoInterlace,
+    "fiber_taper": _mtf.FiberTaper,
+    "proximity_focus": _mtf.ProximityFocus,
+    "tabulated": _mtf.Tabulated,
+    "reconstruction": _mtf.Reconstruction,
+    "boost": _mtf.Boost,
+}
+
+
+def mtf_from_config(table: dict, path: str):
+    """A component MTF from a scenario table ``{kind = ..., <fields>}``.
+
+    ``gaussian`` also accepts ``coef_mrad2`` (exp(-coef f^2), as Eq 4.16 writes it) instead
+    of ``sigma_mrad``.
+    """
+    body = dict(table)
+    kind = body.pop("kind", None)
+    if kind not in MTF_KINDS:
+        raise ParameterError(f"{path}.kind = {kind!r}: allowed: one of {', '.join(MTF_KINDS)}")
+    if kind == "gaussian" and "coef_mrad2" in body:
+        return Gaussian.from_coefficient(body.pop("coef_mrad2"))
+    cls = MTF_KINDS[kind]
+    try:
+        return cls(**body)
+    except TypeError as err:
+        fields = [f for f in cls.__dataclass_fields__ if not f.startswith("_")]
+        raise ParameterError(f"{path}: {err}; {kind} takes {', '.join(fields)}") from None
+    except ValueError as err:
+        raise ParameterError(f"{path}: {err}") from None
 
 
 def _asfloat(x):
     return jnp.asarray(x, float)
 
 
-class GenericImager(eqx.Module):
+class GenericImager(FrontEnd):
     """Section 4.5 form: MTF chains + display noise PSD + display + observer."""
+
+    DOMAIN = Domain(
+        "generic",
+        (
+            Param("h_pre", "table-list", "", "horizontal pre-noise MTFs ([[imager.h_pre]])",
+                  default=[]),
+            Param("h_post", "table-list", "", "horizontal post-noise MTFs (no eye)", default=[]),
+            Param("v_pre", "table-list", "", "vertical pre-noise MTFs", default=[]),
+            Param("v_post", "table-list", "", "vertical post-noise MTFs (no eye)", default=[]),
+            Param("noise_psd_fL2_s_mrad2", "float", "fL^2 s mrad^2",
+                  "display noise PSD rho (two-sided, Eq 4.22)", low=0.0, high=1e6),
+            Param("contrast_gain", "float", "", "contrast enhancement kappa", low=0.0,
+                  low_open=True, high=1e6, default=1.0),
+            Param("sample_pitch_h_mrad", "float", "mrad", "horizontal sample spacing (omit: "
+                  "unsampled)", low=0.0, low_open=True, high=1e3, optional=True),
+            Param("sample_pitch_v_mrad", "float", "mrad", "vertical sample spacing", low=0.0,
+                  low_open=True, high=1e3, optional=True),
+            Param("display", "table", "", "display: luminance_fL, magnification, glare_fL"),
+            Param("observer", "table", "", "observer: field_deg, eyes, ctf/mtf models",
+                  default={}),
+        ),
+    )
+
+    @classmethod
+    def check_config(cls, cfg):
+        for chain in ("h_pre", "h_post", "v_pre", "v_post"):
+            for i, table in enumerate(cfg[chain]):
+                mtf_from_config(table, f"imager.{chain}[{i}]")
+        d = cfg["display"]
+        if not d["magnification"] > 0:
+            raise ParameterError("imager.display.magnification: the generic imager needs a "
+                                 "magnification > 0 (it has no field of view to derive it)")
+        if d["glare_fL"] >= d["luminance_fL"]:
+            raise ParameterError(f"imager.display.glare_fL = {d['glare_fL']}: must be below "
+                                 f"luminance_fL = {d['luminance_fL']}")
+        return cfg
+
+    @classmethod
+    def from_config(cls, cfg):
+        """Build from a validated ``[imager]`` table (numeric values may be tracers)."""
+        display = display_from_config(cfg["display"])
+        chains = {
+            c: tuple(mtf_from_config(t, f"imager.{c}[{i}]") for i, t in enumerate(cfg[c]))
+            for c in ("h_pre", "h_post", "v_pre", "v_post")
+        }
+        return cls(
+            **chains,
+            noise_psd=cfg["noise_psd_fL2_s_mrad2"],
+            luminance_fL=display.luminance_fL,
+            magnification=display.magnification,
+            observer=observer_from_config(cfg["observer"], 10.0),
+            glare_fL=display.glare_fL,
+            contrast_gain=cfg["contrast_gain"],
+            sample_pitch_h_mrad=cfg.get("sample_pitch_h_mrad"),
+            sample_pitch_v_mrad=cfg.get("sample_pitch_v_mrad"),
+        )
 
     h_pre: tuple
     h_post: tuple

@@ -1,0 +1,291 @@
+"""Scenario files: TOML descriptions of an imager, target, task, atmosphere and ranges.
+
+``load(name_or_path, overrides)`` reads an embedded scenario (``available()`` lists them) or
+a file, applies ``--set``-style overrides, validates every section against the parameter
+tables of :mod:`ttpjax.params` *before any computation*, and builds a :class:`Scenario`.
+``build(config)`` builds from an already validated config without checking it, so the
+design layer can put JAX tracers at any numeric key (``imager.f_number``) and differentiate.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from pathlib import Path
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+
+from ..atmosphere import ENHANCEMENT_MODES, SKY_TO_GROUND, Atmosphere, ContrastEnhancement
+from ..metric import TASK_PRESETS, TTPF_VARIANTS
+from ..params import Param, ParameterError, check_value, validate
+from ..performance import Target, Task
+
+SCENARIO_DIR = Path(__file__).parent
+MAX_FILE_BYTES = 1_000_000
+MAX_DEPTH = 6
+
+TOP = (
+    Param("name", "str", doc="scenario name"),
+    Param("description", "str", doc="one-line description", default=""),
+    Param("imager", "table", doc="the imager: `type` plus that front end's keys"),
+    Param("target", "table", doc="target size and contrast (or thermal Delta T)"),
+    Param("task", "table", doc="task preset or V50"),
+    Param("atmosphere", "table", doc="extinction and sky-to-ground ratio", default={}),
+    Param("enhancement", "table", doc="contrast-enhancement mode", default={}),
+    Param("ranges", "table", doc="ranges to evaluate"),
+)
+TARGET = (
+    Param("size_m", "float", "m", "square root of the target area", low=0.0, low_open=True,
+          high=1000.0),
+    Param("contrast", "float", "", "zero-range contrast C_TGT0 (Eq 6.3)", low=0.0,
+          low_open=True, high=10.0, optional=True),
+    Param("delta_t_K", "float", "K", "thermal: zero-range target Delta T", low=0.0,
+          low_open=True, high=1000.0, optional=True),
+    Param("scene_contrast_temperature_K", "float", "K", "thermal: SCN_TMP", low=0.0,
+          low_open=True, high=1000.0, optional=True),
+)
+TASK = (
+    Param("preset", "str", "", "Table 6.2 task", choices=tuple(TASK_PRESETS), optional=True),
+    Param("v50", "float", "cycles", "V50 with chance removed (instead of a preset)", low=0.0,
+          low_open=True, high=1000.0, optional=True),
+    Param("ttpf", "str", "", "TTPF variant", choices=TTPF_VARIANTS, default="default"),
+    Param("p_chance", "float", "", "chance probability (preset sets it)", low=0.0, high=1.0,
+          high_open=True, optional=True),
+    Param("mistakes", "bool", "", "apply the 0.1 mistake rate (Eq A-6)", default=False),
+)
+ATMOSPHERE = (
+    Param("transmission_per_km", "float", "", "Beer's-law transmission over 1 km", low=0.0,
+          low_open=True, high=1.0, optional=True),
+    Param("extinction_per_km", "float", "1/km", "Beer's-law coefficient beta", low=0.0,
+          high=50.0, optional=True),
+    Param("sky_to_ground", "float", "", "SGR (1 = Beer's law only)", low=0.0, low_open=True,
+          high=1000.0, optional=True),
+    Param("sky_to_ground_preset", "str", "", "Table 8.1 SGR", choices=tuple(SKY_TO_GROUND),
+          optional=True),
+)
+ENHANCEMENT = (
+    Param("mode", "str", "", "contrast enhancement", choices=ENHANCEMENT_MODES, default="none"),
+    Param("display_contrast", "float", "", "held display contrast (mode 'display', Eq 8.45)",
+          low=0.0, low_open=True, high=1.0, default=0.5),
+)
+RANGES = (
+    Param("km", "float-array", "km", "explicit ranges", low=0.0, low_open=True, high=1e4,
+          optional=True, max_length=10_000),
+    Param("start_km", "float", "km", "first range", low=0.0, low_open=True, high=1e4,
+          optional=True),
+    Param("stop_km", "float", "km", "last range", low=0.0, low_open=True, high=1e4,
+          optional=True),
+    Param("num", "int", "", "number of ranges", low=1, high=10_000, optional=True),
+)
+SECTIONS = {"target": TARGET, "task": TASK, "atmosphere": ATMOSPHERE,
+            "enhancement": ENHANCEMENT, "ranges": RANGES}
+
+
+class Scenario(eqx.Module):
+    """A loaded scenario: the model objects plus its validated config."""
+
+    imager: eqx.Module
+    target: Target
+    task: Task
+    atmosphere: Atmosphere
+    enhancement: ContrastEnhancement
+    range_km: jnp.ndarray
+    name: str = eqx.field(static=True)
+    description: str = eqx.field(static=True, default="")
+
+
+def _registry():
+    from ..imagers import REGISTRY
+
+    return REGISTRY
+
+
+def available() -> dict[str, str]:
+    """Embedded scenario names and their one-line descriptions."""
+    out = {}
+    for path in sorted(SCENARIO_DIR.glob("*.toml")):
+        raw = tomllib.loads(path.read_text())
+        out[path.stem] = raw.get("description", "")
+    return out
+
+
+def read(name_or_path) -> dict:
+    """The raw TOML dict of an embedded scenario name or a file path."""
+    path = Path(name_or_path)
+    embedded = SCENARIO_DIR / f"{name_or_path}.toml"
+    if "/" not in str(name_or_path) and embedded.exists():
+        path = embedded
+    if not path.exists():
+        names = ", ".join(available())
+        raise ParameterError(f"scenario {str(name_or_path)!r}: no such embedded name or file "
+                             f"(embedded: {names})")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise ParameterError(f"scenario file {path}: larger than {MAX_FILE_BYTES} bytes")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError as err:
+        raise ParameterError(f"scenario file {path}: not UTF-8 text ({err.reason})") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ParameterError(f"scenario file {path}: invalid TOML: {err}") from None
+
+
+def parse_override(text: str) -> tuple[str, object]:
+    """'imager.f_number=2.5' -> ('imager.f_number', 2.5); the value is read as TOML."""
+    if "=" not in text:
+        raise ParameterError(f"--set {text!r}: expected KEY.PATH=VALUE")
+    key, value = text.split("=", 1)
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ParameterError(f"--set {text!r}: empty key path")
+    try:
+        parsed = tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value.strip()
+    return key, parsed
+
+
+def set_path(config: dict, path: str, value) -> dict:
+    """A copy of ``config`` with the dotted ``path`` set to ``value`` (tables created)."""
+    out = copy.deepcopy(config) if not _has_tracer(config) else _copy_tables(config)
+    node = out
+    parts = path.split(".")
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise ParameterError(f"{path}: {part!r} is a value, not a table")
+        node = child
+    node[parts[-1]] = value
+    return out
+
+
+def get_path(config: dict, path: str):
+    """The value at a dotted path (ParameterError if absent)."""
+    node = config
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            raise ParameterError(f"{path}: no such key in the scenario")
+        node = node[part]
+    return node
+
+
+def _has_tracer(tree) -> bool:
+    if isinstance(tree, dict):
+        return any(_has_tracer(v) for v in tree.values())
+    return not isinstance(tree, (str, int, float, bool, list, tuple, type(None)))
+
+
+def _copy_tables(tree):
+    return {k: _copy_tables(v) for k, v in tree.items()} if isinstance(tree, dict) else tree
+
+
+def _depth(tree, level=0):
+    if level > MAX_DEPTH:
+        raise ParameterError(f"scenario: tables nested deeper than {MAX_DEPTH} levels")
+    if isinstance(tree, dict):
+        for v in tree.values():
+            _depth(v, level + 1)
+    elif isinstance(tree, list):
+        for v in tree:
+            _depth(v, level + 1)
+
+
+def validate_config(raw: dict) -> dict:
+    """Check a whole scenario dict; return it normalised with defaults filled in."""
+    _depth(raw)
+    cfg = validate(raw, TOP, "")
+    for name, params in SECTIONS.items():
+        cfg[name] = validate(cfg.get(name, {}), params, name)
+    t = cfg["target"]
+    thermal = "delta_t_K" in t or "scene_contrast_temperature_K" in t
+    if thermal and not ("delta_t_K" in t and "scene_contrast_temperature_K" in t):
+        raise ParameterError("target: a thermal target needs both delta_t_K and "
+                             "scene_contrast_temperature_K")
+    if thermal == ("contrast" in t):
+        raise ParameterError("target: give either contrast, or delta_t_K with "
+                             "scene_contrast_temperature_K (not both, not neither)")
+    if ("preset" in cfg["task"]) == ("v50" in cfg["task"]):
+        raise ParameterError("task: give exactly one of preset (Table 6.2) or v50")
+    a = cfg["atmosphere"]
+    if "transmission_per_km" in a and "extinction_per_km" in a:
+        raise ParameterError("atmosphere: give transmission_per_km or extinction_per_km, "
+                             "not both")
+    if "sky_to_ground" in a and "sky_to_ground_preset" in a:
+        raise ParameterError("atmosphere: give sky_to_ground or sky_to_ground_preset, not both")
+    r = cfg["ranges"]
+    if ("km" in r) == any(k in r for k in ("start_km", "stop_km", "num")):
+        raise ParameterError("ranges: give km = [...] or start_km, stop_km and num")
+    if "km" not in r:
+        for k in ("start_km", "stop_km", "num"):
+            if k not in r:
+                raise ParameterError(f"ranges.{k}: missing (needed with start_km/stop_km/num)")
+        if r["stop_km"] < r["start_km"]:
+            raise ParameterError(f"ranges.stop_km = {r['stop_km']}: must be >= start_km "
+                                 f"= {r['start_km']}")
+    imager = cfg["imager"]
+    kinds = _registry()
+    kind = check_value("imager.type", imager.get("type"),
+                       Param("type", "str", choices=tuple(kinds)))
+    body = {k: v for k, v in imager.items() if k != "type"}
+    cfg["imager"] = {"type": kind, **kinds[kind].validate_config(body)}
+    return cfg
+
+
+def build(cfg: dict) -> Scenario:
+    """Build the model objects from a validated config (numeric values may be tracers)."""
+    imager = _registry()[cfg["imager"]["type"]].from_config(
+        {k: v for k, v in cfg["imager"].items() if k != "type"}
+    )
+    t = cfg["target"]
+    if "contrast" in t:
+        target = Target(t["size_m"], t["contrast"])
+    else:
+        target = Target.thermal(t["size_m"], t["delta_t_K"], t["scene_contrast_temperature_K"])
+    k = cfg["task"]
+    if "preset" in k:
+        row = TASK_PRESETS[k["preset"]]
+        task = Task(row["v50"], k["ttpf"], k.get("p_chance", row["p_chance"]), k["mistakes"])
+    else:
+        task = Task(k["v50"], k["ttpf"], k.get("p_chance", 0.0), k["mistakes"])
+    a = cfg["atmosphere"]
+    sgr = a.get("sky_to_ground", SKY_TO_GROUND.get(a.get("sky_to_ground_preset"), 1.0))
+    if "transmission_per_km" in a:
+        atmosphere = Atmosphere.from_transmission(a["transmission_per_km"], sgr)
+    else:
+        atmosphere = Atmosphere(a.get("extinction_per_km", 0.0), sgr)
+    e = cfg["enhancement"]
+    enhancement = ContrastEnhancement(e["mode"], e["display_contrast"])
+    r = cfg["ranges"]
+    if "km" in r:
+        ranges = jnp.asarray(r["km"], float)
+    else:
+        ranges = jnp.asarray(np.linspace(r["start_km"], r["stop_km"], int(r["num"])))
+    return Scenario(imager, target, task, atmosphere, enhancement, ranges, cfg["name"],
+                    cfg.get("description", ""))
+
+
+def load_config(name_or_path, overrides=None) -> dict:
+    """Read, override and validate a scenario; return the validated config dict."""
+    raw = read(name_or_path)
+    for item in overrides or ():
+        key, value = parse_override(item) if isinstance(item, str) else item
+        raw = set_path(raw, key, value)
+    return validate_config(raw)
+
+
+def load(name_or_path, overrides=None) -> Scenario:
+    """Load, override (``["imager.f_number=2.5", ...]`` or ``[(path, value)]``), validate, build."""
+    return build(load_config(name_or_path, overrides))
+
+
+def evaluate(scenario: Scenario, **kwargs):
+    """:func:`ttpjax.evaluate` on a scenario's own target, task, atmosphere and ranges."""
+    from ..performance import evaluate as _evaluate
+
+    return _evaluate(scenario.imager, scenario.target, scenario.task, scenario.range_km,
+                     atmosphere=scenario.atmosphere, enhancement=scenario.enhancement, **kwargs)
