@@ -110,3 +110,40 @@ def observer_from_config(cfg: dict, default_field_deg=10.0) -> Observer:
         ctf_model=cfg.get("ctf_model", "barten"),
         mtf_model=cfg.get("mtf_model", "appendix-e"),
     )
+
+
+def _plain(x):
+    return None if x is None else float(jnp.asarray(x))
+
+
+def system_spec(system: System) -> dict:
+    """The plain-dict description of a System that the numpy reference path rebuilds.
+
+    Format: docs/architecture.md ("System spec"). Values must be concrete (not traced).
+    """
+    return {
+        "h_pre": [c.spec() for c in system.h_pre],
+        "h_post": [c.spec() for c in system.h_post],
+        "v_pre": [c.spec() for c in system.v_pre],
+        "v_post": [c.spec() for c in system.v_post],
+        "noise": [
+            {
+                "density": _plain(n.density),
+                "h_filters": [c.spec() for c in n.h_filters],
+                "v_filters": [c.spec() for c in n.v_filters],
+            }
+            for n in system.noise
+        ],
+        "luminance_fL": _plain(system.luminance_fL),
+        "glare_fL": _plain(system.glare_fL),
+        "magnification": _plain(system.magnification),
+        "contrast_gain": _plain(system.contrast_gain),
+        "sample_pitch_h_mrad": _plain(system.sample_pitch_h_mrad),
+        "sample_pitch_v_mrad": _plain(system.sample_pitch_v_mrad),
+        "observer": {
+            "field_deg": _plain(system.observer.field_deg),
+            "eyes": int(system.observer.eyes),
+            "ctf_model": system.observer.ctf_model,
+            "mtf_model": system.observer.mtf_model,
+        },
+    }
