@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 DEFAULT_SIZE = 384
-F_EYE_MIN = 1e-3  # cy/mrad at the eye (0.017 cy/deg): the eye CTF is far above 1 there
+F_EYE_MIN = 1e-5  # cy/mrad at the eye (1.7e-4 cy/deg): below every band edge (Barten CTF > 20)
 F_EYE_MAX = 10.0  # cy/mrad at the eye (175 cy/deg): every eye MTF is < 1e-18 there
 
 

@@ -1,12 +1,10 @@
 """TTP metric, Johnson metric, target transfer probability functions and task tables.
 
 TTP (Eqs 6.1, 6.8, 8.46-8.47): TTP_H = int sqrt(C_TGT / CTFH_sys(xi)) dxi over the band(s)
-where CTFH_sys < C_TGT. On the log grid we work with d = ln(C_TGT / CTF_sys), linear
-between nodes; band edges are located *inside* grid intervals where d changes sign, and
-each interval's piece of the integral is integrated in closed form
-(the integrand exp(d/2) dxi = SMAG exp(d/2 + s) ds is exponential in s on the interval).
-The integrand is 1 at a band edge, so the metric and its gradient (including the boundary
-term) are continuous in every parameter; the error is O(ds^2) with no staircase.
+where CTFH_sys < C_TGT. On the log grid we work with d = ln(C_TGT / CTF_sys); band edges
+are located *inside* grid intervals where d changes sign (see :func:`band_integral`). The
+integrand is 1 at a band edge, so the metric and its gradient (including the boundary
+term) are continuous in every parameter, with no staircase; the error is O(ds^4).
 
 Johnson (Section 6.4): F_J = highest frequency where C_TGT > CTF_sys.
 TTPF (Eqs 6.6-6.7): P = x^E/(1 + x^E), x = N/V50, E = 1.51 + 0.24 x, and the variants of
@@ -21,43 +19,105 @@ from ._numerics import safe_div, safe_pow
 from .grids import FrequencyGrid
 
 
-def _expm1_over_x(x):
-    """(e^x - 1)/x with the limit 1 at x = 0 (grad-safe)."""
-    small = jnp.abs(x) < 1e-6
-    xs = jnp.where(small, 1.0, x)
-    return jnp.where(small, 1.0 + 0.5 * x + x * x / 6.0, jnp.expm1(xs) / xs)
+def _cubic(dm, d0, d1, d2, t):
+    """Lagrange cubic through d at t = -1, 0, 1, 2, and its derivative, at t."""
+    a = -t * (t - 1.0) * (t - 2.0) / 6.0
+    b = (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0
+    c = -(t + 1.0) * t * (t - 2.0) / 2.0
+    e = (t + 1.0) * t * (t - 1.0) / 6.0
+    da = -(3.0 * t**2 - 6.0 * t + 2.0) / 6.0
+    db = (3.0 * t**2 - 4.0 * t - 1.0) / 2.0
+    dc = -(3.0 * t**2 - 2.0 * t - 2.0) / 2.0
+    de = (3.0 * t**2 - 1.0) / 6.0
+    return dm * a + d0 * b + d1 * c + d2 * e, dm * da + d0 * db + d1 * dc + d2 * de
+
+
+CUBIC_SAFE = 60.0  # |d| above which the 4-node stencil is not trusted (clipped CTF nearby)
 
 
 def band_integral(d, magnification, grid: FrequencyGrid, band_limit=None):
-    """TTP from the log ratio d = ln(C_TGT/CTF_sys) on the grid nodes (last axis).
+    """TTP from the log ratio d = ln(C_TGT/CTF_sys) on the grid nodes (1-D).
 
     Returns (ttp, f_j): the TTP metric, cy/mrad (Eq 6.1), and the Johnson cutoff F_J, the
     highest band edge, cy/mrad (0 when there is no band). ``band_limit`` (cy/mrad, object
     space) optionally truncates the band (Appendix A: integrate to the half-sample rate).
+
+    With f(s) = exp(d/2 + s) the integrand in s (dxi = SMAG e^s ds):
+    * whole grid intervals inside a band: trapezoid rule with the Euler-Maclaurin end
+      correction -h^2/12 [f'(b) - f'(a)] at each run's first and last node (f' by
+      one-sided 3-point differences), so the sum is O(h^4);
+    * partial intervals (band edges, band limit): d is the cubic through the 4 nearest
+      nodes, a crossing is its root (two Newton steps from the linear guess), and the piece
+      is integrated by Simpson's rule on that cubic: O(h^4) too. Near clipped values
+      (|d| > CUBIC_SAFE) the interpolation falls back to linear.
+    The integrand is 1 (f = e^s) at a band edge, so TTP is continuous and smooth in every
+    parameter. A band narrower than one grid interval (both edges inside it) is missed.
     """
     s = jnp.asarray(grid.s)
     h = grid.step
-    d0, d1 = d[..., :-1], d[..., 1:]
-    up0, up1 = d0 > 0.0, d1 > 0.0
-    t_cross = safe_div(d0, d0 - d1, 0.5)  # where d crosses 0 in [0, 1], if it does
-    t_a = jnp.where(up0, 0.0, jnp.where(up1, t_cross, 1.0))
-    t_b = jnp.where(up1, 1.0, jnp.where(up0, t_cross, 0.0))
-    if band_limit is not None:
+    n = d.shape[-1]
+    s_k = s[:-1]
+    if band_limit is None:
+        t_lim = jnp.ones(n - 1)
+    else:
         s_lim = jnp.log(jnp.asarray(band_limit, float) / magnification)
-        t_lim = jnp.clip((s_lim[..., None] - s[:-1]) / h, 0.0, 1.0)
-        t_b = jnp.minimum(t_b, t_lim)
-    length = jnp.maximum(t_b - t_a, 0.0)
-    q0 = 0.5 * d0 + s[:-1]
-    dq = 0.5 * (d1 - d0) + h
-    piece = h * jnp.exp(jnp.minimum(q0 + dq * t_a, 700.0)) * _expm1_over_x(dq * length) * length
-    ttp = magnification * jnp.sum(jnp.where(length > 0.0, piece, 0.0), axis=-1)
+        t_lim = jnp.clip((s_lim - s_k) / h, 0.0, 1.0)
+    f = jnp.exp(jnp.minimum(0.5 * d + s, 700.0))
+    inside = d > 0.0
 
-    edge_s = jnp.where(up0 & ~up1, s[:-1] + h * t_cross, -jnp.inf)
-    top = jnp.max(edge_s, axis=-1)
-    top = jnp.where(d[..., -1] > 0.0, s[-1], top)
-    if band_limit is not None:
-        top = jnp.minimum(top, s_lim)
-    f_j = jnp.where(jnp.isfinite(top), magnification * jnp.exp(jnp.where(jnp.isfinite(top), top, 0.0)), 0.0)
+    # Interpolant of d on each interval k (t in [0, 1]): cubic where trusted, else linear.
+    pad = jnp.concatenate([2.0 * d[:1] - d[1:2], d, 2.0 * d[-1:] - d[-2:-1]])
+    dm, d0, d1, d2 = pad[:-3], d[:-1], d[1:], pad[3:]
+    trusted = (jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d2)),
+                           jnp.maximum(jnp.abs(d0), jnp.abs(d1))) < CUBIC_SAFE)
+
+    def interp(t):
+        cubic, _ = _cubic(dm, d0, d1, d2, t)
+        return jnp.where(trusted, cubic, d0 + (d1 - d0) * t)
+
+    cross = inside[:-1] != inside[1:]
+    t_nat = safe_div(d0, d0 - d1, 0.5)
+    t_cub = t_nat
+    for _ in range(2):
+        val, slope = _cubic(dm, d0, d1, d2, t_cub)
+        t_cub = jnp.clip(t_cub - safe_div(val, slope, 0.0), 0.0, 1.0)
+    t_nat = jnp.where(trusted & cross, t_cub, t_nat)
+
+    # In-band part [t_a, t_b] of each interval, cut at the band limit.
+    both = inside[:-1] & inside[1:]
+    down = inside[:-1] & ~inside[1:]
+    upx = ~inside[:-1] & inside[1:]
+    t_a = jnp.where(upx, t_nat, 0.0)
+    t_b = jnp.where(both, 1.0, jnp.where(down, t_nat, jnp.where(upx, 1.0, 0.0)))
+    t_b = jnp.minimum(t_b, t_lim)
+    length = jnp.maximum(t_b - t_a, 0.0)
+    full = both & (t_lim >= 1.0)
+    partial = ~full & (length > 0.0)
+
+    # Whole intervals: trapezoid + Euler-Maclaurin corrections at each run's ends.
+    trap = jnp.sum(jnp.where(full, 0.5 * h * (f[:-1] + f[1:]), 0.0))
+    no = jnp.zeros(1, bool)
+    starts = jnp.concatenate([full, no]) & ~jnp.concatenate([no, full])
+    ends = jnp.concatenate([no, full]) & ~jnp.concatenate([full, no])
+    idx = jnp.arange(n)
+    fwd = (-3.0 * f + 4.0 * f[jnp.minimum(idx + 1, n - 1)] - f[jnp.minimum(idx + 2, n - 1)])
+    bwd = (3.0 * f - 4.0 * f[jnp.maximum(idx - 1, 0)] + f[jnp.maximum(idx - 2, 0)])
+    corr = (h / 24.0) * jnp.sum(jnp.where(starts, fwd, 0.0) - jnp.where(ends, bwd, 0.0))
+
+    # Partial intervals: Simpson on exp(d(t)/2 + s_k + h t).
+    def fval(t):
+        return jnp.exp(jnp.minimum(0.5 * interp(t) + s_k + h * t, 700.0))
+
+    t_m = 0.5 * (t_a + t_b)
+    simpson = h * length / 6.0 * (fval(t_a) + 4.0 * fval(t_m) + fval(t_b))
+    edge = jnp.sum(jnp.where(partial, simpson, 0.0))
+    ttp = magnification * jnp.maximum(trap + corr + edge, 0.0)
+
+    # Johnson cutoff: the top of the highest in-band piece.
+    top_s = jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf)
+    top = jnp.max(top_s)
+    ok = jnp.isfinite(top)
+    f_j = jnp.where(ok, magnification * jnp.exp(jnp.where(ok, top, 0.0)), 0.0)
     return ttp, f_j
 
 
