@@ -17,6 +17,7 @@ Everything that does not depend on range is computed once, in :func:`system_curv
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 
 from ._numerics import safe_log
@@ -55,23 +56,43 @@ class Curves(eqx.Module):
     contrast_gain: jnp.ndarray
 
 
-def refined_peak(values):
-    """Maximum of samples on a uniform grid, refined by a parabola through the top 3 nodes."""
-    k = jnp.clip(jnp.argmax(values, axis=-1), 1, values.shape[-1] - 2)
-    y0 = jnp.take_along_axis(values, (k - 1)[..., None], -1)[..., 0]
-    y1 = jnp.take_along_axis(values, k[..., None], -1)[..., 0]
-    y2 = jnp.take_along_axis(values, (k + 1)[..., None], -1)[..., 0]
+def _refined_peak(pre, post, magnification, grid: FrequencyGrid, values):
+    """Peak of |prod(pre) prod(post)| (no eye): grid maximum, parabola, then Newton in ln f.
+
+    The location is not differentiated (stop_gradient): by the envelope theorem the
+    derivative of a maximum is the partial derivative at the maximiser.
+    """
+    s = jnp.asarray(grid.s)
+    k = jnp.clip(jnp.argmax(values), 1, values.shape[-1] - 2)
+    y0, y1, y2 = values[k - 1], values[k], values[k + 1]
     curv = y0 - 2.0 * y1 + y2
     ok = curv < 0.0
-    delta = jnp.where(ok, (y2 - y0) ** 2 / (8.0 * jnp.where(ok, curv, -1.0)), 0.0)
-    return jnp.maximum(jnp.max(values, axis=-1), y1 - delta)
+    offset = jnp.where(ok, 0.5 * (y0 - y2) / jnp.where(ok, curv, -1.0), 0.0)
+    s0 = s[k] + grid.step * jnp.clip(offset, -1.0, 1.0)
+
+    def g(x):
+        xi = magnification * jnp.exp(x)
+        return chain_mtf(pre, xi) * chain_mtf(post, xi)
+
+    dg = jax.grad(g)
+    d2g = jax.grad(dg)
+    x = jax.lax.stop_gradient(s0)
+    for _ in range(3):
+        g1, g2 = dg(x), d2g(x)
+        step = jnp.where(g2 < 0.0, g1 / jnp.where(g2 < 0.0, g2, -1.0), 0.0)
+        x = jax.lax.stop_gradient(x - jnp.clip(step, -grid.step, grid.step))
+    return jnp.maximum(jnp.max(values), jnp.abs(g(x)))
 
 
-def peak_gain(mtf_h, mtf_v):
-    """g = 1/(p_H p_V), p = max(1, peak |Hsys|): the Section 4.4 normalisation."""
-    p_h = jnp.maximum(1.0, refined_peak(jnp.abs(mtf_h)))
-    p_v = jnp.maximum(1.0, refined_peak(jnp.abs(mtf_v)))
-    return 1.0 / (p_h * p_v)
+def peak_gain(system: System, grid: FrequencyGrid, mtf_h, mtf_v):
+    """g = 1/(p_H p_V), p = max(1, peak |Hsys|): the Section 4.4 normalisation.
+
+    mtf_h, mtf_v: the un-normalised signal MTFs on the grid nodes.
+    """
+    smag = system.magnification
+    p_h = _refined_peak(system.h_pre, system.h_post, smag, grid, jnp.abs(mtf_h))
+    p_v = _refined_peak(system.v_pre, system.v_post, smag, grid, jnp.abs(mtf_v))
+    return 1.0 / (jnp.maximum(1.0, p_h) * jnp.maximum(1.0, p_v))
 
 
 def display_modulation(luminance_fL, glare_fL):
@@ -92,7 +113,7 @@ def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves
     eye = observer_mtf(system.observer, f_eye, lum)
     mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
     mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
-    gain = peak_gain(mtf_h, mtf_v)
+    gain = peak_gain(system, grid, mtf_h, mtf_v)
     f_eval = None
     if frequency is not None:
         xi = jnp.abs(jnp.asarray(frequency, float)).reshape(-1)

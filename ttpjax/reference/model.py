@@ -124,7 +124,9 @@ def _sign_change_roots(func, a, b, n=4001):
     for i in np.nonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0)[0]:
         roots.append(brentq(lambda z: float(func(np.asarray(z))), x[i], x[i + 1],
                             xtol=1e-14, rtol=4 * np.finfo(float).eps))
-    roots += [float(x[i]) for i in np.nonzero(v == 0.0)[0] if 0 < i < n - 1]
+    # Exact zeros: keep only where a run of zeros starts (e.g. an optics cutoff, beyond
+    # which the MTF is identically 0), not every node of the run.
+    roots += [float(x[i]) for i in np.nonzero(v == 0.0)[0] if 0 < i < n - 1 and v[i - 1] != 0.0]
     return sorted(roots)
 
 

@@ -1,0 +1,138 @@
+"""Parity registry: the JAX path against the independent numpy reference path.
+
+One table of (quantity, tolerance, reason) checked on 200 seeded random generic designs
+over the documented domain (Diffraction + detector + jitter before noise, display spot +
+boost after it, Barten eye, sampled, glare, atmosphere with path radiance). The reference
+integrates adaptively and solves band edges with brentq, so agreement checks the JAX grid,
+kernel and band-edge discretisation rather than repeating them.
+"""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ttpjax
+import ttpjax.reference.model as ref
+from ttpjax.mtf import Boost, Detector, Diffraction, Gaussian
+from ttpjax.system import system_spec
+
+N_DESIGNS = 200
+CHUNKS = 8
+FAST_EVERY = 4  # the default suite checks every 4th design (50); `make test-slow` all 200
+
+# name -> (relative tolerance, absolute tolerance, reason)
+REGISTRY = {
+    "ctf_sys_h": (1e-6, 0.0, "QH by trapezoid on the log grid (Gaussian kernel, ~11 nodes "
+                  "per kernel width) is accurate to ~1e-9; quad epsrel 1e-9"),
+    "ctf_sys_v": (1e-6, 0.0, "as ctf_sys_h"),
+    "ttp": (2e-5, 0.0, "O(h^4) band integral on 384 nodes: ~1e-6; reference epsrel 1e-7"),
+    "n_resolved": (2e-5, 0.0, "proportional to TTP"),
+    "srr_h": (2e-4, 1e-6, "trapezoid on 1001 nodes over kinked |sinc| products: O(h^2) "
+              "~1e-5 relative; tiny SRRs judged absolutely"),
+    "srr_v": (2e-4, 1e-6, "as srr_h"),
+    "probability": (0.0, 2e-5, "dP = dN/N * O(1); N within 2e-5 and SRR within 2e-4"),
+}
+
+
+def _design(rng, index):
+    """One random generic design over the documented domain (object-space units)."""
+    pitch = rng.uniform(0.02, 0.2)  # mrad
+    nyq = 0.5 / pitch
+    f_eye_nyq = rng.uniform(0.3, 3.0)  # half-sample frequency at the eye, cy/mrad
+    smag = nyq / f_eye_nyq
+    wavelength = rng.uniform(0.5, 10.0)
+    cutoff = rng.uniform(0.7, 3.0) / pitch  # optics cutoff D/lambda, cy/mrad
+    aperture_mm = cutoff * wavelength
+    lum = math.exp(rng.uniform(math.log(0.1), math.log(100.0)))
+    h_pre = (Diffraction(wavelength, aperture_mm), Detector(pitch * rng.uniform(0.3, 1.0)),
+             Gaussian(pitch * rng.uniform(0.0, 0.3)))
+    v_pre = (Diffraction(wavelength, aperture_mm), Detector(pitch * rng.uniform(0.3, 1.0)),
+             Gaussian(pitch * rng.uniform(0.0, 0.3)))
+    h_post = (Gaussian(pitch * rng.uniform(0.2, 0.6)), Boost(rng.uniform(1.0, 3.0), pitch))
+    v_post = (Gaussian(pitch * rng.uniform(0.2, 0.6)), Boost(rng.uniform(1.0, 2.0), pitch))
+    density = math.exp(rng.uniform(math.log(1e-8), math.log(1e-4)))
+    imager = ttpjax.GenericImager(
+        h_pre=h_pre, h_post=h_post, v_pre=v_pre, v_post=v_post,
+        noise_psd=density * lum**2, luminance_fL=lum, magnification=smag,
+        observer=ttpjax.Observer(field_deg=rng.uniform(3.0, 20.0), eyes=1 + index % 2),
+        glare_fL=lum * rng.uniform(0.0, 0.1),
+        sample_pitch_h_mrad=pitch, sample_pitch_v_mrad=pitch * rng.uniform(1.0, 2.0),
+    )
+    target = {"size_m": rng.uniform(2.0, 5.0),
+              "contrast": math.exp(rng.uniform(math.log(0.01), math.log(0.5)))}
+    atmosphere = {"extinction_per_km": -math.log(rng.uniform(0.5, 0.95)),
+                  "sky_to_ground": rng.uniform(1.0, 5.0)}
+    task = {"v50": rng.uniform(5.0, 25.0), "ttpf": "default", "p_chance": 0.0,
+            "mistakes": False}
+    return imager, target, atmosphere, task, nyq
+
+
+def _designs():
+    rng = np.random.default_rng(20041230)
+    return [_design(rng, i) for i in range(N_DESIGNS)]
+
+
+DESIGNS = _designs()
+ENH = {"mode": "none", "display_contrast": 0.5}
+
+
+def _jax(imager, target, atmosphere, task, nyq):
+    tgt = ttpjax.Target(target["size_m"], target["contrast"])
+    tsk = ttpjax.Task(task["v50"])
+    atm = ttpjax.Atmosphere(atmosphere["extinction_per_km"], atmosphere["sky_to_ground"])
+    r50, ok = ttpjax.range_at_probability(imager, tgt, tsk, 0.5, atmosphere=atm,
+                                          r_min_km=1e-3, r_max_km=1e3)
+    ranges = jnp.asarray([0.5, 1.3]) * r50
+    perf = ttpjax.evaluate(imager, tgt, tsk, ranges, atmosphere=atm)
+    freqs = jnp.asarray([0.1, 0.3, 0.7]) * nyq
+    curves = ttpjax.system_curves(imager.system(), ttpjax.default_grid(), freqs)
+    h, v = ttpjax.ctf_sys(curves)
+    return {
+        "ranges": np.asarray(ranges), "freqs": np.asarray(freqs), "ok": bool(ok),
+        "ctf_sys_h": np.asarray(h), "ctf_sys_v": np.asarray(v),
+        "ttp": np.asarray(perf.ttp), "n_resolved": np.asarray(perf.n_resolved),
+        "srr_h": float(perf.srr_h[0]), "srr_v": float(perf.srr_v[0]),
+        "probability": np.asarray(perf.probability),
+    }
+
+
+def _reference(imager, target, atmosphere, task, got):
+    spec = system_spec(imager.system())
+    rs = ref.ReferenceSystem(spec)
+    perf = ref.performance(rs, target, atmosphere, ENH, task, got["ranges"])
+    return {
+        "ctf_sys_h": rs.ctf_sys_h(got["freqs"]), "ctf_sys_v": rs.ctf_sys_v(got["freqs"]),
+        "ttp": perf["ttp"], "n_resolved": perf["n_resolved"],
+        "srr_h": perf["srr_h"][0], "srr_v": perf["srr_v"][0],
+        "probability": perf["probability"],
+    }
+
+
+def _check(indices):
+    failures = []
+    for i in indices:
+        imager, target, atmosphere, task, nyq = DESIGNS[i]
+        got = _jax(imager, target, atmosphere, task, nyq)
+        assert got["ok"], f"design {i}: P = 0.5 not bracketed in 1 m .. 1000 km"
+        want = _reference(imager, target, atmosphere, task, got)
+        for name, (rtol, atol, _reason) in REGISTRY.items():
+            a, b = np.asarray(got[name], float), np.asarray(want[name], float)
+            if not np.allclose(a, b, rtol=rtol, atol=atol):
+                err = np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300))
+                failures.append(f"design {i} {name}: jax {a} ref {b} (rel {err:.2e})")
+    assert not failures, "\n".join(failures)
+
+
+@pytest.mark.parametrize("chunk", range(CHUNKS))
+def test_parity_registry(chunk):
+    """50 designs spread over the whole seeded set (every FAST_EVERY-th)."""
+    _check([i for i in range(chunk, N_DESIGNS, CHUNKS) if i % FAST_EVERY == 0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("chunk", range(CHUNKS))
+def test_parity_registry_all_200(chunk):
+    """All 200 designs (about 3 s of reference quadrature each)."""
+    _check([i for i in range(chunk, N_DESIGNS, CHUNKS) if i % FAST_EVERY != 0])
