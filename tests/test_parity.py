@@ -128,11 +128,11 @@ def _check(indices):
 @pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_parity_registry(chunk):
     """50 designs spread over the whole seeded set (every FAST_EVERY-th)."""
-    _check([i for i in range(chunk, N_DESIGNS, CHUNKS) if i % FAST_EVERY == 0])
+    _check(list(range(0, N_DESIGNS, FAST_EVERY))[chunk::CHUNKS])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_parity_registry_all_200(chunk):
     """All 200 designs (about 3 s of reference quadrature each)."""
-    _check([i for i in range(chunk, N_DESIGNS, CHUNKS) if i % FAST_EVERY != 0])
+    _check([i for i in range(N_DESIGNS) if i % FAST_EVERY][chunk::CHUNKS])
