@@ -13,9 +13,12 @@ Appendix A (A-3, A-4), Appendix D (D.24) and the Johnson criteria (A-5).
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+import jax
 import jax.numpy as jnp
 
-from ._numerics import safe_div, safe_pow
+from ._numerics import safe_div, safe_log
 from .grids import FrequencyGrid
 
 
@@ -32,93 +35,120 @@ def _cubic(dm, d0, d1, d2, t):
     return dm * a + d0 * b + d1 * c + d2 * e, dm * da + d0 * db + d1 * dc + d2 * de
 
 
+#: exp() arguments of the integrand are clipped here: in-band values are far below (f =
+#: sqrt(C/CTF) e^s <= e^15), and a low cap keeps 0 * inf out of masked-out gradients.
+F_LOG_MAX = 50.0
 CUBIC_SAFE = 60.0  # |d| above which the 4-node stencil is not trusted (clipped CTF nearby)
 
 
-def band_integral(d, magnification, grid: FrequencyGrid, band_limit=None):
-    """TTP from the log ratio d = ln(C_TGT/CTF_sys) on the grid nodes (1-D).
+class BandPrep(NamedTuple):
+    """Range-independent part of the TTP integral for one CTF_sys curve on the grid.
 
-    Returns (ttp, f_j): the TTP metric, cy/mrad (Eq 6.1), and the Johnson cutoff F_J, the
-    highest band edge, cy/mrad (0 when there is no band). ``band_limit`` (cy/mrad, object
-    space) optionally truncates the band (Appendix A: integrate to the half-sample rate).
+    lnctf: ln CTF_sys at the nodes. big_f: F = exp(s - lnctf/2), so that the integrand in s
+    is f = sqrt(C_TGT) F. trap: h (F_k + F_k+1)/2 per interval. fwd/bwd: one-sided 3-point
+    differences of F times 2h (for the Euler-Maclaurin end corrections).
+    """
 
-    With f(s) = exp(d/2 + s) the integrand in s (dxi = SMAG e^s ds):
+    lnctf: jnp.ndarray
+    big_f: jnp.ndarray
+    trap: jnp.ndarray
+    fwd: jnp.ndarray
+    bwd: jnp.ndarray
+
+
+def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
+    """Precompute what :func:`band_eval` needs from a CTF_sys curve (once per design)."""
+    s = jnp.asarray(grid.s)
+    n = lnctf.shape[-1]
+    big_f = jnp.exp(jnp.minimum(s - 0.5 * lnctf, F_LOG_MAX))
+    idx = jnp.arange(n)
+    fwd = -3.0 * big_f + 4.0 * big_f[jnp.minimum(idx + 1, n - 1)] - big_f[jnp.minimum(idx + 2, n - 1)]
+    bwd = 3.0 * big_f - 4.0 * big_f[jnp.maximum(idx - 1, 0)] + big_f[jnp.maximum(idx - 2, 0)]
+    trap = 0.5 * grid.step * (big_f[:-1] + big_f[1:])
+    return BandPrep(lnctf, big_f, trap, fwd, bwd)
+
+
+def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, band_limit=None):
+    """TTP and Johnson cutoff for target contrast exp(log_contrast) on a prepared curve.
+
+    With d = ln(C_TGT/CTF_sys) and f(s) = exp(d/2 + s) the integrand in s
+    (dxi = SMAG e^s ds):
+
     * whole grid intervals inside a band: trapezoid rule with the Euler-Maclaurin end
       correction -h^2/12 [f'(b) - f'(a)] at each run's first and last node (f' by
       one-sided 3-point differences), so the sum is O(h^4);
-    * partial intervals (band edges, band limit): d is the cubic through the 4 nearest
-      nodes, a crossing is its root (two Newton steps from the linear guess), and the piece
-      is integrated by Simpson's rule on that cubic: O(h^4) too. Near clipped values
-      (|d| > CUBIC_SAFE) the interpolation falls back to linear.
+    * partial intervals (band edges, band-limit cut): d is the cubic through the 4 nearest nodes, an edge is its root (two Newton steps
+      from the linear guess), and the piece is Simpson's rule on that cubic, O(h^4) too.
+      Near clipped values (|d| > CUBIC_SAFE) the interpolation falls back to linear.
+
     The integrand is 1 (f = e^s) at a band edge, so TTP is continuous and smooth in every
     parameter. A band narrower than one grid interval (both edges inside it) is missed.
+    Returns (ttp, f_j) in cy/mrad (object space); f_j = 0 when there is no band.
     """
     s = jnp.asarray(grid.s)
     h = grid.step
-    n = d.shape[-1]
-    s_k = s[:-1]
-    if band_limit is None:
-        t_lim = jnp.ones(n - 1)
-    else:
-        s_lim = jnp.log(jnp.asarray(band_limit, float) / magnification)
-        t_lim = jnp.clip((s_lim - s_k) / h, 0.0, 1.0)
-    f = jnp.exp(jnp.minimum(0.5 * d + s, 700.0))
+    d = log_contrast - prep.lnctf
     inside = d > 0.0
+    s_lim = (jnp.inf if band_limit is None
+             else jnp.log(jnp.asarray(band_limit, float) / magnification))
+    below = s[1:] <= s_lim  # interval k lies wholly below the band limit
+    full = inside[:-1] & inside[1:] & below
+    sqrt_c = jnp.exp(0.5 * log_contrast)
 
-    # Interpolant of d on each interval k (t in [0, 1]): cubic where trusted, else linear.
+    # Whole intervals: trapezoid + end corrections at each run of whole intervals.
+    no = jnp.zeros(1, bool)
+    starts = jnp.concatenate([full, no]) & ~jnp.concatenate([no, full])
+    ends = jnp.concatenate([no, full]) & ~jnp.concatenate([full, no])
+    whole = jnp.sum(jnp.where(full, prep.trap, 0.0)) + (h / 24.0) * jnp.sum(
+        jnp.where(starts, prep.fwd, 0.0) - jnp.where(ends, prep.bwd, 0.0)
+    )
+
+    # Partial intervals (band edges, the interval holding the band limit), evaluated on
+    # every interval and masked: cheaper on CPU than gathering the few that matter.
+    partial = ((inside[:-1] != inside[1:]) | (inside[:-1] & ~below)) & (s[:-1] < s_lim)
     pad = jnp.concatenate([2.0 * d[:1] - d[1:2], d, 2.0 * d[-1:] - d[-2:-1]])
     dm, d0, d1, d2 = pad[:-3], d[:-1], d[1:], pad[3:]
-    trusted = (jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d2)),
-                           jnp.maximum(jnp.abs(d0), jnp.abs(d1))) < CUBIC_SAFE)
-
-    def interp(t):
-        cubic, _ = _cubic(dm, d0, d1, d2, t)
-        return jnp.where(trusted, cubic, d0 + (d1 - d0) * t)
-
-    cross = inside[:-1] != inside[1:]
-    t_nat = safe_div(d0, d0 - d1, 0.5)
+    s_k = s[:-1]
+    t_lim = jnp.clip((s_lim - s_k) / h, 0.0, 1.0)
+    trusted = jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d2)),
+                          jnp.maximum(jnp.abs(d0), jnp.abs(d1))) < CUBIC_SAFE
+    in0, in1 = inside[:-1], inside[1:]
+    cross = in0 != in1
+    t_nat = jnp.where(cross, d0 / jnp.where(cross, d0 - d1, 1.0), 0.5)  # in [0, 1] if cross
     t_cub = t_nat
     for _ in range(2):
         val, slope = _cubic(dm, d0, d1, d2, t_cub)
         t_cub = jnp.clip(t_cub - safe_div(val, slope, 0.0), 0.0, 1.0)
     t_nat = jnp.where(trusted & cross, t_cub, t_nat)
+    t_a = jnp.where(in0, 0.0, t_nat)
+    t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_nat, 0.0)), t_lim)
+    length = jnp.where(partial & (in0 | in1), jnp.maximum(t_b - t_a, 0.0), 0.0)
 
-    # In-band part [t_a, t_b] of each interval, cut at the band limit.
-    both = inside[:-1] & inside[1:]
-    down = inside[:-1] & ~inside[1:]
-    upx = ~inside[:-1] & inside[1:]
-    t_a = jnp.where(upx, t_nat, 0.0)
-    t_b = jnp.where(both, 1.0, jnp.where(down, t_nat, jnp.where(upx, 1.0, 0.0)))
-    t_b = jnp.minimum(t_b, t_lim)
-    length = jnp.maximum(t_b - t_a, 0.0)
-    full = both & (t_lim >= 1.0)
-    partial = ~full & (length > 0.0)
-
-    # Whole intervals: trapezoid + Euler-Maclaurin corrections at each run's ends.
-    trap = jnp.sum(jnp.where(full, 0.5 * h * (f[:-1] + f[1:]), 0.0))
-    no = jnp.zeros(1, bool)
-    starts = jnp.concatenate([full, no]) & ~jnp.concatenate([no, full])
-    ends = jnp.concatenate([no, full]) & ~jnp.concatenate([full, no])
-    idx = jnp.arange(n)
-    fwd = (-3.0 * f + 4.0 * f[jnp.minimum(idx + 1, n - 1)] - f[jnp.minimum(idx + 2, n - 1)])
-    bwd = (3.0 * f - 4.0 * f[jnp.maximum(idx - 1, 0)] + f[jnp.maximum(idx - 2, 0)])
-    corr = (h / 24.0) * jnp.sum(jnp.where(starts, fwd, 0.0) - jnp.where(ends, bwd, 0.0))
-
-    # Partial intervals: Simpson on exp(d(t)/2 + s_k + h t).
     def fval(t):
-        return jnp.exp(jnp.minimum(0.5 * interp(t) + s_k + h * t, 700.0))
+        cubic, _ = _cubic(dm, d0, d1, d2, t)
+        dt = jnp.where(trusted, cubic, d0 + (d1 - d0) * t)
+        return jnp.exp(jnp.minimum(0.5 * dt + s_k + h * t, F_LOG_MAX))
 
-    t_m = 0.5 * (t_a + t_b)
-    simpson = h * length / 6.0 * (fval(t_a) + 4.0 * fval(t_m) + fval(t_b))
-    edge = jnp.sum(jnp.where(partial, simpson, 0.0))
-    ttp = magnification * jnp.maximum(trap + corr + edge, 0.0)
+    # f at a node is sqrt(C) F (no exp); at a natural band edge d = 0, so f = e^s.
+    f_node0 = sqrt_c * prep.big_f[:-1]
+    f_node1 = sqrt_c * prep.big_f[1:]
+    f_a = jnp.where(in0, f_node0, jnp.exp(s_k + h * t_a))
+    f_b = jnp.where(in1 & (t_lim >= 1.0), f_node1, fval(t_b))
+    simpson = h * length / 6.0 * (f_a + 4.0 * fval(0.5 * (t_a + t_b)) + f_b)
+    ttp = magnification * jnp.maximum(sqrt_c * whole + jnp.sum(jnp.where(length > 0, simpson, 0.0)), 0.0)
 
     # Johnson cutoff: the top of the highest in-band piece.
-    top_s = jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf)
-    top = jnp.max(top_s)
+    top_full = jnp.max(jnp.where(full, s[1:], -jnp.inf))
+    top_part = jnp.max(jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf))
+    top = jnp.maximum(top_full, top_part)
     ok = jnp.isfinite(top)
     f_j = jnp.where(ok, magnification * jnp.exp(jnp.where(ok, top, 0.0)), 0.0)
     return ttp, f_j
+
+
+def band_integral(d, magnification, grid: FrequencyGrid, band_limit=None):
+    """TTP and F_J from d = ln(C_TGT/CTF_sys) on the grid nodes (see :func:`band_eval`)."""
+    return band_eval(band_prep(-d, grid), 0.0, magnification, grid, band_limit)
 
 
 # --- target transfer probability functions -------------------------------------------
@@ -128,8 +158,8 @@ VARIANT_V50 = {"appendix-a": 20.8, "appendix-d": 28.0, "johnson": 6.98}
 
 
 def _logistic(x, exponent):
-    xe = safe_pow(x, exponent)
-    return xe / (1.0 + xe)
+    """x^E / (1 + x^E), computed as sigmoid(E ln x): no overflow for huge N/V50, 0 at x = 0."""
+    return jax.nn.sigmoid(exponent * safe_log(x, 1e-300))
 
 
 def ttpf(n, v50, variant="default"):

@@ -23,7 +23,15 @@ from ._numerics import safe_sqrt
 from .atmosphere import Atmosphere, ContrastEnhancement
 from .ctf import log_ctf_sys, system_curves
 from .grids import FrequencyGrid, default_grid
-from .metric import TASK_PRESETS, TTPF_VARIANTS, VARIANT_V50, add_chance, band_integral, ttpf
+from .metric import (
+    TASK_PRESETS,
+    TTPF_VARIANTS,
+    VARIANT_V50,
+    add_chance,
+    band_eval,
+    band_prep,
+    ttpf,
+)
 from .sampling import sampling_factor, system_srr
 from .system import System
 
@@ -114,13 +122,11 @@ def _design_terms(imager, range_km, grid):
     return system_curves(sys, grid), system_srr(sys)
 
 
-def _bands_one_range(log_eye_h, noise_h, log_eye_v, noise_v, gain, smag, c, kappa, scale,
-                     grid, limits):
+def _bands(lnctf_h, lnctf_v, log_c, smag, grid, limits):
     """TTP and Johnson cutoff, H and V, at one range (1-D curves, scalar state)."""
     out = []
-    for log_eye, noise, limit in ((log_eye_h, noise_h, limits[0]), (log_eye_v, noise_v, limits[1])):
-        d = jnp.log(c) - log_ctf_sys(log_eye, noise, gain, kappa, scale)
-        out.extend(band_integral(d, smag, grid, limit))
+    for lnctf, limit in ((lnctf_h, limits[0]), (lnctf_v, limits[1])):
+        out.extend(band_eval(band_prep(lnctf, grid), log_c, smag, grid, limit))
     return tuple(out)
 
 
@@ -128,15 +134,33 @@ def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, gri
     c, kappa, noise_scale = enhancement.apply(
         target.contrast, atmosphere, range_km, curves.contrast_gain
     )
-    per_range = 0 if curves.log_eye_h.ndim == 2 else None  # range-dependent front ends
-    bands = jax.vmap(
-        lambda *a: _bands_one_range(*a, grid, limits),
-        in_axes=(per_range,) * 6 + (0, 0, 0),
-    )
-    ttp_h, fj_h, ttp_v, fj_v = bands(
-        curves.log_eye_h, curves.noise_h, curves.log_eye_v, curves.noise_v, curves.gain,
-        curves.magnification, c, kappa, noise_scale,
-    )
+    log_c = jnp.log(c)
+    per_range = curves.log_eye_h.ndim == 2  # range-dependent front ends
+    if not per_range and enhancement.mode == "none":
+        # CTF_sys does not change with range: prepare each curve once, then only the
+        # (cheap) contrast-dependent part runs per range.
+        lc_h = log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, curves.contrast_gain)
+        lc_v = log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, curves.contrast_gain)
+        prep_h, prep_v = band_prep(lc_h, grid), band_prep(lc_v, grid)
+
+        def one(lc):
+            th, fh = band_eval(prep_h, lc, curves.magnification, grid, limits[0])
+            tv, fv = band_eval(prep_v, lc, curves.magnification, grid, limits[1])
+            return th, fh, tv, fv
+
+        ttp_h, fj_h, ttp_v, fj_v = jax.vmap(one)(log_c)
+    else:
+        axis = 0 if per_range else None
+
+        def one(log_eye_h, noise_h, log_eye_v, noise_v, gain, smag, lc, k, ns):
+            lh = log_ctf_sys(log_eye_h, noise_h, gain, k, ns)
+            lv = log_ctf_sys(log_eye_v, noise_v, gain, k, ns)
+            return _bands(lh, lv, lc, smag, grid, limits)
+
+        ttp_h, fj_h, ttp_v, fj_v = jax.vmap(one, in_axes=(axis,) * 6 + (0, 0, 0))(
+            curves.log_eye_h, curves.noise_h, curves.log_eye_v, curves.noise_v, curves.gain,
+            curves.magnification, log_c, kappa, noise_scale,
+        )
     ttp = safe_sqrt(ttp_h * ttp_v)
     n_res = target.size_m * ttp / range_km
     srr_h, srr_v = (jnp.broadcast_to(x, range_km.shape) for x in srr)
@@ -165,6 +189,48 @@ def arrayify(tree):
     return jax.tree.map(
         lambda x: jnp.asarray(x, float) if isinstance(x, float) else x, tree
     )
+
+
+#: Barten's CTF was fitted over 0.001-1000 fL (Section 3.4, Appendix E).
+LUMINANCE_VALID_FL = (1e-3, 1e3)
+
+
+class ModelValidityWarning(UserWarning):
+    """An input lies outside the range the report's fits were made for."""
+
+
+def _display_luminance(imager):
+    for owner in (imager, getattr(imager, "display", None)):
+        lum = getattr(owner, "luminance_fL", None)
+        if lum is not None:
+            return lum
+    return None
+
+
+def check_validity(imager):
+    """Warn (ModelValidityWarning) when the display luminance is outside 0.001-1000 fL.
+
+    Outside that range the eye model is extrapolated: results stay finite but are not
+    supported by the report. Negative or zero luminance is an error.
+    """
+    import warnings
+
+    import numpy as np
+
+    lum = _display_luminance(imager)
+    if lum is None or isinstance(lum, jax.core.Tracer):
+        return
+    arr = np.asarray(lum, float)
+    if np.any(~np.isfinite(arr)) or np.any(arr <= 0.0):
+        raise ValueError(f"display luminance_fL={arr.tolist()!r}: must be finite and > 0 fL")
+    lo, hi = LUMINANCE_VALID_FL
+    if np.any(arr < lo) or np.any(arr > hi):
+        warnings.warn(
+            f"display luminance_fL={arr.tolist()!r} is outside the {lo:g}-{hi:g} fL range of "
+            "the eye model (Barten CTF fit); results are extrapolated",
+            ModelValidityWarning,
+            stacklevel=3,
+        )
 
 
 def _check_ranges(range_km):
@@ -202,6 +268,7 @@ def evaluate(
     designs.
     """
     _check_ranges(range_km)
+    check_validity(imager)
     return _evaluate(
         arrayify(imager),
         arrayify(target),
