@@ -5,13 +5,21 @@
 
 from ._base import FrontEnd
 from .generic import GenericImager, mtf_from_config, report_4_5_imager, report_4_5_psd
+from .speckle import LaserGatedImager
+from .thermal import ThermalImager
 
-REGISTRY = {"generic": GenericImager}
+REGISTRY = {
+    "generic": GenericImager,
+    "thermal": ThermalImager,
+    "laser-gated": LaserGatedImager,
+}
 
 __all__ = [
     "REGISTRY",
     "FrontEnd",
     "GenericImager",
+    "LaserGatedImager",
+    "ThermalImager",
     "mtf_from_config",
     "report_4_5_imager",
     "report_4_5_psd",

@@ -17,24 +17,6 @@ from ..params import Domain, Param, ParameterError
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
 
-#: spec kind -> component class (spec keys are the constructor's field names).
-MTF_KINDS = {
-    "gaussian": _mtf.Gaussian,
-    "detector": _mtf.Detector,
-    "sample_hold": _mtf.SampleHold,
-    "diffraction": _mtf.Diffraction,
-    "obscured_diffraction": _mtf.ObscuredDiffraction,
-    "electronic_filter": _mtf.ElectronicFilter,
-    "charge_transfer": _mtf.ChargeTransfer,
-    "pseudo_interlace": _mtf.PseudoInterlace,
-    "fiber_taper": _mtf.FiberTaper,
-    "proximity_focus": _mtf.ProximityFocus,
-    "tabulated": _mtf.Tabulated,
-    "reconstruction": _mtf.Reconstruction,
-    "boost": _mtf.Boost,
-}
-
-
 def mtf_from_config(table: dict, path: str):
     """A component MTF from a scenario table ``{kind = ..., <fields>}``.
 
@@ -43,11 +25,11 @@ def mtf_from_config(table: dict, path: str):
     """
     body = dict(table)
     kind = body.pop("kind", None)
-    if kind not in MTF_KINDS:
-        raise ParameterError(f"{path}.kind = {kind!r}: allowed: one of {', '.join(MTF_KINDS)}")
+    if kind not in _mtf.KINDS:
+        raise ParameterError(f"{path}.kind = {kind!r}: allowed: one of {', '.join(_mtf.KINDS)}")
     if kind == "gaussian" and "coef_mrad2" in body:
         return Gaussian.from_coefficient(body.pop("coef_mrad2"))
-    cls = MTF_KINDS[kind]
+    cls = _mtf.KINDS[kind]
     try:
         return cls(**body)
     except TypeError as err:
