@@ -1,0 +1,430 @@
+"""The `ttpjax` console script, run for real in subprocesses.
+
+Each subprocess pays JAX start-up and compilation (several seconds), so the default set
+runs few of them: `evaluate --json` on every embedded scenario whose front end is
+registered, `curves` and a small `sweep` on one, and the fast cases (help, version,
+scenarios, bad input: those fail before any computation). Bad input must exit 2, name the
+key and write nothing. The heavier commands on every scenario, and the demo, are
+`@pytest.mark.slow` (`make test-slow`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import tomllib
+
+from ttpjax import scenarios as S
+from ttpjax.cli import main
+from ttpjax.imagers import REGISTRY
+from ttpjax.report import OUTPUT_KEYS, scenarios_markdown
+
+ROOT = Path(__file__).resolve().parents[1]
+PNG = b"\x89PNG\r\n\x1a\n"
+PDF = b"%PDF"
+
+
+def _script() -> list[str]:
+    exe = shutil.which("ttpjax", path=str(Path(sys.executable).parent)) or shutil.which("ttpjax")
+    return [exe] if exe else [sys.executable, "-m", "ttpjax"]
+
+
+def _env():
+    env = dict(os.environ)
+    env.update(JAX_NUMPY_RANK_PROMOTION="raise", MPLBACKEND="Agg")
+    env.pop("JAX_DEBUG_NANS", None)
+    return env
+
+
+def run(*args, cwd, timeout=300):
+    return subprocess.run(_script() + [str(a) for a in args], cwd=cwd, env=_env(),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def run_many(commands, cwd, timeout=300):
+    """Several short commands at once (they are mostly start-up time)."""
+    procs = [subprocess.Popen(_script() + [str(a) for a in c], cwd=cwd, env=_env(),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for c in commands]
+    out = []
+    for p in procs:
+        so, se = p.communicate(timeout=timeout)
+        out.append(subprocess.CompletedProcess(p.args, p.returncode, so, se))
+    return out
+
+
+def strict_json(text: str):
+    def no_constant(name):
+        raise AssertionError(f"non-strict JSON constant {name}")
+
+    return json.loads(text, parse_constant=no_constant)
+
+
+def _registered(name) -> bool:
+    raw = S.read(name)
+    return raw.get("imager", {}).get("type") in REGISTRY
+
+
+SCENARIOS = list(S.available())
+RUNNABLE = [n for n in SCENARIOS if _registered(n)]
+
+
+def _needs_front_end(name):
+    if not _registered(name):
+        pytest.skip(f"{name}: front end {S.read(name)['imager']['type']!r} not in REGISTRY yet")
+
+
+# ----------------------------------------------------------------------------- fast cases
+
+COMMANDS = ("evaluate", "curves", "gradient", "optimize", "sweep", "demo", "scenarios")
+
+
+def test_help_version_scenarios(tmp_path):
+    commands = [["--help"], ["--version"], ["scenarios"], ["scenarios", "--json"],
+                ["sweep", "--help"]]
+    results = run_many(commands, tmp_path)
+    for cmd, res in zip(commands, results):
+        assert res.returncode == 0, (cmd, res.stderr)
+        assert "Traceback" not in res.stderr
+    assert "usage: ttpjax" in results[0].stdout
+    for c in COMMANDS:
+        assert c in results[0].stdout
+    import ttpjax
+
+    assert results[1].stdout.strip() == f"ttpjax {ttpjax.__version__}"
+    for name in SCENARIOS:
+        assert name in results[2].stdout
+    assert strict_json(results[3].stdout) == S.available()
+    assert "--grid" in results[4].stdout and "--out" in results[4].stdout
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_help_every_command(command, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([command, "--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert f"usage: ttpjax {command}" in text and "--json" in text
+    if command not in ("demo", "scenarios"):
+        assert "SCENARIO" in text and "--set" in text
+
+
+BAD_FILE = """
+name = "bad"
+[imager]
+type = "generic"
+noise_psd_fL2_s_mrad2 = 1e-5
+[imager.display]
+luminance_fL = 5.0
+magnification = 10.0
+[target]
+{target}
+[task]
+v50 = 20.0
+[ranges]
+km = [1.0, 2.0]
+"""
+
+BAD_CASES = [
+    # (id, args, text that stderr must contain)
+    ("unknown-key", ["evaluate", "report-4.5", "--set", "imager.display.luminanse_fL=5"],
+     ["imager.display.luminanse_fL", "did you mean 'luminance_fL'"]),
+    ("out-of-range", ["evaluate", "report-4.5", "--set", "imager.display.luminance_fL=-5"],
+     ["imager.display.luminance_fL", "-5", "allowed"]),
+    ("wrong-type", ["evaluate", "report-4.5", "--set", 'target.size_m="big"'],
+     ["target.size_m", "'big'", "expected a number"]),
+    ("bad-choice", ["evaluate", "report-4.5", "--set", "imager.observer.ctf_model=bartn"],
+     ["imager.observer.ctf_model", "did you mean 'barten'"]),
+    ("no-scenario", ["evaluate", "no-such-scenario"], ["no-such-scenario", "report-4.5"]),
+    ("missing-key", ["evaluate", "missing.toml"], ["target.size_m", "missing required key"]),
+    ("file-typo", ["evaluate", "typo.toml"], ["target.sise_m", "did you mean 'size_m'"]),
+    ("set-syntax", ["evaluate", "report-4.5", "--set", "imager.display.luminance_fL"],
+     ["--set", "KEY.PATH=VALUE"]),
+    ("curves-range", ["curves", "report-4.5", "--range-km", "-1"], ["--range-km", "-1"]),
+    ("sweep-key", ["sweep", "report-4.5", "--grid", "imager.f_numbr=1:2:3", "--out", "o.csv"],
+     ["imager.f_numbr", "unknown key"]),
+    ("sweep-range", ["sweep", "report-4.5", "--grid", "target.size_m=-1:2:3", "--out",
+                     "o.csv"], ["target.size_m", "-1", "allowed"]),
+    ("sweep-spec", ["sweep", "report-4.5", "--grid", "target.size_m=1:2", "--out", "o.csv"],
+     ["--grid", "START:STOP:NUM"]),
+    ("sweep-format", ["sweep", "report-4.5", "--grid", "target.size_m=1:2:3", "--out",
+                      "o.xlsx"], ["--out", "o.xlsx", ".csv"]),
+    ("sweep-set", ["sweep", "report-4.5", "--grid", "target.size_m=1:2:3", "--set",
+                   "target.contrast=0", "--out", "o.csv"], ["target.contrast", "allowed"]),
+    ("objective", ["gradient", "report-4.5", "--objective", "range@1.5", "--params",
+                   "target.size_m"], ["--objective", "range@1.5"]),
+    ("params", ["gradient", "report-4.5", "--objective", "range@0.5", "--params",
+                "imager.nosuch"], ["imager.nosuch"]),
+    ("optimize-set", ["optimize", "report-4.5", "--objective", "range@0.5", "--params",
+                      "target.size_m", "--set", "task.v50=-3", "--plot", "h.png"],
+     ["task.v50", "-3"]),
+]
+
+
+def _bad_files(tmp_path):
+    (tmp_path / "missing.toml").write_text(BAD_FILE.format(target="contrast = 0.2"))
+    (tmp_path / "typo.toml").write_text(BAD_FILE.format(target="sise_m = 3.0\ncontrast = 0.2"))
+
+
+def _check_error(case, needles, code, out, err):
+    assert code == 2, (case, code, err[-2000:])
+    assert out == "", (case, out)
+    assert "Traceback" not in err, (case, err)
+    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, (case, err)
+    for needle in needles:
+        assert needle in lines[0], (case, needle, lines[0])
+
+
+SUBPROCESS_CASES = ("unknown-key", "out-of-range", "missing-key", "sweep-key", "objective")
+
+
+def test_bad_input_console_script(tmp_path):
+    """The real script: exit 2, one error line naming the key, nothing written."""
+    _bad_files(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    cases = [c for c in BAD_CASES if c[0] in SUBPROCESS_CASES]
+    results = run_many([args for _, args, _ in cases], tmp_path)
+    for (case, _, needles), res in zip(cases, results):
+        _check_error(case, needles, res.returncode, res.stdout, res.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("case,args,needles", BAD_CASES, ids=[c[0] for c in BAD_CASES])
+def test_bad_input_main(case, args, needles, tmp_path, monkeypatch, capsys):
+    """Every bad-input case through main() (the same code path, without start-up cost)."""
+    _bad_files(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code = main(args)
+    cap = capsys.readouterr()
+    _check_error(case, needles, code, cap.out, cap.err)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("argv", [["evaluate"], ["nosuchcommand"], ["gradient", "report-4.5"],
+                                  ["sweep", "report-4.5"]])
+def test_argparse_errors_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 2
+    assert "usage:" in capsys.readouterr().err
+
+
+def test_docs_scenarios_md_is_generated():
+    committed = (ROOT / "docs" / "scenarios.md").read_text()
+    assert committed == scenarios_markdown(), (
+        "docs/scenarios.md is out of date: run `python docs/make_scenarios_md.py`")
+    for kind in REGISTRY:
+        assert f'`type = "{kind}"`' in committed
+    for name in SCENARIOS:
+        assert f"`{name}`" in committed
+
+
+def test_embedded_scenarios_parse():
+    for name in SCENARIOS:
+        raw = tomllib.loads((S.SCENARIO_DIR / f"{name}.toml").read_text())
+        assert raw["name"] == name and raw.get("description")
+
+
+# ----------------------------------------------------------------------------- real runs
+
+
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_evaluate_json_each_scenario(name, tmp_path):
+    _needs_front_end(name)
+    res = run("evaluate", name, "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = strict_json(res.stdout)
+    assert set(OUTPUT_KEYS["evaluate"]) <= set(out)
+    assert out["scenario"] == name
+    n = len(out["ranges_km"])
+    for key in ("probability", "n_resolved", "n_sampled", "ttp_h", "ttp_v", "target_contrast",
+                "srr_h", "srr_v"):
+        assert len(out[key]) == n, key
+    assert set(out["range_km_at_probability"]) == {"0.5", "0.8", "0.9"}
+    p = out["probability"]
+    assert all(0.0 <= x <= 1.0 for x in p)
+    assert all(a >= b - 1e-9 for a, b in zip(p, p[1:]))  # falls with range
+    r = out["range_km_at_probability"]
+    if None not in r.values():
+        assert r["0.5"] > r["0.8"] > r["0.9"] > 0.0
+    assert list(tmp_path.iterdir()) == []
+
+
+def _main_json(args, capsys):
+    assert main(args) == 0
+    return strict_json(capsys.readouterr().out)
+
+
+def test_evaluate_table_and_override(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    r0 = _main_json(["evaluate", "report-4.5", "--json"], capsys)["range_km_at_probability"]
+    r1 = _main_json(["evaluate", "report-4.5", "--set", "target.size_m=6.0", "--json"],
+                    capsys)["range_km_at_probability"]
+    assert r1["0.5"] > r0["0.5"]  # a bigger target is seen further
+    assert main(["evaluate", "report-4.5"]) == 0
+    text = capsys.readouterr().out
+    assert "range at P = 0.5" in text and "R km" in text
+    with pytest.raises(json.JSONDecodeError):
+        json.loads(text)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_range_at_probability_agrees_with_model():
+    """The evaluate command's range at P is where the model's P equals p."""
+    import equinox as eqx
+    import jax.numpy as jnp
+    import numpy as np
+
+    from ttpjax.cli import evaluate_scenario
+
+    sc = S.load("report-4.5")
+    _, r, ok = evaluate_scenario(sc)
+    assert np.all(np.asarray(ok))
+    p = S.evaluate(eqx.tree_at(lambda s: s.range_km, sc, jnp.asarray(r))).probability
+    np.testing.assert_allclose(np.asarray(p), [0.5, 0.8, 0.9], atol=2e-6)
+
+
+def test_curves_json_and_plot(tmp_path):
+    res = run("curves", "report-4.5", "--range-km", "2.0", "--json", "--plot", "ctf.png",
+              cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = strict_json(res.stdout)
+    assert set(OUTPUT_KEYS["curves"]) <= set(out)
+    n = len(out["frequency_cy_per_mrad"])
+    for key in ("ctf_eye", "ctf_sys_h", "ctf_sys_v", "mtf_sys_h", "mtf_sys_v",
+                "noise_bandwidth_h", "noise_bandwidth_v"):
+        assert len(out[key]) == n, key
+    assert isinstance(out["target_contrast"], float) and 0 < out["target_contrast"] < 0.2
+    assert out["range_km"] == 2.0
+    png = (tmp_path / "ctf.png").read_bytes()
+    assert png.startswith(PNG) and len(png) > 5000
+
+
+def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
+    grid = ["--grid", "imager.display.magnification=6:14:3", "--grid", "target.size_m=2:4:2"]
+    res = run("sweep", "report-4.5", *grid, "--out", "s.csv", "--plot", "s.png", "--json",
+              cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "RuntimeWarning" not in res.stderr
+    out = strict_json(res.stdout)
+    assert set(OUTPUT_KEYS["sweep"]) <= set(out)
+    assert out["n_points"] == 6
+    lines = (tmp_path / "s.csv").read_text().splitlines()
+    assert len(lines) == 7
+    header = lines[0].split(",")
+    assert header[:5] == ["imager.display.magnification", "target.size_m", "range_km_at_0.5",
+                          "range_km_at_0.8", "range_km_at_0.9"]
+    assert (tmp_path / "s.png").read_bytes().startswith(PNG)
+    # the sweep agrees with evaluate at a grid point (magnification 10, 4 m)
+    monkeypatch.chdir(tmp_path)
+    row = next(ln.split(",") for ln in lines[1:] if ln.startswith("10,4,"))
+    ev = _main_json(["evaluate", "report-4.5", "--set", "target.size_m=4.0", "--json"], capsys)
+    assert abs(float(row[2]) / ev["range_km_at_probability"]["0.5"] - 1.0) < 1e-5
+    assert main(["sweep", "report-4.5", "--grid", "target.size_m=2:4:3", "--out", "s.npz",
+                 "--no-progress"]) == 0
+    import numpy as np
+
+    with np.load(tmp_path / "s.npz") as d:
+        assert d["probability"].shape[0] == 3
+        assert d["range_km_at_probability"].shape == (3, 3)
+
+
+class _FakeResult:
+    initial = {"target.size_m": 3.0}
+    optimal = {"target.size_m": 4.5}
+    value_initial, value_optimal, iterations, converged, solver = 2.7, 3.9, 7, True, "lbfgsb"
+    grad_norm = 1e-8
+    history = [2.7, 3.5, 3.9, float("nan")]
+
+
+def _fake_design(calls):
+    def gradient(cfg, objective, params):
+        calls.append(("gradient", cfg["name"], objective, list(params)))
+        return {"value": 2.7, "gradient": {p: 0.5 for p in params},
+                "elasticity": {p: 0.6 for p in params}, "unit": "km"}
+
+    def optimize(cfg, objective, params, solver="lbfgsb", bounds=None):
+        calls.append(("optimize", cfg["name"], objective, list(params), solver, bounds))
+        return _FakeResult()
+
+    from ttpjax.design import get_value, parse_objective
+
+    return lambda: (gradient, optimize, parse_objective, get_value, ("lbfgsb", "bfgs"))
+
+
+def test_gradient_optimize_plumbing(tmp_path, capsys, monkeypatch):
+    """The CLI side of gradient/optimize: arguments passed through, documented keys."""
+    pytest.importorskip("ttpjax.design")
+    calls = []
+    monkeypatch.setattr("ttpjax.cli._design", _fake_design(calls))
+    monkeypatch.chdir(tmp_path)
+    out = _main_json(["gradient", "report-4.5", "--objective", "range@0.5", "--params",
+                      "target.size_m", "--json"], capsys)
+    assert set(OUTPUT_KEYS["gradient"]) <= set(out)
+    assert out["gradient"] == {"target.size_m": 0.5}
+    out = _main_json(["optimize", "report-4.5", "--objective", "range@0.5", "--params",
+                      "target.size_m", "--bound", "target.size_m=1:6", "--solver", "bfgs",
+                      "--plot", "h.png", "--json"], capsys)
+    assert set(OUTPUT_KEYS["optimize"]) <= set(out)
+    assert out["optimal"] == {"target.size_m": 4.5} and out["converged"] is True
+    assert calls[-1] == ("optimize", "report-4.5", "range@0.5", ["target.size_m"], "bfgs",
+                         {"target.size_m": (1.0, 6.0)})
+    assert (tmp_path / "h.png").read_bytes().startswith(PNG)
+    assert main(["optimize", "report-4.5", "--objective", "range@0.5", "--params",
+                 "target.size_m", "--solver", "newton"]) == 2
+    assert "--solver" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- slow
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SCENARIOS)
+def test_every_command_each_scenario(name, tmp_path):
+    _needs_front_end(name)
+    cfg = S.load_config(name)
+    param = "target.size_m"
+    res = run("curves", name, "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert set(OUTPUT_KEYS["curves"]) <= set(strict_json(res.stdout))
+    res = run("gradient", name, "--objective", "range@0.5", "--params", param, "--json",
+              cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert set(OUTPUT_KEYS["gradient"]) <= set(strict_json(res.stdout))
+    size = cfg["target"]["size_m"]
+    res = run("optimize", name, "--objective", "range@0.5", "--params", param, "--bound",
+              f"{param}={size / 2}:{size * 1.5}", "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = strict_json(res.stdout)
+    assert set(OUTPUT_KEYS["optimize"]) <= set(out)
+    assert out["value_optimal"] >= out["value_initial"] - 1e-9
+    res = run("sweep", name, "--grid", f"{param}={size / 2}:{size}:3", "--out", "s.csv",
+              "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert strict_json(res.stdout)["n_points"] == 3
+
+
+@pytest.mark.slow
+def test_demo_writes_figures(tmp_path):
+    res = run("demo", "--out", tmp_path / "demo", "--json", cwd=tmp_path, timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = strict_json(res.stdout)
+    assert set(OUTPUT_KEYS["demo"]) <= set(out)
+    assert out["elapsed_s"] < 120.0
+    stems = {"p_vs_range", "ctf_vs_contrast", "mtf_budget", "tornado", "convergence"}
+    files = [Path(f) for f in out["files"]]
+    assert {f.stem for f in files} == stems
+    for f in files:
+        data = f.read_bytes()
+        assert len(data) > 2000
+        assert data.startswith(PNG if f.suffix == ".png" else PDF)
+    assert out["value_optimal"] >= out["value_initial"] - 1e-9

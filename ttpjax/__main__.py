@@ -1,0 +1,7 @@
+"""``python -m ttpjax``: the ttpjax command line."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,1123 @@
+"""The ``ttpjax`` command line: evaluate, curves, gradient, optimize, sweep, demo, scenarios.
+
+Every command reads a scenario by embedded name or path, applies ``--set KEY.PATH=VALUE``
+overrides and validates everything *before* any computation; bad input prints one
+``error: ...`` line on stderr (naming the key, the value and what is allowed) and exits
+with status 2, having written nothing. ``--json`` prints exactly one JSON object on stdout
+(keys: :data:`ttpjax.report.OUTPUT_KEYS`, documented in docs/scenarios.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+from .params import ParameterError
+
+PROBABILITIES = (0.5, 0.8, 0.9)
+R_MIN_KM, R_MAX_KM = 0.01, 100.0  # bracket for range at probability (as ttpjax.range_at_...)
+
+#: The embedded design the demo runs; it falls back to ``_DEMO_FALLBACK`` while that
+#: scenario (or its front end) is not available.
+DEMO_SCENARIO = "exp25-mwir"
+_DEMO_FALLBACK = "report-4.5"
+#: Per demo scenario: optimised parameters with bounds (the FOV constraint of the thermal
+#: design is the lower bound on pitch: FOV = pixels pitch / focal length >= the baseline's,
+#: at fixed focal length and pixel count), and the parameters of the tornado chart.
+_DEMO_SETUPS = {
+    "exp25-mwir": {
+        "objective": "range@0.5",
+        "params": {"imager.f_number": (1.0, 6.0), "imager.pitch_um": ("fov", 60.0),
+                   "imager.boost_gain": (1.0, 4.0)},
+        "tornado": ["imager.f_number", "imager.pitch_um", "imager.boost_gain",
+                    "imager.focal_length_cm", "imager.dstar_cm_sqrtHz_per_W",
+                    "imager.optics_transmission", "target.size_m", "target.delta_t_K",
+                    "atmosphere.transmission_per_km", "task.v50"],
+    },
+    "report-4.5": {
+        "objective": "range@0.5",
+        "params": {"imager.display.magnification": (2.0, 40.0)},
+        "tornado": ["imager.display.magnification", "imager.noise_psd_fL2_s_mrad2",
+                    "imager.display.luminance_fL", "target.size_m", "target.contrast",
+                    "atmosphere.transmission_per_km", "atmosphere.sky_to_ground",
+                    "task.v50"],
+    },
+}
+
+
+# ----------------------------------------------------------------------------- helpers
+
+
+def _err(msg: str) -> None:
+    print(msg, file=sys.stderr)
+
+
+def _emit(args, obj, text: str) -> None:
+    """One JSON object (``--json``) or the readable text, on stdout."""
+    from .report import dumps
+
+    if getattr(args, "json", False):
+        print(dumps(obj))
+    else:
+        print(text)
+
+
+def _load(args):
+    """(validated config, built scenario) from SCENARIO and --set."""
+    from . import scenarios as S
+
+    cfg = S.load_config(args.scenario, args.set or [])
+    return cfg, S.build(cfg)
+
+
+def _float_path(cfg: dict, path: str, what="parameter") -> float:
+    """The float at a dotted path of a validated config (ParameterError otherwise)."""
+    from . import scenarios as S
+
+    if path.startswith("ranges.") or path in ("name", "description"):
+        raise ParameterError(f"{path}: not a model parameter ({what}s must be numeric keys of "
+                             "imager, target, task, atmosphere or enhancement)")
+    try:
+        value = S.get_path(cfg, path)
+    except ParameterError:
+        raise ParameterError(f"{path}: no such key in the scenario (a {what} must be a numeric "
+                             "key that the scenario sets or fills by default, e.g. "
+                             "imager.display.magnification)") from None
+    if isinstance(value, bool) or not isinstance(value, float):
+        raise ParameterError(f"{path} = {value!r}: not a continuous (float) parameter; "
+                             f"a {what} must be a float key")
+    return value
+
+
+def parse_objective(text: str) -> tuple[str, float]:
+    """'probability@3.0' -> ('probability', 3.0); 'range@0.5' -> ('range', 0.5)."""
+    kind, _, arg = text.partition("@")
+    allowed = "allowed: probability@RANGE_KM (range > 0) or range@PROBABILITY (0 < p < 1)"
+    if kind not in ("probability", "range") or not arg:
+        raise ParameterError(f"--objective = {text!r}: {allowed}")
+    try:
+        value = float(arg)
+    except ValueError:
+        raise ParameterError(f"--objective = {text!r}: {arg!r} is not a number; "
+                             f"{allowed}") from None
+    if not math.isfinite(value) or (kind == "probability" and not value > 0.0) or (
+        kind == "range" and not 0.0 < value < 1.0
+    ):
+        raise ParameterError(f"--objective = {text!r}: out of range; {allowed}")
+    return kind, value
+
+
+class UnavailableError(RuntimeError):
+    """A feature this installation does not have yet (exit status 1)."""
+
+
+def _design():
+    """(gradient, optimize, parse_objective, get_value, solvers) of the design layer.
+
+    ``ttpjax.design.gradient`` and ``ttpjax.optimize.optimize`` (or
+    ``ttpjax.design.optimize``); a clear error while they do not exist.
+    """
+    try:
+        from . import design
+    except ImportError as err:
+        raise UnavailableError(f"the design layer (ttpjax.design) is not available: {err}") \
+            from None
+    opt = getattr(design, "optimize", None)
+    solvers = getattr(design, "SOLVERS", None)
+    if opt is None:
+        try:
+            from . import optimize as _opt
+
+            opt, solvers = _opt.optimize, getattr(_opt, "SOLVERS", None)
+        except (ImportError, AttributeError):
+            opt = None
+    if not hasattr(design, "gradient") or opt is None:
+        raise UnavailableError("the design layer (ttpjax.design.gradient, "
+                               "ttpjax.optimize.optimize) is not available in this version")
+    return (design.gradient, opt, getattr(design, "parse_objective", None),
+            getattr(design, "get_value", None), solvers)
+
+
+def _design_inputs(args, cfg):
+    """Validate --objective and --params (before any computation); returns the design API."""
+    try:
+        api = _design()
+    except UnavailableError:
+        api = None
+    if api is not None and api[2] is not None:
+        try:
+            api[2](args.objective)
+        except ParameterError as err:
+            raise ParameterError(f"--objective = {args.objective!r}: {err}") from None
+    else:
+        parse_objective(args.objective)
+    params = [p.strip() for p in args.params.split(",") if p.strip()]
+    if not params:
+        raise ParameterError(f"--params = {args.params!r}: give one or more KEY.PATHs, "
+                             "comma-separated")
+    if len(set(params)) != len(params):
+        raise ParameterError(f"--params = {args.params!r}: a parameter is repeated")
+    for p in params:
+        if api is not None and api[3] is not None:
+            try:
+                value = api[3](cfg, p)
+            except ParameterError as err:
+                raise ParameterError(f"--params: {err}") from None
+            if isinstance(value, bool) or not isinstance(value, float):
+                raise ParameterError(f"--params: {p} = {value!r}: not a continuous (float) "
+                                     "parameter")
+        else:
+            _float_path(cfg, p)
+    if api is None:
+        _design()  # raises UnavailableError with its message
+    return api, params
+
+
+def _check_out_path(path: str | None, suffixes: tuple) -> Path | None:
+    """Validate an output file path before any computation (nothing is created)."""
+    if path is None:
+        return None
+    out = Path(path)
+    if out.suffix.lower() not in suffixes:
+        raise ParameterError(f"--out = {path!r}: unknown format; allowed: a file name ending "
+                             f"in {', '.join(suffixes)}")
+    if out.exists() and out.is_dir():
+        raise ParameterError(f"--out = {path!r}: is a directory")
+    if not out.parent.exists():
+        raise ParameterError(f"--out = {path!r}: directory {str(out.parent)!r} does not exist")
+    return out
+
+
+def _atomic_write(path: Path, writer) -> None:
+    """Write through a temporary file in the same folder, renamed on success."""
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
+    try:
+        writer(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+# ----------------------------------------------------------------------------- model glue
+
+
+def scan_ranges(n_scan=96):
+    """The log-spaced bracketing scan of :func:`ranges_at_probability`, km."""
+    import jax.numpy as jnp
+
+    return jnp.exp(jnp.linspace(math.log(R_MIN_KM), math.log(R_MAX_KM), n_scan))
+
+
+def ranges_at_probability(prob_fn, probs, n_scan=96, n_refine=32, p_scan=None):
+    """Range (km) where P(R) falls to each of ``probs``, and whether it is crossed.
+
+    Pure jnp (jit/vmap/grad-able): P on a log scan of [R_MIN_KM, R_MAX_KM]
+    (:func:`scan_ranges`; pass its probabilities as ``p_scan`` if already computed)
+    brackets each crossing, a second, fine log scan of ``n_refine`` points inside each
+    bracket is inverted by linear interpolation in ln R (relative error ~1e-6 for the
+    smooth P(R) of the model). ``prob_fn(range_km_1d) -> P`` must be decreasing in range.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    probs = jnp.asarray(probs, float)
+    x = jnp.log(scan_ranges(n_scan))
+    p = prob_fn(jnp.exp(x)) if p_scan is None else p_scan
+    below = p[None, :] < probs[:, None]  # NaN (e.g. TTPF overflow at tiny R) is not below
+    k = jnp.argmax(below, axis=1)  # first scan node below p
+    crossed = below.any(axis=1) & ~below[:, 0]
+    kc = jnp.clip(k, 1, n_scan - 1)
+    lo, hi = x[kc - 1], x[kc]
+    t = jnp.linspace(0.0, 1.0, n_refine)
+    x2 = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+    p2 = prob_fn(jnp.exp(x2.reshape(-1))).reshape(x2.shape)
+    xr = jax.vmap(lambda q, pr, xs: jnp.interp(q, pr[::-1], xs[::-1]))(probs, p2, x2)
+    return jnp.exp(xr), crossed
+
+
+def _prob_fn(scenario):
+    import equinox as eqx
+
+    from . import scenarios as S
+
+    def prob(r):
+        return S.evaluate(eqx.tree_at(lambda s: s.range_km, scenario, r)).probability
+
+    return prob
+
+
+def _evaluate_impl(scenario, probs):
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    from . import scenarios as S
+
+    n = scenario.range_km.shape[0]
+    both = jnp.concatenate([scenario.range_km, scan_ranges()])
+    perf = S.evaluate(eqx.tree_at(lambda s: s.range_km, scenario, both))
+    r, ok = ranges_at_probability(_prob_fn(scenario), probs, p_scan=perf.probability[n:])
+    return jax.tree.map(lambda a: a[:n], perf), r, ok
+
+
+def _jit(fn):
+    import equinox as eqx
+
+    return eqx.filter_jit(fn)
+
+
+_EVALUATE = None
+
+
+def evaluate_scenario(scenario, probs=PROBABILITIES):
+    """(Performance, ranges at probs, crossed flags) in one compiled call."""
+    global _EVALUATE
+    import jax.numpy as jnp
+
+    from .performance import arrayify
+
+    if _EVALUATE is None:
+        _EVALUATE = _jit(_evaluate_impl)
+    return _EVALUATE(arrayify(scenario), jnp.asarray(probs, float))
+
+
+def _curves_impl(scenario, range_km):
+    import jax.numpy as jnp
+
+    from .ctf import log_ctf_sys, system_curves
+    from .grids import default_grid
+    from .performance import as_system
+
+    imager = scenario.imager
+    system = imager.system_at(range_km) if getattr(imager, "range_dependent", False) \
+        else as_system(imager)
+    curves = system_curves(system, default_grid())
+    c, kappa, scale = scenario.enhancement.apply(
+        scenario.target.contrast, scenario.atmosphere, range_km, curves.contrast_gain)
+    ctf_h = jnp.exp(log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, kappa, scale))
+    ctf_v = jnp.exp(log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, kappa, scale))
+    return curves, ctf_h, ctf_v, c
+
+
+_CURVES = None
+
+
+def curves_at(scenario, range_km):
+    """(Curves, CTF_sys H, CTF_sys V, target contrast) at one range (km), compiled."""
+    global _CURVES
+    import jax.numpy as jnp
+
+    from .performance import arrayify
+
+    if _CURVES is None:
+        _CURVES = _jit(_curves_impl)
+    return _CURVES(arrayify(scenario), jnp.asarray(range_km, float))
+
+
+def mtf_budget(scenario, range_km, frequency):
+    """{label: MTF(frequency)} per component (H pre, H post, eye) and the system total."""
+    import jax.numpy as jnp
+    import numpy as np
+
+    from .eye import observer_mtf
+    from .performance import as_system
+
+    imager = scenario.imager
+    system = imager.system_at(jnp.asarray(range_km, float)) \
+        if getattr(imager, "range_dependent", False) else as_system(imager)
+    f = jnp.asarray(frequency, float)
+    out, total = {}, np.ones(f.shape)
+    for where, chain in (("pre", system.h_pre), ("post", system.h_post)):
+        for comp in chain:
+            label = f"{where}: {_component_name(comp)}"
+            while label in out:
+                label += "'"
+            val = np.asarray(comp(f), float)
+            out[label] = val
+            total = total * val
+    smag = jnp.asarray(system.magnification, float)
+    eye = np.asarray(observer_mtf(system.observer, f / smag,
+                                  jnp.asarray(system.luminance_fL, float)), float)
+    out["eye (at f / SMAG)"] = eye
+    out["system x eye"] = total * eye
+    return out
+
+
+def _component_name(comp) -> str:
+    try:
+        spec = comp.spec()
+        kind = spec.get("kind", type(comp).__name__)
+        params = [f"{k} {v:.3g}" for k, v in spec.items()
+                  if k != "kind" and isinstance(v, (int, float)) and not isinstance(v, bool)]
+        return f"{kind} ({', '.join(params[:2])})" if params else kind
+    except Exception:  # a component without a plain spec: its class name is enough
+        return type(comp).__name__
+
+
+def _task_name(cfg) -> str:
+    return cfg["task"].get("preset", "custom")
+
+
+def _range_dict(r, ok, probs=PROBABILITIES):
+    import numpy as np
+
+    r, ok = np.asarray(r), np.asarray(ok)
+    return {f"{p:g}": (float(r[i]) if bool(ok[i]) else None) for i, p in enumerate(probs)}
+
+
+# ----------------------------------------------------------------------------- commands
+
+
+def cmd_scenarios(args) -> int:
+    from . import scenarios as S
+    from .report import format_table
+
+    names = S.available()
+    _emit(args, names, format_table(["scenario", "description"], list(names.items())))
+    return 0
+
+
+def cmd_evaluate(args) -> int:
+    import numpy as np
+
+    from .report import format_pairs, format_table
+
+    cfg, sc = _load(args)
+    perf, r, ok = evaluate_scenario(sc)
+    at_p = _range_dict(r, ok)
+    obj = {
+        "scenario": sc.name,
+        "description": sc.description,
+        "task": _task_name(cfg),
+        "v50": float(sc.task.v50),
+        "ranges_km": perf.range_km,
+        "probability": perf.probability,
+        "probability_measured": perf.probability_measured,
+        "n_resolved": perf.n_resolved,
+        "n_sampled": perf.n_sampled,
+        "ttp_h": perf.ttp_h,
+        "ttp_v": perf.ttp_v,
+        "target_contrast": perf.contrast,
+        "srr_h": perf.srr_h,
+        "srr_v": perf.srr_v,
+        "range_km_at_probability": at_p,
+    }
+    head = format_pairs([
+        ("scenario", f"{sc.name}: {sc.description}"),
+        ("task", f"{_task_name(cfg)} (V50 {float(sc.task.v50):g} cycles, TTPF "
+                 f"{sc.task.ttpf})"),
+        *[(f"range at P = {k}", "not crossed in 0.01-100 km" if v is None else f"{v:.4g} km")
+          for k, v in at_p.items()],
+    ])
+    cols = [perf.range_km, perf.contrast, perf.ttp_h, perf.ttp_v, perf.n_resolved,
+            perf.n_sampled, perf.srr_h, perf.srr_v, perf.probability, perf.probability_measured]
+    rows = np.stack([np.asarray(c, float) for c in cols], axis=1).tolist()
+    table = format_table(["R km", "C_tgt", "TTP_H", "TTP_V", "N_res", "N_samp", "SRR_H",
+                          "SRR_V", "P", "P_meas"], rows)
+    _emit(args, obj, head + "\n\n" + table)
+    return 0
+
+
+def _default_curve_range(sc) -> float:
+    """Range at P = 0.5, or the middle scenario range when P = 0.5 is not crossed."""
+    import numpy as np
+
+    _, r, ok = evaluate_scenario(sc, (0.5,))
+    if bool(np.asarray(ok)[0]):
+        return float(np.asarray(r)[0])
+    ranges = np.asarray(sc.range_km)
+    return float(ranges[len(ranges) // 2])
+
+
+def cmd_curves(args) -> int:
+    import numpy as np
+
+    from .report import format_table
+
+    if args.range_km is not None and not (math.isfinite(args.range_km) and args.range_km > 0):
+        raise ParameterError(f"--range-km = {args.range_km!r}: out of range; allowed: "
+                             "0 < value (in km)")
+    out = _check_out_path(args.plot, (".png", ".pdf"))
+    cfg, sc = _load(args)
+    r = args.range_km if args.range_km is not None else _default_curve_range(sc)
+    curves, ctf_h, ctf_v, c = curves_at(sc, r)
+    f = np.asarray(curves.frequency)
+    obj = {
+        "scenario": sc.name,
+        "range_km": r,
+        "frequency_cy_per_mrad": f,
+        "ctf_eye": curves.ctf_eye,
+        "ctf_sys_h": ctf_h,
+        "ctf_sys_v": ctf_v,
+        "mtf_sys_h": curves.mtf_h,
+        "mtf_sys_v": curves.mtf_v,
+        "noise_bandwidth_h": curves.qh,
+        "noise_bandwidth_v": curves.qv,
+        "target_contrast": float(c),
+    }
+    if out is not None:
+        from . import plots
+
+        plots.save(plots.ctf_figure(f, np.asarray(ctf_h), np.asarray(ctf_v), float(c),
+                                    ctf_eye=np.asarray(curves.ctf_eye),
+                                    title=f"{sc.name}, R = {r:.3g} km"), out)
+    # the readable table: ~24 log-spaced rows where the system still responds
+    visible = np.nonzero(np.minimum(np.asarray(ctf_h), np.asarray(ctf_v)) < 1.0)[0]
+    lo, hi = (visible[0], visible[-1]) if visible.size else (0, f.size - 1)
+    idx = np.unique(np.linspace(lo, hi, 24).round().astype(int))
+    cols = [f, curves.ctf_eye, ctf_h, ctf_v, curves.mtf_h, curves.mtf_v, curves.qh, curves.qv]
+    rows = np.stack([np.asarray(x, float)[idx] for x in cols], axis=1).tolist()
+    text = (f"scenario {sc.name}; range {r:.4g} km; target contrast {float(c):.4g}\n\n"
+            + format_table(["f cy/mrad", "CTF_eye", "CTF_sys_H", "CTF_sys_V", "MTF_H", "MTF_V",
+                            "QH", "QV"], rows))
+    if out is not None:
+        text += f"\n\nwrote {out}"
+    _emit(args, obj, text)
+    return 0
+
+
+def cmd_gradient(args) -> int:
+    from .report import format_table
+
+    cfg, _ = _load(args)
+    api, params = _design_inputs(args, cfg)
+    res = api[0](cfg, args.objective, params)
+    grad, ela = dict(res["gradient"]), dict(res["elasticity"])
+    obj = {"scenario": cfg["name"], "objective": args.objective, "value": float(res["value"]),
+           "gradient": {p: float(grad[p]) for p in params},
+           "elasticity": {p: float(ela[p]) for p in params}}
+    if res.get("unit"):
+        obj["unit"] = res["unit"]
+    rows = [(p, api[3](cfg, p) if api[3] else "", grad[p], ela[p]) for p in params]
+    text = (f"{cfg['name']}: {args.objective} = {float(res['value']):.6g} "
+            f"{res.get('unit', '')}\n\n"
+            + format_table(["parameter", "value", "d objective / d p", "elasticity"], rows))
+    _emit(args, obj, text)
+    return 0
+
+
+def _parse_bounds(cfg, items, params) -> dict | None:
+    if not items:
+        return None
+    bounds = {}
+    for item in items:
+        key, sep, rng = item.partition("=")
+        lo, sep2, hi = rng.partition(":")
+        try:
+            lo_v, hi_v = float(lo), float(hi)
+        except ValueError:
+            lo_v = hi_v = float("nan")
+        if not sep or not sep2 or not (lo_v < hi_v):
+            raise ParameterError(f"--bound {item!r}: expected KEY.PATH=LOW:HIGH with LOW < HIGH")
+        if key not in params:
+            raise ParameterError(f"--bound {item!r}: {key} is not one of --params "
+                                 f"({', '.join(params)})")
+        bounds[key] = (lo_v, hi_v)
+    return bounds
+
+
+def cmd_optimize(args) -> int:
+    from .report import format_table
+
+    plot = _check_out_path(args.plot, (".png", ".pdf"))
+    cfg, _ = _load(args)
+    api, params = _design_inputs(args, cfg)
+    bounds = _parse_bounds(cfg, args.bound, params)
+    if api[4] is not None and args.solver not in api[4]:
+        raise ParameterError(f"--solver = {args.solver!r}: allowed: one of "
+                             f"{', '.join(api[4])}")
+    res = api[1](cfg, args.objective, params, solver=args.solver, bounds=bounds)
+    obj = {"scenario": cfg["name"], "objective": args.objective,
+           "initial": {p: float(res.initial[p]) for p in params},
+           "optimal": {p: float(res.optimal[p]) for p in params},
+           "value_initial": float(res.value_initial), "value_optimal": float(res.value_optimal),
+           "iterations": int(res.iterations), "converged": bool(res.converged),
+           "solver": str(res.solver)}
+    if getattr(res, "grad_norm", None) is not None:
+        obj["grad_norm"] = float(res.grad_norm)
+    if plot is not None:
+        from . import plots
+
+        plots.save(plots.convergence_figure(_history_values(res), title=cfg["name"],
+                                            ylabel=_objective_label(args.objective)), plot)
+    rows = [(p, res.initial[p], res.optimal[p]) for p in params]
+    rows.append((args.objective, res.value_initial, res.value_optimal))
+    text = (f"{cfg['name']}: {res.solver}, {int(res.iterations)} iterations, "
+            f"{'converged' if res.converged else 'NOT converged'}\n\n"
+            + format_table(["", "initial", "optimal"], rows))
+    if plot is not None:
+        text += f"\n\nwrote {plot}"
+    _emit(args, obj, text)
+    return 0
+
+
+def _history_values(res) -> list[float]:
+    """The objective history of an OptimizeResult as a flat list (first start, finite)."""
+    import numpy as np
+
+    hist = getattr(res, "history", None)
+    if hist is None:
+        return []
+    try:
+        h = np.asarray(hist, float)
+    except (TypeError, ValueError):
+        return []
+    if h.ndim > 1:
+        h = h.reshape(-1, h.shape[-1])[0]
+    return [float(v) for v in h.reshape(-1) if np.isfinite(v)]
+
+
+def _objective_label(objective: str) -> str:
+    try:
+        kind, value = parse_objective(objective)
+    except ParameterError:
+        return f"objective {objective}"
+    return f"range at P = {value:g} (km)" if kind == "range" else f"P at {value:g} km"
+
+
+# ------------------------------------------------------------------ sweep
+
+
+def parse_grid(text: str) -> tuple[str, list[float]]:
+    """'imager.f_number=1:4:7' -> ('imager.f_number', [1.0, 1.5, ..., 4.0])."""
+    import numpy as np
+
+    key, sep, spec = text.partition("=")
+    parts = spec.split(":")
+    allowed = "expected KEY.PATH=START:STOP:NUM (NUM an integer from 1 to 10000)"
+    if not sep or not key.strip() or len(parts) != 3:
+        raise ParameterError(f"--grid {text!r}: {allowed}")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+        num_f = float(parts[2])
+    except ValueError:
+        raise ParameterError(f"--grid {text!r}: {allowed}") from None
+    if not (math.isfinite(start) and math.isfinite(stop)) or num_f != int(num_f) or not (
+        1 <= num_f <= 10_000
+    ):
+        raise ParameterError(f"--grid {text!r}: {allowed}")
+    return key.strip(), np.linspace(start, stop, int(num_f)).tolist()
+
+
+MAX_SWEEP_POINTS = 2_000_000
+
+
+def _validate_sweep(args):
+    """Read, override and validate the scenario and every grid value (no computation)."""
+    from . import scenarios as S
+
+    raw = S.read(args.scenario)
+    for item in args.set or ():
+        key, value = S.parse_override(item)
+        raw = S.set_path(raw, key, value)
+    cfg = S.validate_config(raw)
+    grid = [parse_grid(g) for g in args.grid]
+    keys = [k for k, _ in grid]
+    if len(set(keys)) != len(keys):
+        raise ParameterError("--grid: a key is swept twice")
+    n = math.prod(len(v) for _, v in grid)
+    if n > MAX_SWEEP_POINTS:
+        raise ParameterError(f"--grid: {n} points; allowed: at most {MAX_SWEEP_POINTS}")
+    for key, values in grid:
+        for v in sorted(set(values)):
+            S.validate_config(S.set_path(raw, key, v))
+        checked = S.validate_config(S.set_path(raw, key, values[0]))
+        _float_path(checked, key, "swept key")
+    if len(grid) <= 8:  # cross-key checks at the corners of the grid
+        for corner in itertools.product(*[(v[0], v[-1]) for _, v in grid]):
+            c = raw
+            for key, v in zip(keys, corner):
+                c = S.set_path(c, key, v)
+            S.validate_config(c)
+    return cfg, grid
+
+
+SWEEP_SCAN = 256  # log-spaced ranges per design for the range at P of a sweep
+
+
+def invert_scan(r_scan, p_scan, probs=PROBABILITIES):
+    """Range where P falls to each of ``probs``, from P on a log scan (numpy, per row).
+
+    ``p_scan`` [n, m] on the increasing ranges ``r_scan`` [m]. The first scan node below p
+    brackets the crossing; ln R is interpolated as a cubic in P through the four nearest
+    nodes (relative error ~1e-6 on a 256-node scan of 0.01-100 km). Returns
+    (ranges [n, len(probs)], crossed [n, len(probs)]).
+    """
+    import numpy as np
+
+    x = np.log(np.asarray(r_scan, float))
+    p_scan = np.atleast_2d(np.asarray(p_scan, float))
+    n, m = p_scan.shape
+    out = np.full((n, len(probs)), np.nan)
+    crossed = np.zeros((n, len(probs)), bool)
+    rows = np.arange(n)
+    for j, q in enumerate(probs):
+        below = p_scan < q  # NaN is not below
+        k = np.argmax(below, axis=1)
+        ok = below.any(axis=1) & ~below[:, 0]
+        idx = np.clip(k - 2, 0, m - 4)[:, None] + np.arange(4)[None, :]  # 4 nearest nodes
+        pp, xx = p_scan[rows[:, None], idx], x[idx]
+        est = np.zeros(n)
+        for a in range(4):  # Lagrange in P (inverse interpolation)
+            w = np.ones(n)
+            for b in range(4):
+                if b != a:
+                    w *= (q - pp[:, b]) / np.where(pp[:, a] != pp[:, b], pp[:, a] - pp[:, b],
+                                                   np.inf)
+            est += w * xx[:, a]
+        lo, hi = x[np.clip(k - 1, 0, m - 1)], x[np.clip(k, 0, m - 1)]
+        plo = p_scan[rows, np.clip(k - 1, 0, m - 1)]
+        phi = p_scan[rows, np.clip(k, 0, m - 1)]
+        lin = lo + (hi - lo) * (plo - q) / np.where(plo != phi, plo - phi, np.inf)
+        good = np.isfinite(est) & (est >= lo) & (est <= hi)
+        est = np.where(good, est, lin)  # flat or noisy nodes: linear in the bracket
+        out[:, j] = np.where(ok, np.exp(est), np.nan)
+        crossed[:, j] = ok
+    return out, crossed
+
+
+def _run_sweep(cfg, grid, progress=True):
+    """Full-factorial sweep through :func:`ttpjax.sweep.sweep` (vmapped, chunked, sharded).
+
+    The ranges of every design are the scenario's plus a log scan for the range at P.
+    Returns (points [n, k], probability [n, n_ranges], range at P [n, 3], crossed [n, 3]).
+    """
+    import numpy as np
+
+    from .grids import DEFAULT_SIZE
+    from .sweep import sweep
+
+    keys = [k for k, _ in grid]
+    mesh = np.meshgrid(*[np.asarray(v, float) for _, v in grid], indexing="ij")
+    points = np.stack([m.reshape(-1) for m in mesh], axis=1)
+    ranges = _sweep_ranges(cfg)
+    scan = np.geomspace(R_MIN_KM, R_MAX_KM, SWEEP_SCAN)
+    n_r = ranges.size + scan.size
+    per_design = n_r * DEFAULT_SIZE * 8 * 24  # bytes, a rough peak of the intermediates
+    chunk = int(max(1, min(4096, points.shape[0], 1_500_000_000 // per_design)))
+    out = sweep(cfg, {k: points[:, j] for j, k in enumerate(keys)},
+                ranges_km=np.concatenate([ranges, scan]), chunk_size=chunk,
+                progress=progress, outputs=("probability",))
+    prob = np.asarray(out["probability"])
+    r_at, ok = invert_scan(scan, prob[:, ranges.size:])
+    return points, prob[:, :ranges.size], r_at, ok
+
+
+def _sweep_ranges(cfg):
+    import numpy as np
+
+    r = cfg["ranges"]
+    return np.asarray(r["km"], float) if "km" in r else np.linspace(
+        r["start_km"], r["stop_km"], int(r["num"]))
+
+
+def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
+    import numpy as np
+
+    keys = [k for k, _ in grid]
+    ranges = _sweep_ranges(cfg)
+    r_at = np.where(ok, r_at, np.nan)
+    suffix = out.suffix.lower()
+
+    def write_csv(tmp):
+        import csv
+
+        with open(tmp, "w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(keys + [f"range_km_at_{p:g}" for p in PROBABILITIES]
+                       + [f"p_at_{x:.6g}_km" for x in ranges])
+            for i in range(points.shape[0]):
+                w.writerow([f"{v:.10g}" for v in points[i]]
+                           + ["" if not np.isfinite(v) else f"{v:.10g}" for v in r_at[i]]
+                           + [f"{v:.10g}" for v in prob[i]])
+
+    shape = tuple(len(v) for _, v in grid)
+
+    def write_npz(tmp):
+        with open(tmp, "wb") as fh:
+            np.savez(fh, keys=np.asarray(keys), points=points, ranges_km=ranges,
+                     probabilities=np.asarray(PROBABILITIES),
+                     probability=prob.reshape(shape + (ranges.size,)),
+                     range_km_at_probability=r_at.reshape(shape + (len(PROBABILITIES),)),
+                     **{f"axis_{i}": np.asarray(v) for i, (_, v) in enumerate(grid)})
+
+    def write_nc(tmp):
+        import xarray as xr
+
+        dims = [f"d{i}" for i in range(len(keys))]
+        coords = {d: np.asarray(v) for d, (_, v) in zip(dims, grid)}
+        coords.update(range_km=ranges, p=np.asarray(PROBABILITIES))
+        ds = xr.Dataset(
+            {"probability": (dims + ["range_km"], prob.reshape(shape + (ranges.size,))),
+             "range_km_at_probability": (dims + ["p"],
+                                         r_at.reshape(shape + (len(PROBABILITIES),)))},
+            coords=coords, attrs={"scenario": cfg["name"], "keys": ",".join(keys)})
+        ds.to_netcdf(tmp)
+
+    _atomic_write(out, {".csv": write_csv, ".npz": write_npz, ".nc": write_nc}[suffix])
+
+
+def cmd_sweep(args) -> int:
+    import numpy as np
+
+    from .report import format_table
+
+    suffixes = (".csv", ".npz")
+    try:
+        import xarray  # noqa: F401
+
+        suffixes += (".nc",)
+    except ImportError:
+        pass
+    out = _check_out_path(args.out, suffixes)
+    plot = _check_out_path(args.plot, (".png", ".pdf"))
+    cfg, grid = _validate_sweep(args)
+    if plot is not None and len(grid) > 2:
+        raise ParameterError("--plot: only for sweeps of one or two keys")
+    keys = [k for k, _ in grid]
+    t0 = time.perf_counter()
+    points, prob, r_at, ok = _run_sweep(cfg, grid, progress=not args.no_progress)
+    elapsed = time.perf_counter() - t0
+    r50 = np.where(ok[:, 0], r_at[:, 0], -np.inf)
+    best_i = int(np.argmax(r50))
+    best = {k: float(points[best_i, j]) for j, k in enumerate(keys)}
+    best["range_km_at_0.5"] = float(r50[best_i]) if np.isfinite(r50[best_i]) else None
+    if out is not None:
+        _write_sweep(out, cfg, grid, points, prob, r_at, ok)
+    if plot is not None:
+        from . import plots
+
+        shape = tuple(len(v) for _, v in grid)
+        z = np.where(ok[:, 0], r_at[:, 0], np.nan).reshape(shape)
+        fig = plots.sweep_figure([k for k, _ in grid], [np.asarray(v) for _, v in grid], z,
+                                 zlabel="range at P = 0.5 (km)", title=cfg["name"])
+        plots.save(fig, plot)
+    obj = {"scenario": cfg["name"], "grid": {k: v for k, v in grid},
+           "n_points": int(points.shape[0]), "out": str(out) if out else None,
+           "best": best, "elapsed_s": elapsed}
+    if plot is not None:
+        obj["plot"] = str(plot)
+    shown = np.argsort(-r50)[:10]
+    rows = [[*points[i], *np.where(ok[i], r_at[i], np.nan)] for i in shown]
+    text = (f"{cfg['name']}: {points.shape[0]} designs in {elapsed:.2f} s\n\n"
+            "best designs (longest range at P = 0.5):\n"
+            + format_table(keys + [f"R@{p:g} km" for p in PROBABILITIES], rows))
+    for f in (out, plot):
+        if f is not None:
+            text += f"\nwrote {f}"
+    _emit(args, obj, text)
+    return 0
+
+
+# ------------------------------------------------------------------ demo
+
+
+def demo_scenario() -> str:
+    """DEMO_SCENARIO when it and its front end are available, else the fallback."""
+    from . import scenarios as S
+    from .imagers import REGISTRY
+
+    if DEMO_SCENARIO in S.available():
+        try:
+            if S.read(DEMO_SCENARIO)["imager"]["type"] in REGISTRY:
+                return DEMO_SCENARIO
+        except (KeyError, TypeError, ParameterError):
+            pass
+    return _DEMO_FALLBACK
+
+
+def _p_at_range(cfg, params):
+    """jit(value_and_grad) of P(x, R): x the values of ``params``, R (km) the last entry."""
+    import jax
+
+    from . import scenarios as S
+
+    def f(v):
+        c = cfg
+        for i, p in enumerate(params):
+            c = S.set_path(c, p, v[i])
+        return _prob_fn(S.build(c))(v[-1:])[0]
+
+    return jax.jit(jax.value_and_grad(f))
+
+
+class RangeObjective:
+    """R(x) = range at P = p of the design with ``params = x``, and its gradient.
+
+    R comes from the compiled :func:`evaluate_scenario` (no differentiation through the
+    root search); dR/dx = -(dP/dx) / (dP/dR) at R (implicit function theorem), from one
+    compiled value_and_grad of P at a single range. Everything compiles once.
+    """
+
+    def __init__(self, cfg, params, p=0.5):
+        self.cfg, self.params, self.p = cfg, list(params), p
+        self.k = PROBABILITIES.index(p)
+        self.vg = _p_at_range(cfg, self.params)
+
+    def config(self, x):
+        from . import scenarios as S
+
+        c = self.cfg
+        for p, v in zip(self.params, x):
+            c = S.set_path(c, p, float(v))
+        return c
+
+    def value(self, x):
+        import numpy as np
+
+        from . import scenarios as S
+
+        _, r, ok = evaluate_scenario(S.build(self.config(x)))
+        return float(np.asarray(r)[self.k]), bool(np.asarray(ok)[self.k])
+
+    def value_and_grad(self, x):
+        import jax.numpy as jnp
+        import numpy as np
+
+        r, _ = self.value(x)
+        _, g = self.vg(jnp.asarray([*map(float, x), r]))
+        g = np.asarray(g, float)
+        return r, -g[:-1] / g[-1]
+
+
+def local_optimize(objective: RangeObjective, n_opt: int, x0, bounds, maxiter=40):
+    """Maximise the range over the first ``n_opt`` parameters (L-BFGS-B on their logs).
+
+    The demo's own small optimiser (scipy on the IFT gradient), used while the design
+    layer has no constraint interface; returns a dict like ttpjax.design.OptimizeResult.
+    """
+    import numpy as np
+    from scipy.optimize import minimize
+
+    x0 = np.asarray(x0, float)
+    lo = np.array([b[0] for b in bounds])
+    hi = np.array([b[1] for b in bounds])
+    start = np.clip(x0[:n_opt], lo, hi)
+    history = []
+
+    def fun(u):
+        x = x0.copy()
+        x[:n_opt] = np.exp(u)
+        r, g = objective.value_and_grad(x)
+        history.append(r)
+        return -r, -(g[:n_opt] * x[:n_opt])
+
+    res = minimize(fun, np.log(start), jac=True, method="L-BFGS-B",
+                   bounds=list(zip(np.log(lo), np.log(hi))),
+                   options={"maxiter": maxiter, "ftol": 1e-9, "gtol": 1e-7})
+    x_opt = x0.copy()
+    x_opt[:n_opt] = np.exp(res.x)
+    names = objective.params[:n_opt]
+    return {"initial": dict(zip(names, start.tolist())),
+            "optimal": dict(zip(names, x_opt[:n_opt].tolist())), "x": x_opt,
+            "value_initial": history[0], "value_optimal": -float(res.fun),
+            "iterations": int(res.nit), "converged": bool(res.success),
+            "solver": "L-BFGS-B (log parameters, IFT gradient)", "history": history}
+
+
+def cmd_demo(args) -> int:
+    import numpy as np
+
+    from . import plots
+    from . import scenarios as S
+    from .report import format_table
+
+    t0 = time.perf_counter()
+    outdir = Path(args.out)
+    if outdir.exists() and not outdir.is_dir():
+        raise ParameterError(f"--out = {args.out!r}: exists and is not a directory")
+    name = demo_scenario()
+    setup = _DEMO_SETUPS[name]
+    cfg = S.load_config(name)
+    kind, p_obj = parse_objective(setup["objective"])
+    opt = list(setup["params"])
+    others = [p for p in setup["tornado"] if p not in opt and _has_float(cfg, p)]
+    bounds = [(_float_path(cfg, p) if lo == "fov" else lo, hi)  # FOV >= baseline's
+              for p, (lo, hi) in setup["params"].items()]
+
+    def log(msg):
+        print(msg, file=sys.stderr if args.json else sys.stdout, flush=True)
+
+    log(f"ttpjax demo: {name} ({cfg.get('description', '')})")
+    sc0 = S.build(cfg)
+    perf0, r0, ok0 = evaluate_scenario(sc0)
+    log(f"  baseline evaluated ({time.perf_counter() - t0:.1f} s); maximising the range at "
+        f"P = {p_obj:g} over {', '.join(opt)} ...")
+    objective = RangeObjective(cfg, opt + others, p_obj)
+    x0 = [_float_path(cfg, p) for p in objective.params]
+    res = local_optimize(objective, len(opt), x0, bounds)
+    cfg1 = S.validate_config(objective.config(res["x"]))
+    sc1 = S.build(cfg1)
+    perf1, r1, ok1 = evaluate_scenario(sc1)
+    log(f"  optimised: {res['iterations']} iterations ({time.perf_counter() - t0:.1f} s)")
+    r_star, g = objective.value_and_grad(res["x"])
+    ela = {p: float(g[i] * res["x"][i] / r_star) for i, p in enumerate(objective.params)}
+    curves, ctf_h, ctf_v, c = curves_at(sc1, r_star)
+    f = np.asarray(curves.frequency)
+    budget = mtf_budget(sc1, r_star, f)
+    task = f"{_task_name(cfg)}, V50 = {float(sc0.task.v50):g} cycles"
+    figs = {
+        "p_vs_range": plots.probability_figure(
+            {"before": (np.asarray(perf0.range_km), np.asarray(perf0.probability)),
+             "after (optimised)": (np.asarray(perf1.range_km), np.asarray(perf1.probability))},
+            task=task, title=name),
+        "ctf_vs_contrast": plots.ctf_figure(
+            f, np.asarray(ctf_h), np.asarray(ctf_v), float(c), ctf_eye=np.asarray(curves.ctf_eye),
+            title=f"{name} (optimised) at R = {r_star:.3g} km (P = {p_obj:g})"),
+        "mtf_budget": plots.mtf_budget_figure(f, budget, title=f"{name} (optimised)"),
+        "tornado": plots.tornado_figure(
+            ela, title=f"{name}: elasticity of the range at P = {p_obj:g}"),
+        "convergence": plots.convergence_figure(
+            res["history"], title=name, ylabel=f"range at P = {p_obj:g} (km)"),
+    }
+    outdir.mkdir(parents=True, exist_ok=True)
+    files = []
+    for stem, fig in figs.items():
+        files += plots.save(fig, outdir / stem, formats=("png", "pdf"))
+    elapsed = time.perf_counter() - t0
+    at0, at1 = _range_dict(r0, ok0), _range_dict(r1, ok1)
+    rows = [(p, res["initial"][p], res["optimal"][p]) for p in opt]
+    rows += [(f"range at P = {k} (km)", at0[k], at1[k]) for k in at0]
+    obj = {"scenario": name, "objective": setup["objective"], "initial": res["initial"],
+           "optimal": res["optimal"], "value_initial": res["value_initial"],
+           "value_optimal": res["value_optimal"], "iterations": res["iterations"],
+           "converged": res["converged"], "elasticity": ela,
+           "files": [str(p) for p in files], "elapsed_s": elapsed}
+    text = ("\n" + format_table(["", "before", "after"], rows)
+            + f"\n\nelasticities of the range at P = {p_obj:g}, at the optimum:\n"
+            + format_table(["parameter", "elasticity"],
+                           sorted(ela.items(), key=lambda kv: -abs(kv[1])))
+            + f"\n\nwrote {len(files)} figure files to {outdir}/:\n"
+            + "\n".join(f"  {p}" for p in files) + f"\n\ndone in {elapsed:.1f} s")
+    _emit(args, obj, text)
+    return 0
+
+
+def _has_float(cfg, path) -> bool:
+    try:
+        _float_path(cfg, path)
+        return True
+    except ParameterError:
+        return False
+
+
+# ----------------------------------------------------------------------------- parser
+
+
+def _add_common(p, scenario=True):
+    if scenario:
+        p.add_argument("scenario", metavar="SCENARIO",
+                       help="embedded scenario name (see `ttpjax scenarios`) or a TOML file")
+        p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", default=[],
+                       help="override a scenario value (repeatable; VALUE read as TOML)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object on stdout (keys: docs/scenarios.md)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ttpjax",
+        description="Differentiable NVESD Targeting Task Performance (TTP) model (TR-230).",
+        epilog="Scenario keys, units and JSON output keys: docs/scenarios.md.",
+    )
+    parser.add_argument("--version", action="version", version=f"ttpjax {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    p = sub.add_parser("evaluate", help="P(task) vs range and range at P = 0.5/0.8/0.9",
+                       description="Evaluate a scenario: probability, N, TTP, contrast and "
+                                   "SRR at each range, and the range at P = 0.5, 0.8, 0.9.")
+    _add_common(p)
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("curves", help="CTF_sys, MTF and noise bandwidth vs frequency",
+                       description="Model curves on the frequency grid at one range.")
+    _add_common(p)
+    p.add_argument("--range-km", type=float, default=None, metavar="R",
+                   help="range for the target contrast and enhancement state (default: the "
+                        "range at P = 0.5)")
+    p.add_argument("--plot", metavar="FILE", help="also save the CTF figure (.png or .pdf)")
+    p.set_defaults(func=cmd_curves)
+
+    p = sub.add_parser("gradient", help="gradient and elasticity of an objective",
+                       description="Gradient of probability@RANGE_KM or range@PROBABILITY "
+                                   "with respect to scenario parameters (ttpjax.design).")
+    _add_common(p)
+    p.add_argument("--objective", required=True, metavar="OBJ",
+                   help="probability@RANGE_KM or range@PROBABILITY")
+    p.add_argument("--params", required=True, metavar="KEY[,KEY...]",
+                   help="comma-separated scenario key paths (float values)")
+    p.set_defaults(func=cmd_gradient)
+
+    p = sub.add_parser("optimize", help="optimise parameters for an objective",
+                       description="Maximise probability@RANGE_KM or range@PROBABILITY over "
+                                   "scenario parameters (ttpjax.design).")
+    _add_common(p)
+    p.add_argument("--objective", required=True, metavar="OBJ",
+                   help="probability@RANGE_KM or range@PROBABILITY")
+    p.add_argument("--params", required=True, metavar="KEY[,KEY...]",
+                   help="comma-separated scenario key paths (float values)")
+    p.add_argument("--solver", default="lbfgsb", metavar="NAME",
+                   help="solver name passed to ttpjax.design.optimize (default lbfgsb)")
+    p.add_argument("--bound", action="append", default=[], metavar="KEY.PATH=LOW:HIGH",
+                   help="bounds of a parameter (repeatable)")
+    p.add_argument("--plot", metavar="FILE", help="save the convergence history (.png/.pdf)")
+    p.set_defaults(func=cmd_optimize)
+
+    p = sub.add_parser("sweep", help="full-factorial parameter sweep (vmap)",
+                       description="Evaluate every combination of the --grid values in "
+                                   "batches of one compiled, vmapped function.")
+    _add_common(p)
+    p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:NUM",
+                   help="a swept key and its linspace (repeatable: full factorial)")
+    p.add_argument("--out", metavar="FILE",
+                   help="results: .csv, .npz (or .nc with xarray installed)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="range at P = 0.5 over the grid, optimum marked (.png/.pdf; 1-2 keys)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("demo", help="optimise an embedded MWIR design and save figures",
+                       description="Evaluate the embedded demo design, optimise it, print "
+                                   "the before/after table and save the figures.")
+    _add_common(p, scenario=False)
+    p.add_argument("--out", default="ttpjax-demo", metavar="DIR",
+                   help="folder for the figures (default ./ttpjax-demo/)")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("scenarios", help="list the embedded scenarios",
+                       description="The embedded scenario names and descriptions.")
+    _add_common(p, scenario=False)
+    p.set_defaults(func=cmd_scenarios)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if getattr(args, "func", None) is None:
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (ParameterError, ValueError) as err:
+        _err(f"error: {err}")
+        return 2
+    except UnavailableError as err:
+        _err(f"error: {err}")
+        return 1
+    except KeyboardInterrupt:
+        _err("interrupted")
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

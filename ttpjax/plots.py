@@ -1,0 +1,234 @@
+"""Report figures (matplotlib, Agg canvas; no pyplot state): one shared style.
+
+Every function returns a :class:`matplotlib.figure.Figure` with labelled axes and units;
+:func:`save` writes it as PNG and/or PDF. Figures are built on
+:class:`~matplotlib.backends.backend_agg.FigureCanvasAgg` directly, so they work headless
+and never touch the user's interactive backend.
+
+* :func:`probability_figure`: P vs range, one curve per design, the V50 task named.
+* :func:`ctf_figure`: CTF_sys H and V against the target contrast line, TTP band shaded.
+* :func:`mtf_budget_figure`: MTF of each component and the product.
+* :func:`sweep_figure`: 1-D line or 2-D heatmap of a sweep, optimum marked.
+* :func:`convergence_figure`: objective vs iteration.
+* :func:`tornado_figure`: elasticities, largest first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+STYLE = {
+    "font.size": 10,
+    "axes.titlesize": 11,
+    "axes.labelsize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linestyle": "-",
+    "legend.fontsize": 9,
+    "legend.frameon": False,
+    "lines.linewidth": 1.8,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "savefig.dpi": 150,
+    "savefig.bbox": "tight",
+}
+COLORS = ("#1f4e79", "#c55a11", "#548235", "#7030a0", "#bf9000", "#2e75b6", "#a5a5a5",
+          "#843c0c")
+FIGSIZE = (6.4, 4.2)
+
+
+def _style():
+    import matplotlib
+
+    return matplotlib.rc_context(STYLE)
+
+
+def _figure(figsize=FIGSIZE):
+    with _style():
+        fig = Figure(figsize=figsize, layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save(fig: Figure, path, formats=None) -> list[Path]:
+    """Write ``fig``; ``formats=("png", "pdf")`` writes path.png and path.pdf.
+
+    Without ``formats`` the suffix of ``path`` decides (.png or .pdf). Returns the paths.
+    """
+    path = Path(path)
+    targets = [path.with_name(f"{path.name}.{f}") for f in formats] if formats else [path]
+    with _style():
+        for t in targets:
+            fig.savefig(t, format=t.suffix.lstrip(".").lower())
+    return targets
+
+
+def probability_figure(curves: dict, task: str = "", title: str = "",
+                       measured: dict | None = None) -> Figure:
+    """P vs range: ``curves = {label: (range_km, probability)}``; the task named in the title."""
+    fig = _figure()
+    with _style():
+        ax = fig.add_subplot()
+        for i, (label, (r, p)) in enumerate(curves.items()):
+            ax.plot(r, p, color=COLORS[i % len(COLORS)], label=label)
+        for i, (label, (r, p)) in enumerate((measured or {}).items()):
+            ax.plot(r, p, color=COLORS[i % len(COLORS)], ls="--", lw=1.2,
+                    label=f"{label} (with chance)")
+        ax.axhline(0.5, color="0.5", lw=0.8, ls=":")
+        ax.set_xlabel("range (km)")
+        ax.set_ylabel("probability of task performance")
+        ax.set_ylim(0.0, 1.02)
+        ax.set_xlim(left=0.0)
+        ax.set_title(" - ".join(t for t in (title, task) if t))
+        if len(curves) > 1 or measured:
+            ax.legend()
+    return fig
+
+
+def _band(f, ctf, c):
+    """Mask of the TTP band: frequencies where CTF_sys < C (Eq 6.4 integrand > 0)."""
+    return np.asarray(ctf) < c
+
+
+def ctf_figure(frequency, ctf_h, ctf_v, target_contrast: float, ctf_eye=None,
+               title: str = "") -> Figure:
+    """CTF_sys H and V (log scale) with the target contrast line and the TTP band shaded."""
+    f = np.asarray(frequency)
+    clip = 10.0 * max(1.0, target_contrast)  # CTF_sys reaches e^700 past the cutoff
+    ctf_h, ctf_v = (np.minimum(np.asarray(x, float), clip) for x in (ctf_h, ctf_v))
+    fig = _figure()
+    with _style():
+        ax = fig.add_subplot()
+        for ctf, label, color in ((ctf_h, "CTF$_{sys}$ H", COLORS[0]),
+                                  (ctf_v, "CTF$_{sys}$ V", COLORS[1])):
+            ax.plot(f, ctf, color=color, label=label)
+            band = _band(f, ctf, target_contrast)
+            ax.fill_between(f, ctf, target_contrast, where=band, color=color, alpha=0.15,
+                            lw=0, label=f"TTP band {label.split()[-1]}")
+        if ctf_eye is not None:
+            ax.plot(f, np.asarray(ctf_eye), color="0.45", lw=1.0, ls="--",
+                    label="eye CTF (at f / SMAG)")
+        ax.axhline(target_contrast, color=COLORS[2], lw=1.4,
+                   label=f"target contrast {target_contrast:.3g}")
+        visible = np.nonzero(np.minimum(ctf_h, ctf_v) < max(1.0, target_contrast))[0]
+        if visible.size:
+            ax.set_xlim(0.0, f[visible[-1]] * 1.15)
+        ax.set_yscale("log")
+        lo = np.nanmin(np.minimum(ctf_h, ctf_v)[visible]) if visible.size else 1e-3
+        ax.set_ylim(max(lo * 0.5, 1e-5), 1.5)
+        ax.set_xlabel("spatial frequency (cy/mrad, object space)")
+        ax.set_ylabel("contrast threshold / contrast")
+        ax.set_title(title)
+        ax.legend(loc="best")
+    return fig
+
+
+def mtf_budget_figure(frequency, budget: dict, title: str = "") -> Figure:
+    """MTF of each component (``budget = {label: mtf}``); the last entry (the total) heavy.
+
+    Components that are 1 at every frequency are left out; the legend sits beside the axes.
+    """
+    import matplotlib
+
+    f = np.asarray(frequency)
+    items = list(budget.items())
+    total_label, total = items[-1] if items else ("", np.zeros_like(f))
+    parts = [(k, np.asarray(m, float)) for k, m in items[:-1]
+             if np.nanmax(np.abs(np.asarray(m, float) - 1.0)) > 1e-9]
+    cmap = matplotlib.colormaps["tab10" if len(parts) <= 10 else "tab20"]
+    fig = _figure((8.4, 4.2))
+    with _style():
+        ax = fig.add_subplot()
+        for i, (label, m) in enumerate(parts):
+            ax.plot(f, m, label=label, color=cmap(i % cmap.N), lw=1.3,
+                    ls=("--", "-.", ":")[i % 3])
+        ax.plot(f, np.asarray(total), label=total_label, color="k", lw=2.4)
+        above = np.nonzero(np.abs(np.asarray(total)) > 0.01)[0]
+        if above.size:
+            ax.set_xlim(0.0, f[above[-1]] * 1.1)
+            shown = f <= f[above[-1]] * 1.1
+        else:
+            shown = np.ones(f.shape, bool)
+        top = max([1.0] + [float(np.nanmax(m[shown])) for _, m in parts])
+        ax.set_ylim(-0.05, 1.08 * top)
+        ax.set_xlabel("spatial frequency (cy/mrad, object space)")
+        ax.set_ylabel("MTF")
+        ax.set_title(f"{title}: horizontal MTF budget" if title else "horizontal MTF budget")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
+    return fig
+
+
+def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
+                 title: str = "") -> Figure:
+    """1-D line or 2-D heatmap of a sweep result ``z`` (shape of the axes); optimum marked."""
+    z = np.asarray(z, float)
+    fig = _figure()
+    with _style():
+        ax = fig.add_subplot()
+        finite = np.isfinite(z)
+        best = np.unravel_index(np.nanargmax(np.where(finite, z, -np.inf)), z.shape) \
+            if finite.any() else None
+        if len(keys) == 1:
+            x = np.asarray(axes[0])
+            ax.plot(x, z, color=COLORS[0], marker="o" if x.size <= 30 else None, ms=3)
+            if best is not None:
+                ax.plot(x[best[0]], z[best], "*", color=COLORS[1], ms=14,
+                        label=f"optimum {keys[0]} = {x[best[0]]:.4g}")
+                ax.legend()
+            ax.set_xlabel(keys[0])
+            ax.set_ylabel(zlabel)
+        else:
+            x, y = np.asarray(axes[0]), np.asarray(axes[1])
+            mesh = ax.pcolormesh(y, x, z, shading="nearest", cmap="viridis")
+            fig.colorbar(mesh, ax=ax, label=zlabel)
+            if best is not None:
+                ax.plot(y[best[1]], x[best[0]], "*", color="w", mec="k", ms=16,
+                        label=f"optimum ({x[best[0]]:.4g}, {y[best[1]]:.4g})")
+                ax.legend(loc="upper right", frameon=True)
+            ax.set_xlabel(keys[1])
+            ax.set_ylabel(keys[0])
+            ax.grid(False)
+        ax.set_title(title)
+    return fig
+
+
+def convergence_figure(history, title: str = "", ylabel: str = "objective") -> Figure:
+    """Objective value at each evaluation of the optimiser."""
+    h = np.asarray(list(history), float)
+    fig = _figure()
+    with _style():
+        ax = fig.add_subplot()
+        if h.size:
+            ax.plot(np.arange(h.size), h, color=COLORS[0], marker="o", ms=3)
+            best = np.maximum.accumulate(np.where(np.isfinite(h), h, -np.inf))
+            ax.plot(np.arange(h.size), best, color=COLORS[1], lw=1.0, ls="--",
+                    label="best so far")
+            ax.legend(loc="lower right")
+        ax.set_xlabel("objective evaluation")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{title}: convergence" if title else "convergence")
+    return fig
+
+
+def tornado_figure(elasticity: dict, title: str = "") -> Figure:
+    """Horizontal bars of elasticities ((dJ/J)/(dp/p)), largest magnitude on top."""
+    items = sorted(((k, float(v)) for k, v in elasticity.items() if np.isfinite(v)),
+                   key=lambda kv: abs(kv[1]))
+    fig = _figure((6.4, 0.6 + 0.38 * max(len(items), 2)))
+    with _style():
+        ax = fig.add_subplot()
+        names = [k for k, _ in items]
+        vals = np.array([v for _, v in items])
+        colors = [COLORS[0] if v >= 0 else COLORS[1] for v in vals]
+        ax.barh(np.arange(len(items)), vals, color=colors)
+        ax.set_yticks(np.arange(len(items)), names)
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.set_xlabel("elasticity (% change of objective per % change of parameter)")
+        ax.set_ylabel("parameter (scenario key)")
+        ax.set_title(title)
+        ax.grid(axis="y", visible=False)
+    return fig
