@@ -1,0 +1,69 @@
+"""Gradient cost: value_and_grad of P(ID at R) w.r.t. 5 design parameters vs the forward call.
+
+Per design, P at one range R (the scenario's middle range) as a function of 5 swept keys
+(built inside the traced function with set_path + build, as ttpjax.sweep does); vmapped
+over a batch. Ratio = min time of vmap(value_and_grad) / min time of vmap(forward), same
+batch size, both compiled first.
+"""
+
+from __future__ import annotations
+
+import _common as C
+
+
+def main():
+    p = C.parser(__doc__.splitlines()[0])
+    p.add_argument("--sizes", default="1,100,1000")
+    p.add_argument("--repeats", type=int, default=5)
+    args = p.parse_args()
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    import ttpjax
+    from ttpjax.scenarios import build, load_config
+    from ttpjax.sweep import _set
+
+    sizes = [int(s) for s in args.sizes.split(",")]
+    if args.quick:
+        sizes, args.repeats = sizes[:2], 2
+    notes = {}
+    rows = []
+    for name in C.available_scenarios(notes):
+        cfg = load_config(name)
+        paths, nominal = C.design_params(name, cfg)
+        r = C.ranges_32(name)
+        r = np.asarray(build(cfg).range_km) if r is None else r
+        r_mid = float(r[len(r) // 2])
+
+        def p_at(theta, cfg=cfg, paths=paths, r_mid=r_mid):
+            c = cfg
+            for i, path in enumerate(paths):
+                c = _set(c, path, theta[i])
+            sc = build(c)
+            perf = ttpjax.evaluate(sc.imager, sc.target, sc.task, jnp.asarray([r_mid]),
+                                   atmosphere=sc.atmosphere, enhancement=sc.enhancement)
+            return perf.probability[0]
+
+        fwd = jax.jit(jax.vmap(p_at))
+        vag = jax.jit(jax.vmap(jax.value_and_grad(p_at)))
+        for n in sizes:
+            x = jnp.asarray(C.design_batch(nominal, n))
+            c_f, f_min, f_med, _ = C.timeit(fwd, x, repeats=args.repeats)
+            c_g, g_min, g_med, _ = C.timeit(vag, x, repeats=args.repeats)
+            g = vag(x)[1]
+            rows.append({"scenario": name, "batch": n, "params": len(paths), "range_km": r_mid,
+                         "forward_min_s": f_min, "forward_median_s": f_med,
+                         "grad_min_s": g_min, "grad_median_s": g_med,
+                         "ratio_min": g_min / f_min, "ratio_median": g_med / f_med,
+                         "first_call_forward_s": c_f, "first_call_grad_s": c_g,
+                         "grad_finite": bool(np.all(np.isfinite(np.asarray(g))))})
+            print(f"{name} batch {n}: grad/forward = {g_min / f_min:.2f} (min), "
+                  f"{g_med / f_med:.2f} (median)", flush=True)
+    C.table(rows, ["scenario", "batch", "params", "forward_min_s", "grad_min_s", "ratio_min",
+                   "ratio_median", "grad_finite"])
+    C.finish("gradient", args, {"rows": rows, "notes": notes})
+
+
+if __name__ == "__main__":
+    main()

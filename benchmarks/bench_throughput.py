@@ -1,0 +1,66 @@
+"""Throughput: designs per second for P(task) at 32 ranges (H and V), default grid.
+
+For each scenario (MWIR staring ``exp25-mwir`` and the generic ``report-4.5``) and batch
+size (1, 100, 10 000, 100 000): one compiled, vmapped call over ``min(batch, chunk)``
+designs (``ttpjax.sweep.compile_sweep``), chunked for the larger batches exactly as
+``ttpjax.sweep`` runs them (last chunk padded, one chunk in flight ahead). Five design
+parameters vary per design. Reported: compile time, min and median seconds per batch,
+designs/s from the minimum.
+"""
+
+from __future__ import annotations
+
+import time
+
+import _common as C
+
+
+def main():
+    p = C.parser(__doc__.splitlines()[0])
+    p.add_argument("--sizes", default="1,100,10000,100000")
+    p.add_argument("--chunk", type=int, default=1024, help="chunk size for large batches")
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--scenarios", default="")
+    args = p.parse_args()
+
+    from ttpjax.scenarios import load_config
+    from ttpjax.sweep import compile_sweep
+
+    sizes = [int(s) for s in args.sizes.split(",")]
+    if args.quick:
+        sizes, args.repeats = [s for s in sizes if s <= 10000], 2
+    notes = {}
+    names = args.scenarios.split(",") if args.scenarios else C.available_scenarios(notes)
+    rows = []
+    for name in names:
+        cfg = load_config(name)
+        paths, nominal = C.design_params(name, cfg)
+        for n in sizes:
+            chunk = min(n, args.chunk)
+            t0 = time.perf_counter()
+            fn = compile_sweep(cfg, paths, ranges_km=C.ranges_32(name), chunk_size=chunk,
+                               outputs=("probability",))
+            t_compile = time.perf_counter() - t0
+            theta = C.design_batch(nominal, n)
+            if n <= chunk:
+                x = fn.put(theta)
+                _, t_min, t_med, runs = C.timeit(lambda: fn(x)["probability"],
+                                                 repeats=args.repeats)
+            else:
+                reps = 1 if n >= 100_000 else args.repeats
+                _, t_min, t_med, runs = C.timeit(lambda: fn.run(theta)["probability"],
+                                                 repeats=reps, first=False)
+            rows.append({"scenario": name, "batch": n, "chunk": fn.chunk_size,
+                         "ranges": int(fn.range_km.size), "params": len(paths),
+                         "grid": fn.grid.size, "compile_s": t_compile, "min_s": t_min,
+                         "median_s": t_med, "repeats": len(runs),
+                         "designs_per_s": n / t_min})
+            print(f"{name} batch {n}: {n / t_min:,.0f} designs/s (min {t_min:.4g} s, "
+                  f"median {t_med:.4g} s, compile {t_compile:.2f} s)", flush=True)
+    C.table(rows, ["scenario", "batch", "chunk", "ranges", "grid", "compile_s", "min_s",
+                   "median_s", "designs_per_s"])
+    C.finish("throughput", args, {"rows": rows, "notes": notes})
+
+
+if __name__ == "__main__":
+    main()
