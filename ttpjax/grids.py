@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-DEFAULT_SIZE = 384
+DEFAULT_SIZE = 192
 F_EYE_MIN = 1e-5  # cy/mrad at the eye (1.7e-4 cy/deg): below every band edge (Barten CTF > 20)
 F_EYE_MAX = 10.0  # cy/mrad at the eye (175 cy/deg): every eye MTF is < 1e-18 there
 
