@@ -26,7 +26,7 @@ def barten_ctf(u_cpd, luminance_cd_m2, field_deg):
     b = 0.3 * (1.0 + 100.0 / lum) ** 0.15
     c = 0.06
     # 1/(a u e^{-bu} sqrt(1 + c e^{bu})) evaluated in logs so u -> 0 and large u stay finite.
-    log_ctf = -(jnp.log(a) + safe_log(u) - b * u + 0.5 * jnp.log1p(c * jnp.exp(b * u)))
+    log_ctf = -(jnp.log(a) + safe_log(u) - b * u + 0.5 * jnp.logaddexp(0.0, jnp.log(c) + b * u))
     return jnp.exp(jnp.minimum(log_ctf, 700.0))
 
 
@@ -48,7 +48,7 @@ def ctf_fit_5fl(xi, magnification):
     x = jnp.abs(jnp.asarray(xi, float))
     r = x / magnification
     beta = (0.06544 + 0.76 * r + 2.216 * r**2) * 1e5 / (19.0 + 81.5 * r + 237.0 * r**2)
-    log_ctf = -(jnp.log(beta) + safe_log(x) - 7.0 * r + 0.5 * jnp.log1p(0.06 * jnp.exp(7.0 * r)))
+    log_ctf = -(jnp.log(beta) + safe_log(x) - 7.0 * r + 0.5 * jnp.logaddexp(0.0, jnp.log(0.06) + 7.0 * r))
     return jnp.exp(jnp.minimum(log_ctf, 700.0))
 
 

@@ -38,51 +38,58 @@ def _cubic(dm, d0, d1, d2, t):
 #: exp() arguments of the integrand are clipped here: in-band values are far below (f =
 #: sqrt(C/CTF) e^s <= e^15), and a low cap keeps 0 * inf out of masked-out gradients.
 F_LOG_MAX = 50.0
-CUBIC_SAFE = 60.0  # |d| above which the 4-node stencil is not trusted (clipped CTF nearby)
+CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a 4-node stencil is not trusted (clipped)
 
 
 class BandPrep(NamedTuple):
     """Range-independent part of the TTP integral for one CTF_sys curve on the grid.
 
-    lnctf: ln CTF_sys at the nodes. big_f: F = exp(s - lnctf/2), so that the integrand in s
-    is f = sqrt(C_TGT) F. trap: h (F_k + F_k+1)/2 per interval. fwd/bwd: one-sided 3-point
-    differences of F times 2h (for the Euler-Maclaurin end corrections).
+    lnctf: ln CTF_sys at the nodes; stencil: (lnctf at k-1, k, k+1, k+2) per interval k
+    (ends extrapolated linearly); trusted: whether interval k's stencil is free of clipped
+    values (cubic interpolation there, linear otherwise); big_f: F = exp(s - lnctf/2) at the
+    nodes, so that the integrand in s is f = sqrt(C_TGT) F; whole: Simpson's rule for F on
+    each whole interval (midpoint from the same interpolant the band edges use).
     """
 
     lnctf: jnp.ndarray
+    stencil: tuple
+    trusted: jnp.ndarray
     big_f: jnp.ndarray
-    trap: jnp.ndarray
-    fwd: jnp.ndarray
-    bwd: jnp.ndarray
+    whole: jnp.ndarray
 
 
 def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
     """Precompute what :func:`band_eval` needs from a CTF_sys curve (once per design)."""
     s = jnp.asarray(grid.s)
-    n = lnctf.shape[-1]
+    h = grid.step
+    pad = jnp.concatenate([2.0 * lnctf[:1] - lnctf[1:2], lnctf, 2.0 * lnctf[-1:] - lnctf[-2:-1]])
+    stencil = (pad[:-3], lnctf[:-1], lnctf[1:], pad[3:])
+    trusted = jnp.max(jnp.abs(jnp.stack(stencil)), axis=0) < CUBIC_SAFE
     big_f = jnp.exp(jnp.minimum(s - 0.5 * lnctf, F_LOG_MAX))
-    idx = jnp.arange(n)
-    fwd = -3.0 * big_f + 4.0 * big_f[jnp.minimum(idx + 1, n - 1)] - big_f[jnp.minimum(idx + 2, n - 1)]
-    bwd = 3.0 * big_f - 4.0 * big_f[jnp.maximum(idx - 1, 0)] + big_f[jnp.maximum(idx - 2, 0)]
-    trap = 0.5 * grid.step * (big_f[:-1] + big_f[1:])
-    return BandPrep(lnctf, big_f, trap, fwd, bwd)
+    mid = _interp(stencil, trusted, 0.5)
+    f_mid = jnp.exp(jnp.minimum(s[:-1] + 0.5 * h - 0.5 * mid, F_LOG_MAX))
+    whole = h / 6.0 * (big_f[:-1] + 4.0 * f_mid + big_f[1:])
+    return BandPrep(lnctf, stencil, trusted, big_f, whole)
+
+
+def _interp(stencil, trusted, t):
+    """Value at t in [0, 1] of interval k's cubic (trusted) or linear interpolant."""
+    cubic, _ = _cubic(*stencil, t)
+    return jnp.where(trusted, cubic, stencil[1] + (stencil[2] - stencil[1]) * t)
 
 
 def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, band_limit=None):
     """TTP and Johnson cutoff for target contrast exp(log_contrast) on a prepared curve.
 
     With d = ln(C_TGT/CTF_sys) and f(s) = exp(d/2 + s) the integrand in s
-    (dxi = SMAG e^s ds):
-
-    * whole grid intervals inside a band: trapezoid rule with the Euler-Maclaurin end
-      correction -h^2/12 [f'(b) - f'(a)] at each run's first and last node (f' by
-      one-sided 3-point differences), so the sum is O(h^4);
-    * partial intervals (band edges, band-limit cut): d is the cubic through the 4 nearest nodes, an edge is its root (two Newton steps
-      from the linear guess), and the piece is Simpson's rule on that cubic, O(h^4) too.
-      Near clipped values (|d| > CUBIC_SAFE) the interpolation falls back to linear.
-
-    The integrand is 1 (f = e^s) at a band edge, so TTP is continuous and smooth in every
-    parameter. A band narrower than one grid interval (both edges inside it) is missed.
+    (dxi = SMAG e^s ds), d is interpolated on each grid interval by the cubic through the 4
+    nearest nodes (linear next to clipped values, |ln CTF| > CUBIC_SAFE). A band edge is
+    the root of that interpolant (two Newton steps from the linear guess); every in-band
+    piece of an interval, whole or partial (edge, band-limit cut), is integrated by
+    Simpson's rule on the same interpolant: O(h^4) overall. Because one rule covers whole
+    and partial intervals, TTP stays continuous when an edge crosses a grid node, and the
+    integrand is 1 (f = e^s) at an edge, so TTP is smooth in every parameter. A band
+    narrower than one grid interval (both edges inside it) is missed.
     Returns (ttp, f_j) in cy/mrad (object space); f_j = 0 when there is no band.
     """
     s = jnp.asarray(grid.s)
@@ -92,50 +99,35 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     s_lim = (jnp.inf if band_limit is None
              else jnp.log(jnp.asarray(band_limit, float) / magnification))
     below = s[1:] <= s_lim  # interval k lies wholly below the band limit
-    full = inside[:-1] & inside[1:] & below
+    in0, in1 = inside[:-1], inside[1:]
+    full = in0 & in1 & below
     sqrt_c = jnp.exp(0.5 * log_contrast)
-
-    # Whole intervals: trapezoid + end corrections at each run of whole intervals.
-    no = jnp.zeros(1, bool)
-    starts = jnp.concatenate([full, no]) & ~jnp.concatenate([no, full])
-    ends = jnp.concatenate([no, full]) & ~jnp.concatenate([full, no])
-    whole = jnp.sum(jnp.where(full, prep.trap, 0.0)) + (h / 24.0) * jnp.sum(
-        jnp.where(starts, prep.fwd, 0.0) - jnp.where(ends, prep.bwd, 0.0)
-    )
 
     # Partial intervals (band edges, the interval holding the band limit), evaluated on
     # every interval and masked: cheaper on CPU than gathering the few that matter.
-    partial = ((inside[:-1] != inside[1:]) | (inside[:-1] & ~below)) & (s[:-1] < s_lim)
-    pad = jnp.concatenate([2.0 * d[:1] - d[1:2], d, 2.0 * d[-1:] - d[-2:-1]])
-    dm, d0, d1, d2 = pad[:-3], d[:-1], d[1:], pad[3:]
+    partial = ((in0 != in1) | (in0 & ~below)) & (s[:-1] < s_lim)
+    dst = tuple(log_contrast - x for x in prep.stencil)
+    dm, d0, d1, d2 = dst
     s_k = s[:-1]
     t_lim = jnp.clip((s_lim - s_k) / h, 0.0, 1.0)
-    trusted = jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d2)),
-                          jnp.maximum(jnp.abs(d0), jnp.abs(d1))) < CUBIC_SAFE
-    in0, in1 = inside[:-1], inside[1:]
     cross = in0 != in1
     t_nat = jnp.where(cross, d0 / jnp.where(cross, d0 - d1, 1.0), 0.5)  # in [0, 1] if cross
     t_cub = t_nat
     for _ in range(2):
         val, slope = _cubic(dm, d0, d1, d2, t_cub)
         t_cub = jnp.clip(t_cub - safe_div(val, slope, 0.0), 0.0, 1.0)
-    t_nat = jnp.where(trusted & cross, t_cub, t_nat)
+    t_nat = jnp.where(prep.trusted & cross, t_cub, t_nat)
     t_a = jnp.where(in0, 0.0, t_nat)
     t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_nat, 0.0)), t_lim)
     length = jnp.where(partial & (in0 | in1), jnp.maximum(t_b - t_a, 0.0), 0.0)
 
     def fval(t):
-        cubic, _ = _cubic(dm, d0, d1, d2, t)
-        dt = jnp.where(trusted, cubic, d0 + (d1 - d0) * t)
-        return jnp.exp(jnp.minimum(0.5 * dt + s_k + h * t, F_LOG_MAX))
+        return jnp.exp(jnp.minimum(0.5 * _interp(dst, prep.trusted, t) + s_k + h * t, F_LOG_MAX))
 
-    # f at a node is sqrt(C) F (no exp); at a natural band edge d = 0, so f = e^s.
-    f_node0 = sqrt_c * prep.big_f[:-1]
-    f_node1 = sqrt_c * prep.big_f[1:]
-    f_a = jnp.where(in0, f_node0, jnp.exp(s_k + h * t_a))
-    f_b = jnp.where(in1 & (t_lim >= 1.0), f_node1, fval(t_b))
-    simpson = h * length / 6.0 * (f_a + 4.0 * fval(0.5 * (t_a + t_b)) + f_b)
-    ttp = magnification * jnp.maximum(sqrt_c * whole + jnp.sum(jnp.where(length > 0, simpson, 0.0)), 0.0)
+    simpson = h * length / 6.0 * (fval(t_a) + 4.0 * fval(0.5 * (t_a + t_b)) + fval(t_b))
+    pieces = sqrt_c * jnp.sum(jnp.where(full, prep.whole, 0.0))
+    pieces = pieces + jnp.sum(jnp.where(length > 0.0, simpson, 0.0))
+    ttp = magnification * jnp.maximum(pieces, 0.0)
 
     # Johnson cutoff: the top of the highest in-band piece.
     top_full = jnp.max(jnp.where(full, s[1:], -jnp.inf))
