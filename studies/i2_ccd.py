@@ -1,0 +1,133 @@
+"""Study: image intensifier fiber-coupled to a CCD (TR-230 Section 8.3), P versus range.
+
+Scenario ``i2-ccd`` (ASSUMED 100 mm F/1.5, 2:1 taper, 640x480 CCD, display contrast held at
+25 %, ILLUSTRATIVE spectra) at quarter moon and starlight, with the CCD read noise at 50 and
+5 electrons (the second noise source of Eqs 8.34/8.39), and the display contrast at 10 %.
+Writes studies/results/i2_ccd.{png,md,json}. Run: ``.venv/bin/python studies/i2_ccd.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ttpjax import scenarios as SC  # noqa: E402
+from ttpjax.imagers import REGISTRY  # noqa: E402
+from ttpjax.imagers.intensifier import (  # noqa: E402
+    DirectViewI2,
+    EBCCDCamera,
+    I2CCDCamera,
+)
+from ttpjax.imagers.reflective import ReflectiveCamera  # noqa: E402
+
+for _cls in (ReflectiveCamera, DirectViewI2, I2CCDCamera, EBCCDCamera):
+    REGISTRY.setdefault(_cls.TYPE, _cls)  # until ttpjax.imagers registers them
+
+NAME = "i2_ccd"
+SCENARIO = "i2-ccd"
+VARIANTS = {
+    "quarter moon, 50 e read noise": [],
+    "quarter moon, 5 e read noise": ["imager.read_noise_electrons=5.0"],
+    "starlight, 50 e read noise": ['imager.illumination="starlight"'],
+    "starlight, 5 e read noise": ['imager.illumination="starlight"',
+                                  "imager.read_noise_electrons=5.0"],
+    "quarter moon, display contrast 0.1": ["enhancement.display_contrast=0.1"],
+}
+OUT = pathlib.Path(__file__).resolve().parent / "results"
+
+
+def r_at(range_km, p, level=0.5):
+    """Range (km) where P falls through ``level`` (log-range interpolation), or None."""
+    r, p = np.asarray(range_km), np.asarray(p)
+    below = np.nonzero(p < level)[0]
+    if below.size == 0 or below[0] == 0:
+        return None
+    i = below[0]
+    x0, x1 = np.log(r[i - 1]), np.log(r[i])
+    return float(np.exp(x0 + (level - p[i - 1]) * (x1 - x0) / (p[i] - p[i - 1])))
+
+
+def run():
+    rows, curves = [], {}
+    t0 = time.time()
+    for label, overrides in VARIANTS.items():
+        sc = SC.load(SCENARIO, overrides)
+        perf = SC.evaluate(sc)
+        cam = sc.imager
+        sys = cam.system()
+        n = cam.ccd_noise()
+        rng = np.asarray(perf.range_km)
+        p = np.asarray(perf.probability)
+        curves[label] = (rng, p)
+        rows.append({
+            "variant": label,
+            "overrides": overrides,
+            "target_contrast_from_reflectances": float(cam.target_contrast()),
+            "eav_e_per_s_mrad2": float(cam.cathode_electrons()["eav"]),
+            "tube_noise_density_s_mrad2": float(sys.noise[0].density),
+            "ccd_noise_density_s_mrad2": float(sys.noise[1].density),
+            "ccd_gain_e_per_cathode_e": float(n["ccd_gain"]),
+            "ccd_electrons_per_field": float(n["ccd_electrons_per_field"]),
+            "phosphor_fL": float(n["bphos_fL"]),
+            "magnification": float(sys.magnification),
+            "r50_km": r_at(rng, p, 0.5),
+            "r80_km": r_at(rng, p, 0.8),
+            "range_km": rng.tolist(),
+            "probability": p.tolist(),
+        })
+    elapsed = time.time() - t0
+    return rows, curves, elapsed
+
+
+def write(rows, curves, elapsed):
+    OUT.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for label, (r, p) in curves.items():
+        ax.plot(r, p, label=label)
+    ax.set_xlabel("range (km)")
+    ax.set_ylabel("P (recognise, chance removed)")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.set_title("Gen III I2 + CCD (TR-230 Sec 8.3), 3 m target")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(OUT / f"{NAME}.png", dpi=120)
+    plt.close(fig)
+    (OUT / f"{NAME}.json").write_text(json.dumps({"scenario": SCENARIO, "variants": rows},
+                                                 indent=1))
+    lines = [
+        f"# {NAME}: P vs range, scenario `{SCENARIO}`",
+        "",
+        "Section 8.3 I2 coupled to a CCD (ttpjax.imagers.intensifier.I2CCDCamera, Eqs 8.27-8.39,",
+        "two noise sources); ILLUSTRATIVE spectra; densities in s mrad^2 (over Eav^2).",
+        f"Computed in {elapsed:.1f} s. P: model probability, chance removed (Eq 6.6).",
+        "",
+        "| variant | C_TGT0 | Eav (e/s/mrad^2) | tube density | CCD density | "
+        "CCD e per cathode e | CCD e/pixel/field | R50 (km) | R80 (km) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['variant']} | {r['target_contrast_from_reflectances']:.3f} | "
+            f"{r['eav_e_per_s_mrad2']:.3e} | {r['tube_noise_density_s_mrad2']:.3e} | "
+            f"{r['ccd_noise_density_s_mrad2']:.3e} | {r['ccd_gain_e_per_cathode_e']:.3g} | "
+            f"{r['ccd_electrons_per_field']:.3g} | "
+            f"{_fmt(r['r50_km'])} | {_fmt(r['r80_km'])} |")
+    lines += ["", f"![P vs range]({NAME}.png)", ""]
+    (OUT / f"{NAME}.md").write_text("\n".join(lines))
+
+
+def _fmt(x):
+    return "beyond range" if x is None else f"{x:.2f}"
+
+
+if __name__ == "__main__":
+    write(*run())
+    print(f"wrote {OUT / NAME}.png/.md/.json")

@@ -1,0 +1,129 @@
+"""Study: direct-view Gen III image-intensifier goggle (TR-230 Section 8.2), P versus range.
+
+Scenario ``i2-goggle-starlight`` (ASSUMED ANVIS-like goggle, ILLUSTRATIVE spectra) under
+overcast starlight, clear starlight and quarter moon (the one-key switch
+``imager.illumination``), plus a noise-factor-1.4 (ideal MCP) tube at starlight. Writes
+studies/results/i2_goggle.{png,md,json}. Run: ``.venv/bin/python studies/i2_goggle.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from ttpjax import scenarios as SC  # noqa: E402
+from ttpjax.imagers import REGISTRY  # noqa: E402
+from ttpjax.imagers.intensifier import (  # noqa: E402
+    DirectViewI2,
+    EBCCDCamera,
+    I2CCDCamera,
+)
+from ttpjax.imagers.reflective import ReflectiveCamera  # noqa: E402
+
+for _cls in (ReflectiveCamera, DirectViewI2, I2CCDCamera, EBCCDCamera):
+    REGISTRY.setdefault(_cls.TYPE, _cls)  # until ttpjax.imagers registers them
+
+NAME = "i2_goggle"
+SCENARIO = "i2-goggle-starlight"
+VARIANTS = {
+    "overcast starlight (1e-5 fc)": ['imager.illumination="overcast-starlight"'],
+    "starlight (1e-4 fc)": [],
+    "starlight, Nf = 1.4": ["imager.noise_factor=1.4"],
+    "quarter moon (1e-3 fc)": ['imager.illumination="quarter-moon"'],
+}
+OUT = pathlib.Path(__file__).resolve().parent / "results"
+
+
+def r_at(range_km, p, level=0.5):
+    """Range (km) where P falls through ``level`` (log-range interpolation), or None."""
+    r, p = np.asarray(range_km), np.asarray(p)
+    below = np.nonzero(p < level)[0]
+    if below.size == 0 or below[0] == 0:
+        return None
+    i = below[0]
+    x0, x1 = np.log(r[i - 1]), np.log(r[i])
+    return float(np.exp(x0 + (level - p[i - 1]) * (x1 - x0) / (p[i] - p[i - 1])))
+
+
+def run():
+    rows, curves = [], {}
+    t0 = time.time()
+    for label, overrides in VARIANTS.items():
+        sc = SC.load(SCENARIO, overrides)
+        perf = SC.evaluate(sc)
+        cam = sc.imager
+        e = cam.noise()
+        b = cam.brightness()
+        rng = np.asarray(perf.range_km)
+        p = np.asarray(perf.probability)
+        curves[label] = (rng, p)
+        rows.append({
+            "variant": label,
+            "overrides": overrides,
+            "target_contrast_from_reflectances": float(cam.target_contrast()),
+            "eav_e_per_s_mrad2": float(e["eav"]),
+            "noise_density_s_mrad2": float(e["density"]),
+            "ebi_modulation": float(e["ebi_modulation"]),
+            "responsivity_uA_lm": float(e["resp"]),
+            "eyepiece_luminance_fL": float(b["bout_fL"]),
+            "unlimited_luminance_fL": float(b["bout_unlimited_fL"]),
+            "r50_km": r_at(rng, p, 0.5),
+            "r80_km": r_at(rng, p, 0.8),
+            "range_km": rng.tolist(),
+            "probability": p.tolist(),
+        })
+    elapsed = time.time() - t0
+    return rows, curves, elapsed
+
+
+def write(rows, curves, elapsed):
+    OUT.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for label, (r, p) in curves.items():
+        ax.plot(r, p, label=label)
+    ax.set_xlabel("range (km)")
+    ax.set_ylabel("P (recognise, chance removed)")
+    ax.set_ylim(0, 1)
+    ax.grid(alpha=0.3)
+    ax.set_title("Gen III I2 goggle (TR-230 Sec 8.2), 3 m target")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(OUT / f"{NAME}.png", dpi=120)
+    plt.close(fig)
+    (OUT / f"{NAME}.json").write_text(json.dumps({"scenario": SCENARIO, "variants": rows},
+                                                 indent=1))
+    lines = [
+        f"# {NAME}: P vs range, scenario `{SCENARIO}`",
+        "",
+        "Section 8.2 direct-view I2 (ttpjax.imagers.intensifier.DirectViewI2, Eq 8.23); spectra",
+        "are ILLUSTRATIVE presets (ttpjax.spectra); the goggle is an assumed ANVIS-like design.",
+        f"Computed in {elapsed:.1f} s. P: model probability, chance removed (Eq 6.6).",
+        "",
+        "| variant | C_TGT0 | Eav (e/s/mrad^2) | density (s mrad^2) | "
+        "Eav/Enoise | eyepiece fL | R50 (km) | R80 (km) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['variant']} | {r['target_contrast_from_reflectances']:.3f} | "
+            f"{r['eav_e_per_s_mrad2']:.3e} | {r['noise_density_s_mrad2']:.3e} | "
+            f"{r['ebi_modulation']:.4f} | {r['eyepiece_luminance_fL']:.3g} | "
+            f"{_fmt(r['r50_km'])} | {_fmt(r['r80_km'])} |")
+    lines += ["", f"![P vs range]({NAME}.png)", ""]
+    (OUT / f"{NAME}.md").write_text("\n".join(lines))
+
+
+def _fmt(x):
+    return "beyond range" if x is None else f"{x:.2f}"
+
+
+if __name__ == "__main__":
+    write(*run())
+    print(f"wrote {OUT / NAME}.png/.md/.json")
