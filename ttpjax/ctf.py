@@ -90,9 +90,13 @@ def peak_gain(system: System, grid: FrequencyGrid, mtf_h, mtf_v):
     mtf_h, mtf_v: the un-normalised signal MTFs on the grid nodes.
     """
     smag = system.magnification
-    p_h = _refined_peak(system.h_pre, system.h_post, smag, grid, jnp.abs(mtf_h))
-    p_v = _refined_peak(system.v_pre, system.v_post, smag, grid, jnp.abs(mtf_v))
-    return 1.0 / (jnp.maximum(1.0, p_h) * jnp.maximum(1.0, p_v))
+    peaks = []
+    for pre, post, mtf in ((system.h_pre, system.h_post, mtf_h), (system.v_pre, system.v_post, mtf_v)):
+        if any(c.may_exceed_one for c in pre + post):
+            peaks.append(jnp.maximum(1.0, _refined_peak(pre, post, smag, grid, jnp.abs(mtf))))
+        else:  # every factor is bounded by 1 in magnitude: the chain peak is <= 1
+            peaks.append(1.0)
+    return 1.0 / (peaks[0] * peaks[1]) * jnp.ones(())
 
 
 def display_modulation(luminance_fL, glare_fL):

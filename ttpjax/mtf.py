@@ -34,6 +34,8 @@ kind                              keys
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
@@ -106,7 +108,13 @@ def _chord(x):
 
 
 class MTF(eqx.Module):
-    """Base class: an even transfer function of frequency (cy/mrad)."""
+    """Base class: an even transfer function of frequency (cy/mrad).
+
+    ``may_exceed_one`` (class attribute) says whether |MTF| can be above 1 anywhere; only
+    chains holding such a component need the Section 4.4 peak normalisation search.
+    """
+
+    may_exceed_one: ClassVar[bool] = False
 
     def __call__(self, f):
         raise NotImplementedError
@@ -451,12 +459,15 @@ class ProximityFocus(MTF):
 class Tabulated(MTF):
     """Measured MTF table (e.g. Table A1), linearly interpolated; leaves are the arrays.
 
+    (A measured table may hold values above 1: ``may_exceed_one``.)
+
     freq_cy_mrad: increasing frequencies (cy/mrad, object space; convert eye-space tables
     with f = SMAG f_eye). mtf: values there. Beyond the table the last value is held.
     Below the first frequency: if unity_at_zero (static, default) and the table does not
     start at 0, the MTF goes linearly to 1 at f = 0; otherwise the first value is held.
     """
 
+    may_exceed_one: ClassVar[bool] = True
     freq_cy_mrad: jnp.ndarray = _leaf()
     mtf: jnp.ndarray = _leaf()
     unity_at_zero: bool = eqx.field(static=True, default=True)
@@ -517,6 +528,11 @@ class Reconstruction(MTF):
 
     pitch_mrad: jnp.ndarray = _leaf()
     method: str = eqx.field(static=True, default="replicate")
+
+    @property
+    def may_exceed_one(self):  # an FIR kernel with negative taps can overshoot 1
+        return self.method == "fir"
+
     taps: jnp.ndarray | None = _leaf(default=None)
 
     def __check_init__(self):
@@ -581,6 +597,8 @@ class Reconstruction(MTF):
 class Boost(MTF):
     """High-frequency boost (project definition; the report gives none, App B shows up to 8x).
 
+    (``may_exceed_one``: its gain is above 1 between 0 and twice the half-sample rate.)
+
     H = 1 + (g - 1)(1 - cos(2 pi p f)) / 2: the 3-tap symmetric sharpening FIR
     [-(g-1)/4, 1 + (g-1)/2, -(g-1)/4] at pitch p (pitch_mrad). gain g >= 1 (leaf): identity
     at g = 1 and gain g at the half-sample frequency 1/(2p). Applied after detection to
@@ -589,6 +607,7 @@ class Boost(MTF):
     not here.
     """
 
+    may_exceed_one: ClassVar[bool] = True
     gain: jnp.ndarray = _leaf()
     pitch_mrad: jnp.ndarray = _leaf()
 
