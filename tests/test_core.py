@@ -57,29 +57,29 @@ def test_ttp_and_probability_fall_with_range():
     assert np.all((np.asarray(perf.probability) >= 0) & (np.asarray(perf.probability) <= 1))
 
 
+def _p_of(params, range_km):
+    lum, smag, psd, contrast = params
+    im = eqx.tree_at(
+        lambda m: (m.luminance_fL, m.magnification, m.noise_psd), _imager(), (lum, smag, psd)
+    )
+    return ttpjax.probability(im, ttpjax.Target(3.0, contrast), TASK, range_km[None],
+                              atmosphere=ATM)[0]
+
+
+_value_and_grad_p = jax.jit(jax.value_and_grad(_p_of))  # one compile for all cases below
+
+
 def test_no_band_gives_zero_and_finite_gradient():
     # Contrast far below the CTF everywhere: TTP = 0, P = 0, gradients finite.
-    tgt = ttpjax.Target(3.0, 1e-6)
-
-    def p(lum):
-        return ttpjax.probability(_imager(luminance_fL=lum), tgt, TASK, jnp.array([2.0]))[0]
-
-    assert float(p(5.0)) == 0.0
-    assert np.isfinite(float(jax.grad(p)(5.0)))
+    val, grad = _value_and_grad_p(jnp.array([5.0, 10.0, 0.0054**2, 1e-6]), jnp.asarray(2.0))
+    assert float(val) == 0.0
+    assert np.all(np.isfinite(np.asarray(grad)))
 
 
 @pytest.mark.parametrize("range_km", [0.05, 1.0, 3.0, 30.0])  # P near 1, middle, near 0
-def test_gradients_finite_everywhere(debug_nans, range_km):
-    def p(params):
-        lum, smag, psd, contrast = params
-        im = eqx.tree_at(
-            lambda m: (m.luminance_fL, m.magnification, m.noise_psd), _imager(), (lum, smag, psd)
-        )
-        return ttpjax.probability(im, ttpjax.Target(3.0, contrast), TASK, jnp.array([range_km]),
-                                  atmosphere=ATM)[0]
-
+def test_gradients_finite_everywhere(range_km):
     x = jnp.array([5.0, 10.0, 0.0054**2, 0.2])
-    val, grad = jax.value_and_grad(p)(x)
+    val, grad = _value_and_grad_p(x, jnp.asarray(range_km))
     assert np.isfinite(float(val)) and np.all(np.isfinite(np.asarray(grad)))
 
 
