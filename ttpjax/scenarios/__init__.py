@@ -201,7 +201,22 @@ def validate_config(raw: dict) -> dict:
     cfg = validate(raw, TOP, "")
     for name, params in SECTIONS.items():
         cfg[name] = validate(cfg.get(name, {}), params, name)
+    imager = cfg["imager"]
+    kinds = _registry()
+    kind = check_value("imager.type", imager.get("type"),
+                       Param("type", "str", choices=tuple(kinds)))
+    body = {k: v for k, v in imager.items() if k != "type"}
+    cfg["imager"] = {"type": kind, **kinds[kind].validate_config(body)}
     t = cfg["target"]
+    scn = cfg["imager"].get("scn_tmp_K")  # a thermal imager's SCN_TMP (Section 9.2)
+    if scn is not None and "delta_t_K" in t:
+        if "scene_contrast_temperature_K" not in t:
+            t["scene_contrast_temperature_K"] = scn
+        elif t["scene_contrast_temperature_K"] != scn:
+            raise ParameterError(
+                f"target.scene_contrast_temperature_K = {t['scene_contrast_temperature_K']} "
+                f"differs from imager.scn_tmp_K = {scn}: both are SCN_TMP (Section 9.2); "
+                "give it once, in the imager")
     thermal = "delta_t_K" in t or "scene_contrast_temperature_K" in t
     if thermal and not ("delta_t_K" in t and "scene_contrast_temperature_K" in t):
         raise ParameterError("target: a thermal target needs both delta_t_K and "
@@ -227,12 +242,6 @@ def validate_config(raw: dict) -> dict:
         if r["stop_km"] < r["start_km"]:
             raise ParameterError(f"ranges.stop_km = {r['stop_km']}: must be >= start_km "
                                  f"= {r['start_km']}")
-    imager = cfg["imager"]
-    kinds = _registry()
-    kind = check_value("imager.type", imager.get("type"),
-                       Param("type", "str", choices=tuple(kinds)))
-    body = {k: v for k, v in imager.items() if k != "type"}
-    cfg["imager"] = {"type": kind, **kinds[kind].validate_config(body)}
     return cfg
 
 
