@@ -1,0 +1,96 @@
+"""Brute force vs gradient search (issue 4): on a 2-parameter problem, LBFGSB must find the
+optimum of a dense vmap grid search (to grid resolution) with >= 100x fewer evaluations.
+
+Problem: report-4.5 with a boost filter in both post-noise chains (gain shared, a
+coupling) and a free system magnification
+objective R50 (range at P = 0.5, km).
+Writes studies/results/brute_force.{json,png}.
+"""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import ttpjax  # noqa: F401
+import ttpjax.optimize  # noqa: F401
+from ttpjax import design
+from ttpjax.scenarios import load_config
+
+opt = sys.modules["ttpjax.optimize"]  # the module, even if ttpjax.optimize is the function
+
+OUT = Path(__file__).parent / "results"
+POINTS = 81  # per axis: 6561 designs
+
+
+def problem():
+    cfg = load_config("report-4.5")
+    boost = {"kind": "boost", "gain": 1.0, "pitch_mrad": 1.0 / 15.0}
+    cfg = design.set_value(cfg, "imager.h_post", cfg["imager"]["h_post"] + [dict(boost)])
+    cfg = design.set_value(cfg, "imager.v_post", cfg["imager"]["v_post"] + [dict(boost)])
+    same = design.Coupling("same boost V", "imager.v_post[1].gain",
+                           lambda get: get("imager.h_post[1].gain"))
+    params = ["imager.h_post[1].gain", "imager.display.magnification"]
+    bounds = {params[0]: (1.0, 6.0), params[1]: (4.0, 30.0)}
+    return cfg, params, bounds, [same]
+
+
+def main():
+    OUT.mkdir(parents=True, exist_ok=True)
+    cfg, params, bounds, cons = problem()
+    t = time.time()
+    r = opt.optimize(cfg, "range@0.5", params, solver="lbfgsb", bounds=bounds,
+                     constraints=cons)
+    t_opt = time.time() - t
+    print(r.table())
+    prob = design.Problem(cfg, "range@0.5", params, bounds=bounds, constraints=cons)
+    t = time.time()
+    import jax.numpy as jnp
+
+    ax = np.linspace(0.0, 1.0, POINTS)
+    mesh = np.stack(np.meshgrid(ax, ax, indexing="ij"), -1).reshape(-1, 2)
+    vals = np.concatenate([np.asarray(opt._vmapped_value(jnp.asarray(mesh[i:i + 81]),
+                                                         prob._cfg, prob.spec))
+                           for i in range(0, mesh.shape[0], 81)])
+    t_grid = time.time() - t
+    k = int(np.argmax(vals))
+    best = np.asarray(prob.from_unit(jnp.asarray(mesh[k])))
+    cell = {p.path: (float(p.from_unit(ax[1])) / float(p.from_unit(ax[0]))) for p in prob.params}
+    res = {
+        "grid_points": int(mesh.shape[0]), "grid_best": dict(zip(params, best.tolist())),
+        "grid_value_km": float(vals[k]), "grid_seconds": t_grid,
+        "gradient_optimum": r.optimal, "gradient_value_km": r.value_optimal,
+        "gradient_evaluations": r.evaluations, "gradient_iterations": r.iterations,
+        "gradient_seconds_incl_compile": t_opt,
+        "evaluation_ratio": mesh.shape[0] / r.evaluations,
+        "grid_cell_ratio_per_axis": cell,
+        "gradient_minus_grid_km": r.value_optimal - float(vals[k]),
+    }
+    print(json.dumps(res, indent=1))
+    (OUT / "brute_force.json").write_text(json.dumps(res, indent=1))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    g = np.asarray([float(prob.params[0].from_unit(a)) for a in ax])
+    m = np.asarray([float(prob.params[1].from_unit(a)) for a in ax])
+    fig, axp = plt.subplots(figsize=(6, 4.5))
+    cs = axp.contourf(m, g, vals.reshape(POINTS, POINTS), 30)
+    fig.colorbar(cs, label="R50 (km)")
+    axp.plot(best[1], best[0], "w+", ms=12, label="grid best")
+    axp.plot(r.optimal[params[1]], r.optimal[params[0]], "rx", ms=10, label="LBFGSB")
+    axp.set_xscale("log")
+    axp.set_yscale("log")
+    axp.set_xlabel("magnification")
+    axp.set_ylabel("boost gain")
+    axp.legend()
+    fig.tight_layout()
+    fig.savefig(OUT / "brute_force.png", dpi=120)
+    opt.plot_convergence(r, OUT / "brute_force-convergence.png", "R50, LBFGSB")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,254 @@
+"""Differentiable sensor design (issue 4): objectives, paths, constraints, exact gradients
+against central finite differences of the numpy reference path, and the solvers.
+
+Compile time dominates (each new problem compiles the model once, 20-60 s), so the fast
+set compiles one problem; solver comparisons, range-at-P and thermal gradient checks are
+``slow``.
+"""
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+import ttpjax  # noqa: F401  (x64)
+import ttpjax.optimize  # noqa: F401
+from ttpjax import design
+from ttpjax.grids import make_grid
+from ttpjax.scenarios import load_config
+
+FINE = 2048  # JAX grid for the gradient checks (the default 384 is ~1e-5 in derivatives)
+
+
+@pytest.fixture(scope="module")
+def tight_reference():
+    """The reference quadrature at tight tolerances, so that its central differences are
+    accurate to better than 1e-7 relative (default epsrel 1e-7 would give ~1e-3 noise with a
+    1e-4 relative step)."""
+    import ttpjax.reference.model as rm
+
+    # at 1e-13 scipy's quad may report round-off ("reference quad" IntegrationWarning): the
+    # integral is then at machine precision, which is what we want; the gradient tests
+    # ignore that warning.
+    saved = rm._EPSREL_METRIC, rm._EPSREL, rm._EPSABS_T
+    rm._EPSREL_METRIC, rm._EPSREL, rm._EPSABS_T = 1e-13, 1e-13, 1e-18
+    yield rm
+    rm._EPSREL_METRIC, rm._EPSREL, rm._EPSABS_T = saved
+
+
+@pytest.fixture(scope="module")
+def thermal_registered():
+    """Register the thermal front end (until the lead adds it to REGISTRY)."""
+    from ttpjax.imagers import REGISTRY
+
+    thermal = pytest.importorskip("ttpjax.imagers.thermal")
+    added = "thermal" not in REGISTRY
+    REGISTRY.setdefault("thermal", thermal.ThermalImager)
+    yield
+    if added:
+        REGISTRY.pop("thermal", None)
+
+
+def _reference_fd(problem, objective, theta, i, rel=1e-3):
+    """Fourth-order central difference of the reference objective along parameter i."""
+    h = rel * abs(theta[i])
+    e = np.zeros_like(theta)
+    e[i] = h
+
+    def f(t):
+        return design.reference_objective(problem.config_at(t), objective)
+
+    return (-f(theta + 2 * e) + 8 * f(theta + e) - 8 * f(theta - e) + f(theta - 2 * e)) / (12 * h)
+
+
+def _check_gradients(problem, objective, points, rtol):
+    worst = 0.0
+    for theta in points:
+        v, g = problem.value_and_grad(theta)
+        v_ref = design.reference_objective(problem.config_at(theta), objective)
+        assert v == pytest.approx(v_ref, rel=1e-5)
+        for i, path in enumerate(problem.paths):
+            fd = _reference_fd(problem, objective, theta, i)
+            err = abs(g[i] - fd) / abs(fd)
+            worst = max(worst, err)
+            assert np.isfinite(g[i])
+            assert err < rtol, f"{path} at {theta}: grad {g[i]!r} vs reference FD {fd!r}"
+    print(f"{objective}: worst relative gradient error vs reference FD {worst:.2e}")
+    return worst
+
+
+def _random_points(start, n, seed, spread=0.15):
+    rng = np.random.default_rng(seed)
+    return [start * np.exp(rng.uniform(-spread, spread, start.shape)) for _ in range(n)]
+
+
+# --------------------------------------------------------------------------- parsing
+
+
+def test_parse_objective():
+    o = design.parse_objective("probability@2.0")
+    assert o.terms == (design.Term("probability", 2.0),)
+    assert design.parse_objective("range@0.5").unit == "km"
+    m = design.parse_objective("mean-probability@1:3").terms[0]
+    assert (m.kind, m.a, m.b) == ("mean-probability", 1.0, 3.0)
+    w = design.parse_objective("0.2*range@0.5[detect] + 0.8*range@0.5[identify]")
+    assert [t.weight for t in w.terms] == [0.2, 0.8]
+    assert [t.task for t in w.terms] == ["detect-medium-clutter", "identify-12-target"]
+    assert design.parse_objective("probability@1.5e0[v50=20]").terms[0].task == "v50=20"
+    for bad in ("range@1.5", "mean-probability@3:1", "speed@2", "probability@2[nothing]", ""):
+        with pytest.raises(ValueError):
+            design.parse_objective(bad)
+
+
+def test_paths_with_indices():
+    cfg = load_config("report-4.5")
+    assert design.parse_path("imager.h_post[1].gain") == ("imager", "h_post", 1, "gain")
+    new = design.set_value(cfg, "imager.h_pre[0].coef_mrad2", 0.05)
+    assert design.get_value(new, "imager.h_pre[0].coef_mrad2") == 0.05
+    assert design.get_value(cfg, "imager.h_pre[0].coef_mrad2") == 0.035  # not mutated
+    with pytest.raises(ValueError, match="no such key"):
+        design.get_value(cfg, "imager.display.brightness")
+    with pytest.raises(ValueError, match="out of range"):
+        design.set_value(cfg, "imager.h_pre[3].sigma_mrad", 1.0)
+    paths = design.numeric_paths(cfg)
+    assert "imager.display.luminance_fL" in paths and "imager.h_pre[0].coef_mrad2" in paths
+    # a coef_mrad2 Gaussian freed by its sigma is rewritten to the same MTF
+    p = design.Problem(cfg, "range@0.5", ["imager.h_pre[0].sigma_mrad"])
+    assert p.start[0] == pytest.approx(math.sqrt(0.035 / (2 * math.pi**2)))
+
+
+def test_bounds_and_transforms():
+    cfg = load_config("report-4.5")
+    lo, hi = design.default_bounds(cfg, "imager.display.luminance_fL")
+    assert (lo, hi) == (0.5, 50.0)
+    (fp,) = design.free_params(cfg, ["imager.display.luminance_fL"])
+    assert fp.transform == "log"
+    assert float(fp.from_unit(fp.to_unit(7.0))) == pytest.approx(7.0)
+    with pytest.raises(ValueError, match="outside its bounds"):
+        design.free_params(cfg, ["imager.display.luminance_fL"],
+                           {"imager.display.luminance_fL": (6.0, 9.0)})
+    with pytest.raises(ValueError, match="not free"):
+        design.free_params(cfg, ["imager.display.luminance_fL"], {"imager.x": (1, 2)})
+
+
+def test_constraint_violated_at_start_raises(thermal_registered):
+    cfg = load_config("exp25-mwir")  # 256 x 30 um / 22 cm = 34.9 mrad
+    fov = design.min_field_of_view(40.0)
+    with pytest.raises(ValueError, match="minimum field of view"):
+        design.Problem(cfg, "range@0.5", ["imager.f_number"], constraints=[fov])
+    design.Problem(cfg, "range@0.5", ["imager.f_number"],
+                   constraints=[design.min_field_of_view(30.0)])
+    big = design.set_value(cfg, "imager.detector_um", 29.0)
+    with pytest.raises(ValueError, match="detector no larger than its pitch"):
+        design.Problem(big, "range@0.5", ["imager.pitch_um"],
+                       constraints=[design.detector_within_pitch()],
+                       bounds={"imager.pitch_um": (20.0, 40.0)}).check_feasible(
+            np.array([28.0]))
+    with pytest.raises(ValueError, match="derived"):
+        design.Problem(cfg, "range@0.5", ["imager.focal_length_cm"],
+                       constraints=[design.fixed_aperture()])
+
+
+# --------------------------------------------------------------------------- gradients
+
+
+@pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.IntegrationWarning")
+def test_gradient_probability_matches_reference_fd(tight_reference):
+    """jax.grad of P(2 km) (report-4.5, sampled generic imager) against 4th-order central
+    differences of the reference path at randomised interior points.
+
+    Tolerance 1e-5 relative: the reference FD is accurate to ~1e-9 with the tightened
+    quadrature; what is left is the JAX discretisation (log grid of FINE nodes, the fixed
+    1001-node SRR grid), measured at < 3e-6 here.
+    """
+    cfg = load_config("report-4.5")
+    params = ["imager.display.luminance_fL", "imager.noise_psd_fL2_s_mrad2",
+              "imager.h_pre[0].sigma_mrad", "imager.display.magnification"]
+    prob = design.Problem(cfg, "probability@2.0", params, grid=make_grid(FINE))
+    worst = _check_gradients(prob, "probability@2.0", _random_points(prob.start, 2, 1), 1e-5)
+    assert worst < 1e-5
+
+
+def test_gradient_api_and_elasticity():
+    cfg = load_config("report-4.5")
+    res = design.gradient(cfg, "probability@2.0", ["imager.display.luminance_fL",
+                                                   "imager.noise_psd_fL2_s_mrad2"],
+                          grid=make_grid(FINE))
+    g, e = res["gradient"], res["elasticity"]
+    # P depends on psd / L^2 only (the 5 fL eye fits do not see L): e_L = -2 e_psd
+    assert e["imager.display.luminance_fL"] == pytest.approx(
+        -2.0 * e["imager.noise_psd_fL2_s_mrad2"], rel=1e-9)
+    assert e["imager.display.luminance_fL"] == pytest.approx(
+        5.0 * g["imager.display.luminance_fL"] / res["value"])
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.IntegrationWarning")
+def test_gradient_range_at_p_matches_reference_fd(tight_reference):
+    """d R50 / d theta through the implicit-function derivative, vs reference FD."""
+    cfg = load_config("report-4.5")
+    params = ["imager.display.luminance_fL", "imager.h_pre[0].sigma_mrad",
+              "imager.h_post[0].sigma_mrad", "imager.display.magnification"]
+    prob = design.Problem(cfg, "range@0.5", params, grid=make_grid(FINE))
+    _check_gradients(prob, "range@0.5", _random_points(prob.start, 2, 2), 1e-5)
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.IntegrationWarning")
+def test_gradient_thermal_matches_reference_fd(tight_reference, thermal_registered):
+    """Thermal front end (exp25-mwir): F#, pitch, fill factor, boost, luminance, t_int."""
+    cfg = load_config("exp25-mwir")
+    cfg = design.set_value(cfg, "imager", {k: v for k, v in cfg["imager"].items()
+                                           if k != "detector_um"})
+    cfg = design.set_value(cfg, "imager.fill_factor", 0.9)
+    cfg = design.set_value(cfg, "imager.integration_time_s", 0.01)
+    cfg = design.set_value(cfg, "imager.boost_gain", 1.5)
+    params = ["imager.f_number", "imager.pitch_um", "imager.fill_factor", "imager.boost_gain",
+              "imager.display.luminance_fL", "imager.integration_time_s"]
+    for objective in ("probability@1.5", "range@0.5"):
+        prob = design.Problem(cfg, objective, params, grid=make_grid(FINE),
+                              bounds={"imager.fill_factor": (0.2, 1.0)})
+        pts = [np.minimum(p, [1e9, 1e9, 0.98, 1e9, 1e9, 1 / 60]) for p in
+               _random_points(prob.start, 1, 3, 0.1)]
+        _check_gradients(prob, objective, pts, 1e-5)
+
+
+# --------------------------------------------------------------------------- solvers
+
+
+@pytest.mark.slow
+def test_lbfgsb_and_bfgs_agree_and_multistart():
+    opt = sys.modules["ttpjax.optimize"]  # the module even if shadowed by the function
+
+    cfg = load_config("report-4.5")
+    cfg = design.set_value(cfg, "imager.h_post", cfg["imager"]["h_post"] + [
+        {"kind": "boost", "gain": 1.0, "pitch_mrad": 1.0 / 15.0}])
+    params = ["imager.h_post[1].gain"]
+    a = opt.optimize(cfg, "range@0.5", params, solver="lbfgsb", bounds={params[0]: (1.0, 6.0)})
+    b = opt.optimize(cfg, "range@0.5", params, solver="bfgs", bounds={params[0]: (1.0, 6.0)})
+    assert a.converged and b.converged
+    assert a.value_optimal > a.value_initial
+    assert a.optimal[params[0]] == pytest.approx(b.optimal[params[0]], rel=1e-3)
+    assert a.value_optimal == pytest.approx(b.value_optimal, rel=1e-6)
+    m = opt.optimize(cfg, "range@0.5", params, solver="lbfgsb", bounds={params[0]: (1.0, 6.0)},
+                     multistart=3)
+    assert m.spread["n"] == 4 and m.spread["max"] == pytest.approx(a.value_optimal, rel=1e-6)
+    assert m.spread["std"] < 1e-3 * m.spread["max"]
+    assert len(a.history) == a.iterations + 1
+
+
+@pytest.mark.slow
+def test_brute_force_agreement():
+    """Gradient search vs a dense vmap grid (2 parameters, 41 x 41 = 1681 evaluations)."""
+    opt = sys.modules["ttpjax.optimize"]  # the module even if shadowed by the function
+
+    cfg = load_config("report-4.5")
+    cfg = design.set_value(cfg, "imager.h_post", cfg["imager"]["h_post"] + [
+        {"kind": "boost", "gain": 1.0, "pitch_mrad": 1.0 / 15.0}])
+    params = ["imager.h_post[1].gain", "imager.display.magnification"]
+    bounds = {params[0]: (1.0, 6.0), params[1]: (4.0, 30.0)}
+    gs = opt.grid_search(cfg, "range@0.5", params, points=41, bounds=bounds)
+    r = opt.optimize(cfg, "range@0.5", params, solver="lbfgsb", bounds=bounds)
+    assert r.value_optimal >= gs["value"] - 1e-6
+    assert gs["evaluations"] >= 10 * r.evaluations

@@ -1,0 +1,949 @@
+"""Differentiable sensor design: free parameters, objectives, constraints, gradients.
+
+A *design problem* is a validated scenario config (:func:`ttpjax.scenarios.load_config`),
+a list of free parameters named by their paths in that config, an objective, and
+optionally couplings (derived parameters, e.g. focal length = F# x aperture at fixed
+aperture) and inequality constraints (e.g. a minimum field of view). The solvers live in
+:mod:`ttpjax.optimize`.
+
+Paths
+    Dotted keys with list indices: ``imager.display.luminance_fL``,
+    ``imager.noise_psd_fL2_s_mrad2``, ``imager.h_pre[0].sigma_mrad``,
+    ``imager.h_post[1].gain`` (a boost component). A Gaussian given in the scenario by
+    ``coef_mrad2`` (exp(-coef f^2)) can be freed as ``...sigma_mrad``: the table is
+    rewritten to the equivalent sigma first.
+
+Objectives (:func:`parse_objective`), all *maximised*:
+    ``probability@R``        P(task) at range R km (model probability, chance removed);
+    ``range@p``              the range (km) at which P = p (implicit-function derivative);
+    ``mean-probability@a:b`` mean of P over the range band [a, b] km (16-node
+                             Gauss-Legendre quadrature);
+    sums with weights and per-term tasks:
+    ``0.2*range@0.5[detect] + 0.3*range@0.5[recognize] + 0.5*range@0.5[identify]``.
+    A task in brackets is a Table 6.2 preset name, an alias (``detect`` =
+    detect-medium-clutter, ``recognize``/``recognise`` = recognize-tracked-wheeled-truck,
+    ``identify`` = identify-12-target) or ``v50=<cycles>``; without one the scenario's task
+    is used.
+
+Transforms
+    Users see physical values and units. Internally each parameter is mapped to a unit box
+    w in [0, 1]: logarithmically (w = ln(theta/lo)/ln(hi/lo)) when lo > 0, linearly
+    otherwise. Box solvers (jaxopt LBFGSB, projected gradient) work on w; unconstrained
+    solvers (optimistix BFGS) on u = logit(w).
+
+Kinks (documented physics, values and gradients stay finite there)
+    * A TTP band edge that appears or vanishes (C_TGT touching a CTF_sys minimum): the
+      metric is continuous (integrand 1 at the edges) but its derivative jumps; the
+      Johnson cutoff F_J jumps. ``ttpjax.metric.band_integral`` stays finite on both sides.
+    * The Section 4.4 peak normalisation max(1, peak |Hsys|): a boost whose chain first
+      exceeds 1 makes the derivative with respect to the boost gain jump (the eye term
+      starts paying). Finite on both sides.
+    * Hard parameter bounds (boost gain >= 1, fill factor <= 1, TTPF shift max(N - 2.6, 0)):
+      one-sided derivatives; the box solvers handle them as active bounds.
+    * range@p when p is not reached inside the range bracket: the returned range sits at the
+      bracket end and its gradient is 0 (``bracketed`` False).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .grids import FrequencyGrid
+from .metric import TASK_PRESETS
+from .params import ParameterError
+from .performance import Task
+from .performance import evaluate as _evaluate
+from .performance import range_at_probability as _range_at_probability
+
+# --------------------------------------------------------------------------- paths
+
+_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def parse_path(path: str) -> tuple:
+    """'imager.h_pre[0].sigma_mrad' -> ('imager', 'h_pre', 0, 'sigma_mrad')."""
+    if not isinstance(path, str) or not path:
+        raise ParameterError(f"parameter path {path!r}: expected a dotted key such as "
+                             "'imager.display.luminance_fL'")
+    out, pos = [], 0
+    for m in _TOKEN.finditer(path):
+        gap = path[pos:m.start()]
+        if gap not in ("", "."):
+            raise ParameterError(f"parameter path {path!r}: cannot parse near {gap!r}")
+        out.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
+        pos = m.end()
+    if pos != len(path) or not out or not isinstance(out[0], str):
+        raise ParameterError(f"parameter path {path!r}: cannot parse")
+    return tuple(out)
+
+
+def get_value(config, path: str):
+    """The value at a path (dict keys and list indices); ParameterError naming it if absent."""
+    node = config
+    for tok in parse_path(path):
+        ok = (isinstance(node, dict) and isinstance(tok, str) and tok in node) or (
+            isinstance(node, list) and isinstance(tok, int) and tok < len(node))
+        if not ok:
+            raise ParameterError(f"{path}: no such key in the scenario (at {tok!r})")
+        node = node[tok]
+    return node
+
+
+def set_value(config, path: str, value):
+    """A copy of ``config`` with ``path`` set (containers along the path copied, not deep)."""
+    toks = parse_path(path)
+
+    def put(node, i):
+        tok = toks[i]
+        if isinstance(node, dict):
+            if not isinstance(tok, str) or (i < len(toks) - 1 and tok not in node):
+                raise ParameterError(f"{path}: no such key in the scenario (at {tok!r})")
+            out = dict(node)
+        elif isinstance(node, list):
+            if not isinstance(tok, int) or tok >= len(node):
+                raise ParameterError(f"{path}: index {tok!r} out of range")
+            out = list(node)
+        else:
+            raise ParameterError(f"{path}: {toks[i - 1]!r} is a value, not a table")
+        out[tok] = value if i == len(toks) - 1 else put(node[tok], i + 1)
+        return out
+
+    return put(config, 0)
+
+
+def numeric_paths(config, section="imager") -> list[str]:
+    """Every scalar float leaf of a config section (ints, strings, lists of numbers skipped)."""
+    out = []
+
+    def walk(node, prefix):
+        if isinstance(node, dict):
+            for k, v in node.items():
+                walk(v, f"{prefix}.{k}" if prefix else k)
+        elif isinstance(node, list):
+            if all(isinstance(v, dict) for v in node):
+                for i, v in enumerate(node):
+                    walk(v, f"{prefix}[{i}]")
+        elif isinstance(node, float) and not isinstance(node, bool):
+            out.append(prefix)
+
+    walk(get_value(config, section) if section else config, section or "")
+    return out
+
+
+def _normalise_for(config, paths):
+    """Rewrite Gaussian coef_mrad2 tables whose sigma_mrad is requested as a free parameter."""
+    for p in paths:
+        toks = parse_path(p)
+        if toks[-1] != "sigma_mrad":
+            continue
+        parent = ".".join(_fmt(toks[:-1]))
+        try:
+            table = get_value(config, parent)
+        except ParameterError:
+            continue
+        if isinstance(table, dict) and "coef_mrad2" in table and "sigma_mrad" not in table:
+            new = {k: v for k, v in table.items() if k != "coef_mrad2"}
+            new["sigma_mrad"] = math.sqrt(float(table["coef_mrad2"]) / (2.0 * math.pi**2))
+            config = set_value(config, parent, new)
+    return config
+
+
+def _fmt(toks):
+    out = []
+    for t in toks:
+        if isinstance(t, int):
+            out[-1] = f"{out[-1]}[{t}]"
+        else:
+            out.append(t)
+    return out
+
+
+# --------------------------------------------------------------------------- bounds
+
+#: Physical limits of MTF component fields (path leaf name -> (low, high)).
+MTF_FIELD_LIMITS = {
+    "gain": (1.0, 64.0),
+    "obscuration": (0.0, 0.95),
+    "efficiency": (0.0, 1.0),
+    "poles": (0.5, 16.0),
+    "gamma": (0.2, 8.0),
+}
+
+#: Physical limits of common front-end keys where a Param table is wider (or absent).
+KEY_LIMITS = {
+    "fill_factor": (0.0, 1.0),
+    "display_contrast": (0.0, 1.0),
+}
+
+DEFAULT_SPAN = 10.0  # default bounds: start / 10 .. start x 10, inside the Param limits
+
+
+def _param_table(config, toks):
+    """The Param for a path, from the imager DOMAIN / display / observer / section tables."""
+    from .display import DISPLAY_DOMAIN
+    from .scenarios import SECTIONS
+    from .system import OBSERVER_DOMAIN
+
+    if toks[0] == "imager" and len(toks) >= 2:
+        if toks[1] == "display" and len(toks) == 3:
+            table = DISPLAY_DOMAIN.params
+        elif toks[1] == "observer" and len(toks) == 3:
+            table = OBSERVER_DOMAIN.params
+        elif len(toks) == 2:
+            from .imagers import REGISTRY
+
+            cls = REGISTRY.get(config["imager"].get("type"))
+            table = cls.DOMAIN.params if cls is not None else ()
+        else:
+            return None
+    elif toks[0] in SECTIONS and len(toks) == 2:
+        table = SECTIONS[toks[0]]
+    else:
+        return None
+    for p in table:
+        if p.name == toks[-1]:
+            return p
+    return None
+
+
+def default_bounds(config, path, start=None) -> tuple[float, float]:
+    """Default search bounds of a parameter: start/10 .. 10 start, clipped to its limits.
+
+    Limits come from the Param tables (:mod:`ttpjax.params`, each front end's DOMAIN), from
+    :data:`MTF_FIELD_LIMITS` for MTF component fields and :data:`KEY_LIMITS`. A parameter
+    whose start is 0 or negative needs explicit bounds.
+    """
+    toks = parse_path(path)
+    x0 = float(get_value(config, path) if start is None else start)
+    lo, hi = -math.inf, math.inf
+    p = _param_table(config, toks)
+    if p is not None:
+        lo = -math.inf if p.low is None else float(p.low)
+        hi = math.inf if p.high is None else float(p.high)
+    limits = MTF_FIELD_LIMITS.get(toks[-1]) if isinstance(toks[-2], int) else None
+    limits = limits or KEY_LIMITS.get(toks[-1])
+    if limits is not None:
+        lo, hi = max(lo, limits[0]), min(hi, limits[1])
+    if not x0 > 0.0:
+        raise ParameterError(f"{path} = {x0!r}: give explicit bounds for a parameter whose "
+                             "starting value is not positive")
+    lo = max(lo, x0 / DEFAULT_SPAN, 1e-300)
+    hi = min(hi, x0 * DEFAULT_SPAN)
+    if toks[-1] == "gain" and isinstance(toks[-2], int):  # boost: explore up to 8x at least
+        hi = max(hi, min(8.0, MTF_FIELD_LIMITS["gain"][1]))
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class FreeParam:
+    """One free parameter: path, bounds (physical units), transform ('log' or 'linear')."""
+
+    path: str
+    low: float
+    high: float
+    transform: str = "log"
+    unit: str = ""
+
+    def to_unit(self, x):
+        """Physical value -> w in [0, 1]."""
+        if self.transform == "log":
+            return (jnp.log(x) - math.log(self.low)) / math.log(self.high / self.low)
+        return (x - self.low) / (self.high - self.low)
+
+    def from_unit(self, w):
+        """w in [0, 1] -> physical value."""
+        if self.transform == "log":
+            return jnp.exp(math.log(self.low) + w * math.log(self.high / self.low))
+        return self.low + w * (self.high - self.low)
+
+
+def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
+    """FreeParam records for ``params`` (paths), with ``bounds`` {path: (lo, hi)} overrides."""
+    bounds = dict(bounds or {})
+    unknown = set(bounds) - set(params)
+    if unknown:
+        raise ParameterError(f"bounds given for {sorted(unknown)}, which are not free "
+                             f"parameters ({params})")
+    out = []
+    for path in params:
+        x0 = get_value(config, path)
+        if isinstance(x0, bool) or not isinstance(x0, (int, float)):
+            raise ParameterError(f"{path} = {x0!r}: a free parameter must be a number")
+        lo, hi = bounds[path] if path in bounds else default_bounds(config, path)
+        lo, hi = float(lo), float(hi)
+        if not lo < hi:
+            raise ParameterError(f"{path}: bounds ({lo}, {hi}) need low < high")
+        if not lo <= float(x0) <= hi:
+            raise ParameterError(f"{path} = {x0!r}: the starting value lies outside its "
+                                 f"bounds [{lo:g}, {hi:g}]")
+        p = _param_table(config, parse_path(path))
+        out.append(FreeParam(path, lo, hi, "log" if lo > 0 else "linear",
+                             p.unit if p is not None else ""))
+    return tuple(out)
+
+
+# --------------------------------------------------------------------------- objectives
+
+TASK_ALIASES = {
+    "detect": "detect-medium-clutter",
+    "recognize": "recognize-tracked-wheeled-truck",
+    "recognise": "recognize-tracked-wheeled-truck",
+    "identify": "identify-12-target",
+}
+OBJECTIVE_KINDS = ("probability", "range", "mean-probability")
+MEAN_NODES = 16
+
+
+@dataclass(frozen=True)
+class Term:
+    """One objective term: weight x kind@argument, optionally for another task."""
+
+    kind: str
+    a: float
+    b: float | None = None
+    weight: float = 1.0
+    task: str | None = None
+
+    def label(self):
+        arg = f"{self.a:g}:{self.b:g}" if self.b is not None else f"{self.a:g}"
+        w = "" if self.weight == 1.0 else f"{self.weight:g}*"
+        t = f"[{self.task}]" if self.task else ""
+        return f"{w}{self.kind}@{arg}{t}"
+
+
+@dataclass(frozen=True)
+class Objective:
+    """A parsed objective: a weighted sum of terms, to be maximised."""
+
+    terms: tuple
+
+    @property
+    def text(self):
+        return " + ".join(t.label() for t in self.terms)
+
+    @property
+    def unit(self):
+        kinds = {t.kind for t in self.terms}
+        return "km" if kinds == {"range"} else ("" if "range" not in kinds else "mixed")
+
+
+_TERM = re.compile(
+    r"^\s*(?:(?P<w>[-+]?[0-9.]+(?:[eE][-+]?\d+)?)\s*\*\s*)?(?P<kind>[a-z-]+)\s*@\s*"
+    r"(?P<a>[0-9.]+(?:[eE][-+]?\d+)?)\s*(?::\s*(?P<b>[0-9.]+(?:[eE][-+]?\d+)?))?\s*"
+    r"(?:\[\s*(?P<task>[^\]]+?)\s*\])?\s*$"
+)
+
+
+def _check_task(name, text):
+    name = TASK_ALIASES.get(name, name)
+    if name in TASK_PRESETS:
+        return name
+    if name.startswith("v50="):
+        try:
+            v = float(name[4:])
+        except ValueError:
+            v = -1.0
+        if v > 0:
+            return f"v50={v:g}"
+    raise ParameterError(f"objective {text!r}: task {name!r} is not a Table 6.2 preset "
+                         f"({', '.join(TASK_PRESETS)}), an alias ({', '.join(TASK_ALIASES)}) "
+                         "or v50=<cycles>")
+
+
+def parse_objective(text) -> Objective:
+    """Parse 'probability@2.0', 'range@0.5', 'mean-probability@1:3', weighted sums.
+
+    See the module docstring for the grammar. Raises ParameterError (a ValueError) naming
+    the term that does not parse and what is allowed.
+    """
+    if isinstance(text, Objective):
+        return text
+    if not isinstance(text, str) or not text.strip():
+        raise ParameterError(f"objective {text!r}: expected e.g. 'range@0.5'")
+    terms = []
+    for part in re.split(r"\+(?![^\[]*\])(?<![eE]\+)", text):
+        m = _TERM.match(part)
+        if not m or m.group("kind") not in OBJECTIVE_KINDS:
+            raise ParameterError(
+                f"objective term {part.strip()!r}: expected [weight*]kind@arg[task] with kind "
+                f"one of {', '.join(OBJECTIVE_KINDS)} (probability@R_km, range@p, "
+                "mean-probability@R1:R2)")
+        kind, a = m.group("kind"), float(m.group("a"))
+        b = None if m.group("b") is None else float(m.group("b"))
+        w = 1.0 if m.group("w") is None else float(m.group("w"))
+        if kind == "mean-probability":
+            if b is None or not 0.0 < a < b:
+                raise ParameterError(f"objective term {part.strip()!r}: mean-probability needs "
+                                     "a range band R1:R2 km with 0 < R1 < R2")
+        elif b is not None:
+            raise ParameterError(f"objective term {part.strip()!r}: {kind} takes one argument")
+        if kind == "range" and not 0.0 < a < 1.0:
+            raise ParameterError(f"objective term {part.strip()!r}: range@p needs 0 < p < 1")
+        if kind == "probability" and not a > 0.0:
+            raise ParameterError(f"objective term {part.strip()!r}: probability@R needs R > 0 km")
+        task = None if m.group("task") is None else _check_task(m.group("task"), part.strip())
+        terms.append(Term(kind, a, b, w, task))
+    return Objective(tuple(terms))
+
+
+def _task(term: Term, default: Task) -> Task:
+    if term.task is None:
+        return default
+    if term.task.startswith("v50="):
+        return Task(float(term.task[4:]), default.ttpf, 0.0, default.mistakes)
+    return Task.preset(term.task, default.ttpf, default.mistakes)
+
+
+def term_value(scenario, term: Term, grid=None):
+    """Value of one objective term for a built scenario (differentiable)."""
+    task = _task(term, scenario.task)
+    kw = dict(atmosphere=scenario.atmosphere, enhancement=scenario.enhancement, grid=grid)
+    if term.kind == "probability":
+        return _evaluate(scenario.imager, scenario.target, task, jnp.array([term.a]),
+                         **kw).probability[0]
+    if term.kind == "range":
+        r, _ = _range_at_probability(scenario.imager, scenario.target, task, term.a, **kw)
+        return r
+    x, w = np.polynomial.legendre.leggauss(MEAN_NODES)
+    r = 0.5 * (term.a + term.b) + 0.5 * (term.b - term.a) * x
+    p = _evaluate(scenario.imager, scenario.target, task, jnp.asarray(r), **kw).probability
+    return 0.5 * jnp.sum(jnp.asarray(w) * p)
+
+
+def objective_value(scenario, objective, grid=None):
+    """The (maximised) objective for a built scenario: sum of weight x term."""
+    obj = parse_objective(objective)
+    return sum(t.weight * term_value(scenario, t, grid) for t in obj.terms)
+
+
+# --------------------------------------------------------------------------- constraints
+
+
+@dataclass(frozen=True, eq=False)
+class Coupling:
+    """A derived parameter: ``target`` is set to ``fn(get)`` after the free parameters.
+
+    ``get(path)`` returns the current (possibly traced) value of any config path.
+    Built by :func:`fixed_aperture`, :func:`fixed_focal_length` or directly.
+    """
+
+    name: str
+    target: str
+    fn: Callable
+    sources: tuple = ()
+
+    def apply(self, config):
+        return set_value(config, self.target, self.fn(lambda p: get_value(config, p)))
+
+
+@dataclass(frozen=True, eq=False)
+class Constraint:
+    """An inequality g(get) >= 0 (dimensionless, scaled to O(1)); violated when g < 0.
+
+    ``describe`` is a human-readable statement (used in error messages and reports).
+    """
+
+    name: str
+    fn: Callable
+    describe: str = ""
+    sources: tuple = ()
+
+    def value(self, config):
+        return self.fn(lambda p: get_value(config, p))
+
+
+@dataclass(frozen=True, eq=False)
+class Penalty:
+    """An additive term ``weight * fn(get)`` subtracted from the maximised objective."""
+
+    name: str
+    fn: Callable
+    weight: float = 1.0
+
+    def value(self, config):
+        return self.weight * self.fn(lambda p: get_value(config, p))
+
+
+def fixed_aperture(diameter=None, *, f_number="imager.f_number",
+                   focal_length="imager.focal_length_cm", name="fixed aperture"):
+    """Hold the aperture diameter D fixed: focal_length = F# x D (D in focal-length units).
+
+    ``diameter=None`` takes D = focal_length / F# of the starting design (resolved when the
+    problem is set up). Use with f_number free (focal length follows).
+    """
+    holder = {"D": diameter}
+
+    def fn(get):
+        if holder["D"] is None:
+            raise ParameterError(f"{name}: diameter not resolved")
+        return get(f_number) * holder["D"]
+
+    c = Coupling(name, focal_length, fn, (f_number, focal_length))
+    object.__setattr__(c, "_holder", holder)
+    return c
+
+
+def fixed_focal_length(focal_length_value=None, *, focal_length="imager.focal_length_cm",
+                       f_number="imager.f_number", aperture=None, name="fixed focal length"):
+    """Hold the focal length fixed (it must not be a free parameter).
+
+    With ``aperture`` (a config path) the aperture follows as focal_length / F#; without, the
+    front end derives it from F# and the (fixed) focal length.
+    """
+    holder = {"F": focal_length_value}
+
+    def fn(get):
+        if aperture is None:
+            return get(focal_length) if holder["F"] is None else holder["F"]
+        return (get(focal_length) if holder["F"] is None else holder["F"]) / get(f_number)
+
+    c = Coupling(name, aperture or focal_length, fn, (focal_length, f_number))
+    object.__setattr__(c, "_holder", holder)
+    object.__setattr__(c, "_fixed", focal_length)
+    return c
+
+
+def min_field_of_view(fov_mrad, *, pixels="imager.pixels_v", pitch="imager.pitch_um",
+                      focal_length="imager.focal_length_cm", mrad_per_unit=0.1,
+                      name="minimum field of view"):
+    """pixels x pitch / focal_length >= fov_mrad.
+
+    ``mrad_per_unit`` converts pitch/focal length to mrad: 0.1 for um over cm.
+    """
+
+    def fn(get):
+        fov = get(pixels) * get(pitch) / get(focal_length) * mrad_per_unit
+        return fov / fov_mrad - 1.0
+
+    return Constraint(name, fn, f"{pixels} x {pitch} / {focal_length} >= {fov_mrad:g} mrad",
+                      (pixels, pitch, focal_length))
+
+
+def detector_within_pitch(*, detector="imager.detector_um", pitch="imager.pitch_um",
+                          name="detector no larger than its pitch"):
+    """detector size <= pitch."""
+
+    def fn(get):
+        return 1.0 - get(detector) / get(pitch)
+
+    return Constraint(name, fn, f"{detector} <= {pitch}", (detector, pitch))
+
+
+def max_array_size(n_max, *, pixels="imager.pixels_h", name="maximum array size"):
+    """pixels <= n_max."""
+
+    def fn(get):
+        return 1.0 - get(pixels) / n_max
+
+    return Constraint(name, fn, f"{pixels} <= {n_max:g}", (pixels,))
+
+
+def max_aperture(diameter_max, *, f_number="imager.f_number",
+                 focal_length="imager.focal_length_cm", name="maximum aperture"):
+    """Aperture D = focal_length / F# <= diameter_max (weight/size proxy; focal-length units)."""
+
+    def fn(get):
+        return 1.0 - get(focal_length) / get(f_number) / diameter_max
+
+    return Constraint(name, fn, f"{focal_length} / {f_number} <= {diameter_max:g}",
+                      (f_number, focal_length))
+
+
+def aperture_penalty(weight, *, f_number="imager.f_number",
+                     focal_length="imager.focal_length_cm", name="aperture penalty"):
+    """Weight proxy: subtract weight x D (D = focal_length / F#) from the objective."""
+    return Penalty(name, lambda get: get(focal_length) / get(f_number), weight)
+
+
+def bound_constraint(path, low=None, high=None, name=None):
+    """A general bound on any path (e.g. a derived focal length): low <= value <= high."""
+
+    def fn(get):
+        v = get(path)
+        gs = []
+        if low is not None:
+            gs.append(v / low - 1.0 if low > 0 else v - low)
+        if high is not None:
+            gs.append(1.0 - v / high if high > 0 else high - v)
+        return jnp.min(jnp.stack([jnp.asarray(g, float) for g in gs]))
+
+    return Constraint(name or f"bound on {path}", fn,
+                      f"{low if low is not None else '-inf'} <= {path} <= "
+                      f"{high if high is not None else 'inf'}", (path,))
+
+
+# --------------------------------------------------------------------------- the problem
+
+
+def _arrayify(config):
+    """Float leaves -> float64 arrays (traced under jit, so one compile per structure).
+
+    ``ranges`` stays Python (``build`` makes a numpy linspace of it); ints, bools, strings
+    stay static.
+    """
+
+    def conv(node, top=False):
+        if isinstance(node, dict):
+            return {k: (v if top and k == "ranges" else conv(v)) for k, v in node.items()}
+        if isinstance(node, list):
+            return [conv(v) for v in node]
+        if isinstance(node, float):
+            return jnp.asarray(node, float)
+        return node
+
+    return conv(config, True)
+
+
+def _plain_config(config):
+    """Arrays -> Python floats (for printing, validation, the reference path)."""
+    if isinstance(config, dict):
+        return {k: _plain_config(v) for k, v in config.items()}
+    if isinstance(config, list):
+        return [_plain_config(v) for v in config]
+    if isinstance(config, (jnp.ndarray, np.ndarray)) and np.ndim(config) == 0:
+        return float(config)
+    return config
+
+
+@dataclass(frozen=True, eq=False)
+class Spec:
+    """Static (hashable) part of a problem: params, objective, couplings, constraints, grid."""
+
+    params: tuple
+    objective: Objective
+    couplings: tuple = ()
+    constraints: tuple = ()
+    penalties: tuple = ()
+    grid: FrequencyGrid | None = None
+
+    def key(self):
+        return (self.params, self.objective, tuple(id(c) for c in self.couplings),
+                tuple(id(c) for c in self.constraints), tuple(id(p) for p in self.penalties),
+                self.grid)
+
+    def __hash__(self):
+        return hash(self.key())
+
+    def __eq__(self, other):
+        return isinstance(other, Spec) and self.key() == other.key()
+
+
+def design_config(theta, config, spec: Spec):
+    """Config with physical values ``theta`` (1-D, order of spec.params) and couplings applied."""
+    for i, p in enumerate(spec.params):
+        config = set_value(config, p.path, theta[i])
+    for c in spec.couplings:
+        config = c.apply(config)
+    return config
+
+
+def _build(config):
+    from .scenarios import build
+
+    return build(config)
+
+
+def physical_objective(theta, config, spec: Spec):
+    """The maximised objective at physical values theta (differentiable)."""
+    return objective_value(_build(design_config(theta, config, spec)), spec.objective,
+                           spec.grid)
+
+
+def constraint_values(theta, config, spec: Spec):
+    """g_k (>= 0 feasible) of every constraint, as a 1-D array (empty if none)."""
+    if not spec.constraints:
+        return jnp.zeros((0,))
+    cfg = design_config(theta, config, spec)
+    return jnp.stack([jnp.asarray(c.value(cfg), float) for c in spec.constraints])
+
+
+def penalty_value(theta, config, spec: Spec):
+    if not spec.penalties:
+        return jnp.zeros(())
+    cfg = design_config(theta, config, spec)
+    return sum(jnp.asarray(p.value(cfg), float) for p in spec.penalties)
+
+
+@eqx.filter_jit
+def _value_and_grad(theta, config, spec):
+    return jax.value_and_grad(physical_objective)(theta, config, spec)
+
+
+@eqx.filter_jit
+def _value(theta, config, spec):
+    return physical_objective(theta, config, spec)
+
+
+class Problem:
+    """A design problem: config, free parameters, objective, couplings, constraints.
+
+    ``Problem(config, objective, params, bounds=None, constraints=(), grid=None)``;
+    ``constraints`` may mix :class:`Coupling`, :class:`Constraint` and :class:`Penalty`.
+    The starting design is the config's values; a constraint it violates raises
+    ValueError naming the constraint.
+    """
+
+    def __init__(self, config, objective, params, bounds=None, constraints=None, grid=None,
+                 check=True):
+        if isinstance(params, str):
+            params = [params]
+        params = list(params)
+        if not params:
+            raise ParameterError("no free parameters given")
+        if len(set(params)) != len(params):
+            raise ParameterError(f"free parameters repeated: {params}")
+        config = _normalise_for(_plain_config(config), params)
+        self.objective = parse_objective(objective)
+        items = list(constraints or ())
+        couplings = tuple(c for c in items if isinstance(c, Coupling))
+        ineqs = tuple(c for c in items if isinstance(c, Constraint))
+        pens = tuple(c for c in items if isinstance(c, Penalty))
+        other = [c for c in items if not isinstance(c, (Coupling, Constraint, Penalty))]
+        if other:
+            raise ParameterError(f"constraints: {other!r} are not Coupling/Constraint/Penalty "
+                                 "(use the named constructors in ttpjax.design)")
+        for c in couplings:
+            for path in c.sources:
+                get_value(config, path)  # names a missing key
+            if c.target in params:
+                raise ParameterError(f"{c.name}: {c.target} is derived (focal length = F# x D "
+                                     "and the like) and cannot also be a free parameter")
+            fixed = getattr(c, "_fixed", None)
+            if fixed is not None and fixed in params:
+                raise ParameterError(f"{c.name}: {fixed} is held fixed and cannot be free")
+            holder = getattr(c, "_holder", {})
+            if "D" in holder and holder["D"] is None:
+                f_num, fl = c.sources
+                holder["D"] = float(get_value(config, fl)) / float(get_value(config, f_num))
+        for c in ineqs:
+            for path in c.sources:
+                get_value(config, path)
+        self.params = free_params(config, params, bounds)
+        self.spec = Spec(self.params, self.objective, couplings, ineqs, pens, grid)
+        self.config = config
+        self.start = np.array([float(get_value(config, p)) for p in params])
+        self._cfg = _arrayify(config)
+        if check:
+            self.check_feasible(self.start, "the starting design")
+
+    # -- helpers
+    @property
+    def paths(self):
+        return [p.path for p in self.params]
+
+    def config_at(self, theta) -> dict:
+        """Plain config (Python floats, couplings applied) at physical values theta."""
+        return _plain_config(design_config(jnp.asarray(theta, float), self._cfg, self.spec))
+
+    def check_feasible(self, theta, what="design"):
+        """Raise ValueError naming every constraint that ``theta`` violates."""
+        if not self.spec.constraints:
+            return
+        g = np.asarray(constraint_values(jnp.asarray(theta, float), self._cfg, self.spec))
+        bad = [(c, v) for c, v in zip(self.spec.constraints, g) if not v >= -1e-12]
+        if bad:
+            text = "; ".join(f"{c.name} ({c.describe}): g = {v:.4g} < 0" for c, v in bad)
+            raise ValueError(f"{what} violates constraint(s): {text}")
+
+    def value(self, theta=None):
+        theta = self.start if theta is None else theta
+        return float(_value(jnp.asarray(theta, float), self._cfg, self.spec))
+
+    def value_and_grad(self, theta=None):
+        theta = self.start if theta is None else theta
+        v, g = _value_and_grad(jnp.asarray(theta, float), self._cfg, self.spec)
+        return float(v), np.asarray(g)
+
+    def to_unit(self, theta):
+        return jnp.stack([p.to_unit(theta[i]) for i, p in enumerate(self.params)])
+
+    def from_unit(self, w):
+        return jnp.stack([p.from_unit(w[i]) for i, p in enumerate(self.params)])
+
+
+# --------------------------------------------------------------------------- public API
+
+
+def gradient(config, objective, params, *, grid=None, constraints=None) -> dict:
+    """Objective value, d objective / d theta and elasticities at the config's design.
+
+    Returns ``dict(value=float, gradient={path: float}, elasticity={path: float},
+    unit=str)``; elasticity = d ln(objective) / d ln(theta) = theta/objective x gradient
+    (0 for a parameter whose value is 0). Exact reverse-mode derivative through the whole
+    pipeline (band edges, range-at-P by the implicit function theorem).
+    """
+    prob = Problem(config, objective, params, constraints=constraints, grid=grid,
+                   check=False, bounds={p: (-math.inf, math.inf) for p in
+                                        ([params] if isinstance(params, str) else params)})
+    v, g = prob.value_and_grad()
+    paths = prob.paths
+    el = {p: (float(prob.start[i] * g[i] / v) if v != 0 else 0.0) for i, p in enumerate(paths)}
+    return dict(value=v, gradient={p: float(g[i]) for i, p in enumerate(paths)},
+                elasticity=el, unit=prob.objective.unit)
+
+
+def sensitivity(config, objective="range@0.5", params=None, *, grid=None) -> list[dict]:
+    """Gradient and elasticity of the objective for every parameter (table rows).
+
+    ``params=None``: every non-zero scalar float leaf of the imager section (zero leaves are
+    switches or sit on a hard bound, where an elasticity is undefined). Rows, sorted by
+    |elasticity|: {"path", "value", "unit", "gradient", "elasticity"}; the objective value
+    is in every row as "objective".
+    """
+    config = _plain_config(config)
+    if params is None:
+        params = [p for p in numeric_paths(config, "imager") if get_value(config, p) != 0.0]
+    res = gradient(config, objective, params, grid=grid)
+    rows = []
+    for p in params:
+        par = _param_table(config, parse_path(p))
+        rows.append({"path": p, "value": float(get_value(config, p)),
+                     "unit": par.unit if par is not None else "",
+                     "gradient": res["gradient"][p], "elasticity": res["elasticity"][p],
+                     "objective": res["value"]})
+    rows.sort(key=lambda r: -abs(r["elasticity"]))
+    return rows
+
+
+def sensitivity_table(rows, objective="range@0.5") -> str:
+    """A text table of :func:`sensitivity` rows."""
+    obj = parse_objective(objective)
+    lines = [f"objective {obj.text} = {rows[0]['objective']:.6g} {obj.unit}".rstrip(), "",
+             f"{'parameter':44s} {'value':>12s} {'unit':>14s} {'d obj/d theta':>14s} "
+             f"{'d ln obj/d ln theta':>20s}"]
+    for r in rows:
+        lines.append(f"{r['path']:44s} {r['value']:12.5g} {r['unit']:>14s} "
+                     f"{r['gradient']:14.5g} {r['elasticity']:20.5f}")
+    return "\n".join(lines)
+
+
+def tornado_plot(rows, path, objective="range@0.5", top=20):
+    """Horizontal bar ("tornado") plot of the elasticities, saved to ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = rows[:top][::-1]
+    fig, ax = plt.subplots(figsize=(7.5, 0.35 * len(rows) + 1.5))
+    el = [r["elasticity"] for r in rows]
+    ax.barh(range(len(rows)), el, color=["tab:blue" if e >= 0 else "tab:red" for e in el])
+    ax.set_yticks(range(len(rows)), [r["path"] for r in rows], fontsize=8)
+    ax.axvline(0.0, color="k", lw=0.8)
+    ax.set_xlabel(f"elasticity  d ln({parse_objective(objective).text}) / d ln(theta)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+# --------------------------------------------------------------------------- reference path
+
+
+def reference_inputs(scenario):
+    """(system_spec, target, atmosphere, enhancement, task) plain dicts for ttpjax.reference.
+
+    The system spec comes from ``ttpjax.reference.imagers*.<type>_system_spec(imager.spec())``
+    when that numpy front end exists (e.g. ``imagers_thermal.thermal_system_spec``), else
+    from ``ttpjax.system.system_spec(imager.system())`` (front-end physics in JAX, core in
+    numpy). The task has chance removed (p_chance 0, no
+    mistakes), matching the model probability the objectives use.
+    """
+    import importlib
+
+    from .system import system_spec
+
+    imager = scenario.imager
+    spec = None
+    domain = getattr(type(imager), "DOMAIN", None)
+    if domain is not None and hasattr(imager, "spec"):
+        for mod in ("imagers", f"imagers_{domain.name}", "imagers_reflective",
+                    "imagers_thermal"):
+            try:
+                m = importlib.import_module(f"ttpjax.reference.{mod}")
+            except ImportError:
+                continue
+            fn = getattr(m, f"{domain.name}_system_spec", None)
+            if fn is not None:
+                spec = fn(imager.spec())
+                break
+    if spec is None:
+        spec = system_spec(imager.system() if hasattr(imager, "system") else imager)
+    f = float
+    target = {"size_m": f(scenario.target.size_m), "contrast": f(scenario.target.contrast)}
+    atmosphere = {"extinction_per_km": f(scenario.atmosphere.extinction_per_km),
+                  "sky_to_ground": f(scenario.atmosphere.sky_to_ground)}
+    enhancement = {"mode": scenario.enhancement.mode,
+                   "display_contrast": f(scenario.enhancement.display_contrast)}
+    task = {"v50": f(scenario.task.v50), "ttpf": scenario.task.ttpf, "p_chance": 0.0,
+            "mistakes": False}
+    return spec, target, atmosphere, enhancement, task
+
+
+def reference_objective(config, objective, task_override=None):
+    """The objective computed by the numpy reference path (for gradient checks)."""
+    from . import reference
+
+    obj = parse_objective(objective)
+    sc = _build(_plain_config(config))
+    spec, target, atm, enh, task = reference_inputs(sc)
+    system = reference.ReferenceSystem(spec)
+    total = 0.0
+    for t in obj.terms:
+        tk = task
+        if t.task is not None:
+            tt = _task(t, sc.task)
+            tk = dict(task, v50=float(tt.v50))
+        if t.kind == "probability":
+            v = float(reference.performance(system, target, atm, enh, tk, [t.a])["probability"][0])
+        elif t.kind == "range":
+            v = reference.range_at_probability(system, target, atm, enh, tk, t.a)
+        else:
+            x, w = np.polynomial.legendre.leggauss(MEAN_NODES)
+            r = 0.5 * (t.a + t.b) + 0.5 * (t.b - t.a) * x
+            p = reference.performance(system, target, atm, enh, tk, r)["probability"]
+            v = 0.5 * float(np.sum(w * p))
+        total += t.weight * v
+    return total
+
+
+__all__ = [
+    "Constraint",
+    "Coupling",
+    "FreeParam",
+    "Objective",
+    "Penalty",
+    "Problem",
+    "Term",
+    "aperture_penalty",
+    "bound_constraint",
+    "default_bounds",
+    "detector_within_pitch",
+    "fixed_aperture",
+    "fixed_focal_length",
+    "free_params",
+    "get_value",
+    "gradient",
+    "max_aperture",
+    "max_array_size",
+    "min_field_of_view",
+    "numeric_paths",
+    "objective_value",
+    "parse_objective",
+    "parse_path",
+    "reference_inputs",
+    "reference_objective",
+    "sensitivity",
+    "sensitivity_table",
+    "set_value",
+    "tornado_plot",
+]
+_ = field  # dataclasses.field kept for subclasses
