@@ -2,7 +2,6 @@
 
 import math
 import tempfile
-import warnings
 from pathlib import Path
 
 import equinox as eqx
