@@ -40,3 +40,19 @@ def safe_div(num, den, fallback=0.0):
     """num/den where den != 0, else ``fallback`` (finite gradients either way)."""
     ok = den != 0.0
     return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)
+
+
+def concrete(x):
+    """numpy float copy of a concrete value, or None for a JAX tracer (or non-numeric).
+
+    Validators use it to check user-given numbers while letting jit/grad/vmap through.
+    """
+    import numpy as np
+    from jax.core import Tracer
+
+    if x is None or isinstance(x, Tracer):
+        return None
+    try:
+        return np.asarray(x, dtype=float)
+    except Exception:  # noqa: BLE001 - placeholders inside jax transformations
+        return None

@@ -42,6 +42,7 @@ import numpy as np
 from jax.core import Tracer
 
 from ._numerics import safe_div, safe_pow, safe_sinc
+from ._numerics import concrete as _concrete
 
 LN_003 = float(np.log(0.03))
 
@@ -67,14 +68,6 @@ def _leaf(**kwargs):
     return eqx.field(converter=_as_float, **kwargs)
 
 
-def _concrete(x):
-    """numpy copy of a concrete value, or None for a tracer (or anything non-numeric)."""
-    if x is None or isinstance(x, Tracer):
-        return None
-    try:
-        return np.asarray(x, dtype=float)
-    except Exception:  # noqa: BLE001 - placeholders inside jax transformations
-        return None
 
 
 def _check(owner, name, value, ok, valid):

@@ -65,6 +65,7 @@ from ..mtf import (
 from ..params import Domain, Param, ParameterError
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
+from .._numerics import concrete as _concrete
 
 E_CHARGE = 1.602176634e-19  # C per electron (the report rounds to 1.6e-19)
 INTERLACE_MODES = ("none", "electronic", "pseudo")
@@ -84,13 +85,6 @@ def _opt_leaf(**kw):
     return eqx.field(converter=lambda x: None if x is None else jnp.asarray(x, float), **kw)
 
 
-def _concrete(x):
-    if x is None or isinstance(x, Tracer):
-        return None
-    try:
-        return np.asarray(x, dtype=float)
-    except Exception:  # noqa: BLE001 - placeholders inside jax transformations
-        return None
 
 
 def check_leaf(owner, name, value, ok, valid):

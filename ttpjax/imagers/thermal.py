@@ -65,6 +65,7 @@ from ..params import Domain, Param, ParameterError
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
+from .._numerics import concrete as _concrete
 
 # Planck constants in the units of Eq 9.9: lambda in um, radiance in W cm^-2 sr^-1 um^-1.
 PLANCK_C1 = 1.191042972e4  # 2 h c^2, W um^4 cm^-2 sr^-1
@@ -84,13 +85,6 @@ def _opt_float(x):
     return None if x is None else jnp.asarray(x, float)
 
 
-def _concrete(x):
-    if x is None or isinstance(x, Tracer):
-        return None
-    try:
-        return np.asarray(x, dtype=float)
-    except Exception:  # noqa: BLE001 - placeholders inside jax transformations
-        return None
 
 
 def _require(owner, name, value, ok, valid):
