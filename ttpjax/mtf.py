@@ -39,7 +39,6 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-from jax.core import Tracer
 
 from ._numerics import safe_div, safe_pow, safe_sinc
 from ._numerics import concrete as _concrete

@@ -48,7 +48,6 @@ from typing import ClassVar
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-from jax.core import Tracer
 
 from .. import spectra as S
 from ..display import Display, display_from_config

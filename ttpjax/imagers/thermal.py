@@ -48,7 +48,6 @@ import math
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
-from jax.core import Tracer
 
 from ..display import Display, display_from_config
 from ..mtf import (
