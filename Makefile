@@ -24,7 +24,7 @@ test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m slow tests
 
 studies: $(STAMP)
-	@for s in studies/*.py; do echo "== $$s"; $(BIN)/python $$s || exit 1; done
+	@for s in studies/[a-z]*.py; do echo "== $$s"; $(BIN)/python $$s || exit 1; done
 
 bench: $(STAMP)
 	@for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done

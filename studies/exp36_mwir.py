@@ -23,10 +23,7 @@ import numpy as np  # noqa: E402
 
 import ttpjax  # noqa: E402
 from ttpjax import scenarios  # noqa: E402
-from ttpjax.imagers import REGISTRY  # noqa: E402
-from ttpjax.imagers.thermal import ThermalImager  # noqa: E402
 
-REGISTRY.setdefault("thermal", ThermalImager)  # until the lead registers the front end
 OUT = pathlib.Path(__file__).resolve().parent / "results"
 
 # Table A3 lines: (line, fill factor, reconstruction, printed sampling factor)

@@ -18,17 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ttpjax import scenarios as SC  # noqa: E402
-from ttpjax.imagers import REGISTRY  # noqa: E402
-from ttpjax.imagers.intensifier import (  # noqa: E402
-    DirectViewI2,
-    EBCCDCamera,
-    I2CCDCamera,
-)
-from ttpjax.imagers.reflective import ReflectiveCamera  # noqa: E402
+from _common import r_at  # noqa: E402
 
-for _cls in (ReflectiveCamera, DirectViewI2, I2CCDCamera, EBCCDCamera):
-    REGISTRY.setdefault(_cls.TYPE, _cls)  # until ttpjax.imagers registers them
+from ttpjax import scenarios as SC  # noqa: E402
+
 
 NAME = "i2_ccd"
 SCENARIO = "i2-ccd"
@@ -43,15 +36,6 @@ VARIANTS = {
 OUT = pathlib.Path(__file__).resolve().parent / "results"
 
 
-def r_at(range_km, p, level=0.5):
-    """Range (km) where P falls through ``level`` (log-range interpolation), or None."""
-    r, p = np.asarray(range_km), np.asarray(p)
-    below = np.nonzero(p < level)[0]
-    if below.size == 0 or below[0] == 0:
-        return None
-    i = below[0]
-    x0, x1 = np.log(r[i - 1]), np.log(r[i])
-    return float(np.exp(x0 + (level - p[i - 1]) * (x1 - x0) / (p[i] - p[i - 1])))
 
 
 def run():

@@ -23,10 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ttpjax import metric, scenarios  # noqa: E402
-from ttpjax.imagers import REGISTRY  # noqa: E402
-from ttpjax.imagers.speckle import LaserGatedImager  # noqa: E402
 
-REGISTRY.setdefault("laser-gated", LaserGatedImager)  # until the lead registers the front end
 OUT = pathlib.Path(__file__).resolve().parent / "results"
 CONDITIONS = [("incoherent", [("imager.mode", "incoherent")]),
               ("1 shot", [("imager.shots", 1)]),
