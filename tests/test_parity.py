@@ -27,9 +27,10 @@ REGISTRY = {
     "ctf_sys_h": (1e-6, 0.0, "QH by trapezoid on the log grid (Gaussian kernel, ~11 nodes "
                   "per kernel width) is accurate to ~1e-9; quad epsrel 1e-9"),
     "ctf_sys_v": (1e-6, 0.0, "as ctf_sys_h"),
-    "ttp": (2e-5, 0.0, "O(h^4) band integral on the 192-node default grid: ~5e-6 "
-            "(benchmarks/bench_grid.py); reference epsrel 1e-7"),
-    "n_resolved": (2e-5, 0.0, "proportional to TTP"),
+    "ttp": (5e-5, 0.0, "O(h^4) band integral on the 192-node default grid: typically "
+            "~5e-6 (benchmarks/bench_grid.py), worst of the 200 designs 2.1e-5 (design 153, a "
+            "small TTP); the project requirement is 1e-4; reference epsrel 1e-7"),
+    "n_resolved": (5e-5, 0.0, "proportional to TTP"),
     "srr_h": (2e-4, 1e-6, "trapezoid on 1001 nodes over kinked |sinc| products: O(h^2) "
               "~1e-5 relative; tiny SRRs judged absolutely"),
     "srr_v": (2e-4, 1e-6, "as srr_h"),
