@@ -468,6 +468,12 @@ class _CCDReadout(_Cathode):
     filter_cutoff: jnp.ndarray = _leaf(default=1.0)
     filter_poles: jnp.ndarray = _leaf(default=2.0)
 
+    @classmethod
+    def check_config(cls, cfg):
+        _check_cathode_config(cfg)
+        check_display(cfg)
+        return cfg
+
     def _check_ccd(self):
         for name in ("pitch_h_um", "pitch_v_um", "columns", "rows", "frame_rate_hz",
                      "filter_cutoff", "filter_poles"):
@@ -733,12 +739,6 @@ class I2CCDCamera(_CCDReadout):
     )
 
     @classmethod
-    def check_config(cls, cfg):
-        _check_cathode_config(cfg)
-        check_display(cfg)
-        return cfg
-
-    @classmethod
     def from_config(cls, cfg):
         """Build from a validated ``[imager]`` table (numbers may be JAX tracers)."""
         kh = cfg["reduction_h"]
@@ -808,12 +808,6 @@ class EBCCDCamera(_CCDReadout):
             *ccd_params(),
         ),
     )
-
-    @classmethod
-    def check_config(cls, cfg):
-        _check_cathode_config(cfg)
-        check_display(cfg)
-        return cfg
 
     @classmethod
     def from_config(cls, cfg):
