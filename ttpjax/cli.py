@@ -1011,6 +1011,14 @@ def _has_float(cfg, path) -> bool:
 # ----------------------------------------------------------------------------- parser
 
 
+def _add_objective(p):
+    """--objective and --params, shared by `gradient` and `optimize`."""
+    p.add_argument("--objective", required=True, metavar="OBJ",
+                   help="probability@RANGE_KM or range@PROBABILITY")
+    p.add_argument("--params", required=True, metavar="KEY[,KEY...]",
+                   help="comma-separated scenario key paths (float values)")
+
+
 def _add_common(p, scenario=True):
     if scenario:
         p.add_argument("scenario", metavar="SCENARIO",
@@ -1049,20 +1057,14 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Gradient of probability@RANGE_KM or range@PROBABILITY "
                                    "with respect to scenario parameters (ttpjax.design).")
     _add_common(p)
-    p.add_argument("--objective", required=True, metavar="OBJ",
-                   help="probability@RANGE_KM or range@PROBABILITY")
-    p.add_argument("--params", required=True, metavar="KEY[,KEY...]",
-                   help="comma-separated scenario key paths (float values)")
+    _add_objective(p)
     p.set_defaults(func=cmd_gradient)
 
     p = sub.add_parser("optimize", help="optimise parameters for an objective",
                        description="Maximise probability@RANGE_KM or range@PROBABILITY over "
                                    "scenario parameters (ttpjax.design).")
     _add_common(p)
-    p.add_argument("--objective", required=True, metavar="OBJ",
-                   help="probability@RANGE_KM or range@PROBABILITY")
-    p.add_argument("--params", required=True, metavar="KEY[,KEY...]",
-                   help="comma-separated scenario key paths (float values)")
+    _add_objective(p)
     p.add_argument("--solver", default="lbfgsb", metavar="NAME",
                    help="solver name passed to ttpjax.design.optimize (default lbfgsb)")
     p.add_argument("--bound", action="append", default=[], metavar="KEY.PATH=LOW:HIGH",
