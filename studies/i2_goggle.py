@@ -15,10 +15,9 @@ import time
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from _common import r_at  # noqa: E402
+from _common import plot_p_vs_range, r_at  # noqa: E402
 
 from ttpjax import scenarios as SC  # noqa: E402
 
@@ -69,18 +68,7 @@ def run():
 
 def write(rows, curves, elapsed):
     OUT.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for label, (r, p) in curves.items():
-        ax.plot(r, p, label=label)
-    ax.set_xlabel("range (km)")
-    ax.set_ylabel("P (recognise, chance removed)")
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.set_title("Gen III I2 goggle (TR-230 Sec 8.2), 3 m target")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(OUT / f"{NAME}.png", dpi=120)
-    plt.close(fig)
+    plot_p_vs_range(curves, "Gen III I2 goggle (TR-230 Sec 8.2), 3 m target", OUT / f"{NAME}.png")
     (OUT / f"{NAME}.json").write_text(json.dumps({"scenario": SCENARIO, "variants": rows},
                                                  indent=1))
     lines = [
