@@ -24,8 +24,8 @@ P(R50) = 0.5, or, when P = 0.5 lies outside the range bracket, the nearer bracke
 gradient 0: a separate compile (~35-50 s), ``slow``, for three distinct code paths.
 
 Measured parity on the generated designs (worst P absolute, TTP relative): reflective
-2e-8, 9e-9; thermal 1.4e-7, 8e-9; laser-gated 1e-8, 2.5e-9; i2-direct 1.2e-5, 3.0e-5;
-i2-ccd 1.8e-6, 3.3e-6; ebccd 2.2e-7, 3.2e-7 (tolerances: ``PARITY``).
+2e-8, 2.5e-9; thermal 1.4e-7, 8e-9; laser-gated 1e-8, 2.5e-9; i2-direct 1e-8, 2.3e-8;
+i2-ccd 1.7e-6, 2.9e-6; ebccd 2.1e-7, 1.6e-7 (tolerances: ``PARITY``).
 
 Budget: the default run checks the thermal type (~3 s: the default gradient test already
 paid its compile; ~25 s when run alone); the other types and R50 are ``slow`` (~2.2 min).
@@ -72,16 +72,16 @@ NOISE = {
 
 # JAX vs reference on generated designs: (P absolute, TTP relative) and why. The generic
 # parity registry (tests/test_parity.py) gives 2e-5 on P and 5e-5 on TTP for the core; the
-# intensifiers add the spectral-rule difference (trapezoid on the wavelength nodes vs the
-# exact integral of the piecewise-linear spectra: ~1e-4 in the noise densities and glare,
-# see TOLERANCE in tests/test_imager_gradients.py).
+# front ends add nothing measurable (the reflective and intensifier spectral integrals are
+# exact on both paths and agree to rounding: tests/test_imager_gradients.py
+# test_spectral_integral_*).
 PARITY = {
     "reflective": (2e-5, 5e-5, "core registry"),
     "thermal": (2e-5, 5e-5, "core registry"),
     "laser-gated": (2e-5, 5e-5, "core registry"),
-    "i2-direct": (5e-5, 1e-4, "core + spectral rule"),
-    "i2-ccd": (5e-5, 1e-4, "core + spectral rule"),
-    "ebccd": (5e-5, 1e-4, "core + spectral rule"),
+    "i2-direct": (2e-5, 5e-5, "core registry"),
+    "i2-ccd": (2e-5, 5e-5, "core registry"),
+    "ebccd": (2e-5, 5e-5, "core registry"),
 }
 PARITY_DESIGNS = 2  # first generated designs per type checked against the reference
 R50_BRACKET = (1e-3, 1e3)  # km, the range bracket of jax_r50

@@ -98,10 +98,12 @@ def test_responsivity_from_curve_matches_spectra_module():
     cam = build(DirectViewI2, **GOGGLE)
     lam = np.asarray(cam.wavelength_um)
     expect = S.luminous_responsivity_uA_lm(lam, S.gaas_gen3(lam))
-    assert float(cam.responsivity()) == pytest.approx(expect, rel=1e-9)
+    assert float(cam.responsivity()) == pytest.approx(expect, rel=1e-12)
     assert 1200 < expect < 2500  # Gen III data-sheet range (uA/lm, 2856 K)
+    # reference: exact polynomial product integral and quad lumens (measured 3e-16)
     ref = R.cathode_electrons(cam.spec())["resp"]
-    assert ref == pytest.approx(expect, rel=1e-3)
+    assert ref == pytest.approx(expect, rel=1e-12)
+    assert R.lumens_2856() == pytest.approx(S.lumens_2856_per_W_cm2(), rel=1e-12)
 
 
 # ----------------------------------------------------- derived CCD noise (8.27, 8.40)
@@ -111,7 +113,9 @@ def test_eq_8_27_printed_constant_and_structure():
     cam = build(I2CCDCamera, **CAMERA, read_noise_electrons=40.0, dark_electrons=30.0)
     n = cam.ccd_noise()
     ref = R.i2_ccd_eccd(cam.spec(), R.cathode_electrons(cam.spec()))
-    assert float(n["eccd"]) == pytest.approx(ref, rel=1e-3)  # kappa_cst form = derivation
+    # kappa_cst form = derivation, algebraically; the same exact spectral integrals on both
+    # sides (measured 2e-16)
+    assert float(n["eccd"]) == pytest.approx(ref, rel=1e-12)
 
 
 @pytest.mark.parametrize("cls", [I2CCDCamera, EBCCDCamera])
@@ -379,11 +383,13 @@ def _compare_components(a, b, rel):
 def test_parity_with_reference_on_random_designs():
     """21 random designs (7 of each type): densities, EBI glare, MTF specs, CTF_sys.
 
-    Tolerances as in test_reflective: 1e-3 on everything that goes through a spectral
-    integral (trapezoid vs exact piecewise-linear, measured <= 1e-4 with the sharp GaAs
-    cutoff), 1e-12 on non-spectral component parameters, 2e-3 on CTF_sys. The glare is
-    L (1 - M)/(1 + M) with 1 - M ~ dark/Eav small, so it carries the same relative error
-    as the spectral integrals: 1e-3.
+    Both paths integrate the product of the piecewise-linear spectra exactly (JAX:
+    Gauss-Legendre points per interval; reference: polynomial coefficients) and the lumens
+    of 2856 K light to ~1e-15 (JAX: composite Gauss-Legendre; reference: quad), so every
+    front-end number is the same formula to rounding: measured <= 1.9e-15 on densities,
+    luminance, glare, the mean wavelength (in h_pre) and the responsivity, 1.2e-14 on the
+    contrast |RT - RB|/(RT + RB) (a difference); asserted 1e-12. CTF_sys: the core's
+    grid-vs-quad agreement (tests/test_parity.py ctf_sys_h: 1e-6), measured 3.9e-8.
     """
     rng = np.random.default_rng(8317)
     for k in range(21):
@@ -391,8 +397,8 @@ def test_parity_with_reference_on_random_designs():
         sys = cam.system()
         a = system_spec(sys)
         b = R.system_spec(cam.spec())
-        assert a["luminance_fL"] == pytest.approx(b["luminance_fL"], rel=1e-3)
-        assert a["glare_fL"] == pytest.approx(b["glare_fL"], rel=1e-3, abs=1e-12)
+        assert a["luminance_fL"] == pytest.approx(b["luminance_fL"], rel=1e-12)
+        assert a["glare_fL"] == pytest.approx(b["glare_fL"], rel=1e-12, abs=1e-300)
         assert a["magnification"] == pytest.approx(b["magnification"], rel=1e-12)
         for key in ("sample_pitch_h_mrad", "sample_pitch_v_mrad"):
             assert (a[key] is None) == (b[key] is None)
@@ -401,19 +407,19 @@ def test_parity_with_reference_on_random_designs():
         assert a["observer"] == pytest.approx(b["observer"])
         assert len(a["noise"]) == len(b["noise"])
         for na, nb in zip(a["noise"], b["noise"]):
-            assert na["density"] == pytest.approx(nb["density"], rel=1e-3), k
+            assert na["density"] == pytest.approx(nb["density"], rel=1e-12), k
             _compare_components(na["h_filters"], nb["h_filters"], 1e-12)
             _compare_components(na["v_filters"], nb["v_filters"], 1e-12)
         for chain in ("h_pre", "v_pre"):
-            _compare_components(a[chain], b[chain], 1e-3)
+            _compare_components(a[chain], b[chain], 1e-12)
         for chain in ("h_post", "v_post"):
             _compare_components(a[chain], b[chain], 1e-12)
         ref_e = R.cathode_electrons(cam.spec())
-        assert float(cam.target_contrast()) == pytest.approx(ref_e["contrast"], rel=1e-3)
+        assert float(cam.target_contrast()) == pytest.approx(ref_e["contrast"], rel=1e-12)
         # sampled: fractions of the sample frequency; goggle: of twice the tube's beta
         top = (1.0 / a["sample_pitch_h_mrad"] if a["sample_pitch_h_mrad"] else
                2.0 * b["h_post"][0]["beta_cy_mrad"])
         xi = np.array([0.05, 0.15, 0.3]) * float(top)
         ctf_j = np.asarray(ctf_sys(_curves(sys, jnp.asarray(xi)))[0])
         ctf_r = ReferenceSystem(b).ctf_sys_h(xi)
-        np.testing.assert_allclose(ctf_j, ctf_r, rtol=2e-3, err_msg=f"design {k}")
+        np.testing.assert_allclose(ctf_j, ctf_r, rtol=1e-6, err_msg=f"design {k}")

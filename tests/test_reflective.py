@@ -290,12 +290,12 @@ def _compare_components(a, b, rel):
 def test_parity_with_reference_on_random_designs():
     """20 random designs: densities, MTF specs and CTF_sys vs the numpy reference.
 
-    Tolerances: the JAX spectral integrals are trapezoid sums on the 5 nm grid, the
-    reference integrates the piecewise-linear spectra exactly (Simpson, 8x refined): the
-    difference is the O(h^2) trapezoid error, measured <= 1e-4 relative for these smooth
-    presets, so 1e-3 on densities and the mean wavelength. Non-spectral MTF parameters are
-    the same formulas: 1e-12. CTF_sys: the core's grid-vs-quad agreement (1e-4) plus the
-    density difference entering under a square root: 2e-3.
+    Tolerances: both paths integrate the product of the piecewise-linear spectra exactly
+    (JAX: Gauss-Legendre points per interval; reference: polynomial coefficients), so the
+    spectral numbers agree to rounding: measured <= 1.0e-15 on densities, 5.6e-16 on the
+    mean wavelength (diffraction in h_pre), 2.9e-15 on the contrast; asserted 1e-12, like
+    the non-spectral MTF parameters (the same formulas). CTF_sys: the core's grid-vs-quad
+    agreement (tests/test_parity.py ctf_sys_h: 1e-6), measured 2.5e-8.
     """
     rng = np.random.default_rng(20260213)
     for k in range(20):
@@ -307,20 +307,20 @@ def test_parity_with_reference_on_random_designs():
                     "sample_pitch_v_mrad"):
             assert a[key] == pytest.approx(b[key], rel=1e-12), key
         assert a["observer"] == pytest.approx(b["observer"])
-        assert a["noise"][0]["density"] == pytest.approx(b["noise"][0]["density"], rel=1e-3)
+        assert a["noise"][0]["density"] == pytest.approx(b["noise"][0]["density"], rel=1e-12)
         for chain in ("h_pre", "v_pre"):
-            _compare_components(a[chain], b[chain], 1e-3)
+            _compare_components(a[chain], b[chain], 1e-12)
         for chain in ("h_post", "v_post"):
             _compare_components(a[chain], b[chain], 1e-12)
         _compare_components(a["noise"][0]["h_filters"], b["noise"][0]["h_filters"], 1e-12)
         ref_e = R.reflective_electrons(cam.spec())
-        assert float(cam.target_contrast()) == pytest.approx(ref_e["contrast"], rel=1e-3)
+        assert float(cam.target_contrast()) == pytest.approx(ref_e["contrast"], rel=1e-12)
         nu = 1.0 / float(sys.sample_pitch_h_mrad)
         xi = np.array([0.05, 0.15, 0.3]) * nu
         c = _curves(sys, jnp.asarray(xi))
         ctf_j = np.asarray(ctf_sys(c)[0])
         ctf_r = ReferenceSystem(b).ctf_sys_h(xi)
-        np.testing.assert_allclose(ctf_j, ctf_r, rtol=2e-3, err_msg=f"design {k}")
+        np.testing.assert_allclose(ctf_j, ctf_r, rtol=1e-6, err_msg=f"design {k}")
 
 
 def test_scenario_files_load_and_contrast_matches_reflectances():

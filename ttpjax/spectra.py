@@ -74,8 +74,85 @@ def _trapz(y, x):
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
 
 
+# ------------------------------------------------------- integrals of sampled spectra
+def gauss_legendre_unit(n: int):
+    """(t, w): the n-point Gauss-Legendre rule on [0, 1] (nodes t, weights w, sum w = 1).
+
+    Exact for polynomials of degree <= 2n - 1.
+    """
+    x, w = np.polynomial.legendre.leggauss(int(n))
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+def nodes_for_factors(n_factors: int) -> int:
+    """Gauss nodes per interval that integrate a product of ``n_factors`` linear factors
+    exactly: the product has degree m = n_factors, and n = m // 2 + 1 nodes are exact to
+    degree 2n - 1 >= m."""
+    if n_factors < 1:
+        raise ValueError("a spectral integral needs at least one factor")
+    return n_factors // 2 + 1
+
+
+def linear_product_rule(lam_um, n_factors: int):
+    """(t, w) of the exact rule for a product of ``n_factors`` piecewise-linear spectra.
+
+    On each grid interval [l_k, l_k+1] (um) every spectrum y is read as linear,
+    y(l_k + t h_k) = (1 - t) y_k + t y_k+1, so a product of m of them is a polynomial of
+    degree m in t, which :func:`nodes_for_factors` Gauss points integrate exactly:
+    int prod y dl = sum_k sum_j w[k, j] prod_i ((1 - t_j) y_i[k] + t_j y_i[k+1]).
+    Returns t (n,) and w (intervals, n) = h_k x unit weights, um.
+    """
+    lam = _lam(lam_um)
+    t, w = gauss_legendre_unit(nodes_for_factors(n_factors))
+    return t, np.diff(lam)[:, None] * w[None, :]
+
+
+def piecewise_linear_integral(lam_um, *factors) -> float:
+    """int prod_i y_i(l) dl (um x [y]) of spectra sampled on ``lam_um`` and read as linear
+    between the nodes, exactly (Gauss-Legendre per interval, :func:`linear_product_rule`).
+
+    One factor gives the trapezoid rule; this is the rule of the JAX front ends'
+    ``spectral_integral`` (``ttpjax.imagers.reflective``), in numpy.
+    """
+    lam = _lam(lam_um)
+    t, w = linear_product_rule(lam, len(factors))
+    prod = np.ones_like(w)
+    for y in factors:
+        y = np.broadcast_to(np.asarray(y, float), lam.shape)
+        prod = prod * (y[:-1, None] * (1.0 - t)[None, :] + y[1:, None] * t[None, :])
+    return float(np.sum(w * prod))
+
+
+#: Wavelength span (um) of the lumen integral of 2856 K light: V(lambda) of
+#: :func:`photopic` is below 1e-15 outside it.
+LUMEN_SPAN_UM = (0.2, 1.2)
+
+
+def _smooth_integral(f, a, b, panels=200, nodes=8):
+    """int_a^b f dl by composite Gauss-Legendre (``panels`` x ``nodes``), for the smooth
+    analytic integrands of photometry (converged to ~1e-15 relative here)."""
+    t, w = gauss_legendre_unit(nodes)
+    edges = np.linspace(a, b, panels + 1)
+    h = np.diff(edges)
+    x = edges[:-1, None] + h[:, None] * t[None, :]
+    return float(np.sum(h[:, None] * w[None, :] * f(x)))
+
+
+def lumens_2856_per_W_cm2() -> float:
+    """683 int P_2856(l) V(l) dl, lm/cm^2 per unit (W cm^-2 um^-1) Planck exitance at
+    2856 K: the analytic Planck x :func:`photopic` integrand over :data:`LUMEN_SPAN_UM` by
+    composite Gauss-Legendre (converged to ~1e-15; the numpy reference uses adaptive quad)."""
+    return LM_PER_W * _smooth_integral(
+        lambda x: planck_W_cm2_um(x, ILLUMINANT_A_K) * photopic(x), *LUMEN_SPAN_UM)
+
+
 def illuminance_fc_of(shape_func) -> float:
-    """Photopic illuminance (fc) of a spectral irradiance function (W cm^-2 um^-1)."""
+    """Photopic illuminance (fc) of a spectral irradiance function (W cm^-2 um^-1).
+
+    Trapezoid on :data:`PHOTOPIC_GRID_UM` (0.5 nm steps, within ~1e-6 of the full
+    integral). It only normalises the ILLUSTRATIVE preset shapes, whose arrays are then the
+    inputs of both the JAX and the reference front ends.
+    """
     lam = PHOTOPIC_GRID_UM
     lm_cm2 = LM_PER_W * _trapz(shape_func(lam) * photopic(lam), lam)
     return lm_cm2 / LM_CM2_PER_FC
@@ -85,14 +162,14 @@ def luminous_responsivity_uA_lm(lam_um, response_A_W) -> float:
     """Photocathode responsivity to 2856 K light, uA/lm (how tube data sheets quote it).
 
     Resp = int P_2856(lambda) Rsp(lambda) dlambda / (683 int P_2856 V dlambda) * 1e6: the
-    response integral on the given grid (trapezoid), the lumen integral on the fixed
-    photopic grid. For the illustrative presets: Gen III GaAs ~ 2.0e3 uA/lm, S-25 ~ 5e2.
+    response integral on the given grid with the Planck curve sampled on it and both read
+    as linear between the nodes (:func:`piecewise_linear_integral`, as the front ends do),
+    the lumen integral of the analytic curves (:func:`lumens_2856_per_W_cm2`). For the
+    illustrative presets: Gen III GaAs ~ 2.0e3 uA/lm, S-25 ~ 5e2.
     """
     lam = _lam(lam_um)
-    amps = _trapz(planck_W_cm2_um(lam, ILLUMINANT_A_K) * np.asarray(response_A_W, float), lam)
-    g = PHOTOPIC_GRID_UM
-    lumens = LM_PER_W * _trapz(planck_W_cm2_um(g, ILLUMINANT_A_K) * photopic(g), g)
-    return 1e6 * amps / lumens
+    amps = piecewise_linear_integral(lam, planck_W_cm2_um(lam, ILLUMINANT_A_K), response_A_W)
+    return 1e6 * amps / lumens_2856_per_W_cm2()
 
 
 # ------------------------------------------------------------------------ illumination
@@ -328,9 +405,14 @@ __all__ = [
     "default_grid_um",
     "illumination",
     "illumination_per_fc",
+    "gauss_legendre_unit",
     "illuminance_fc_of",
+    "linear_product_rule",
+    "lumens_2856_per_W_cm2",
     "luminous_responsivity_uA_lm",
+    "nodes_for_factors",
     "photopic",
+    "piecewise_linear_integral",
     "planck_W_cm2_um",
     "qe_to_A_W",
 ]

@@ -3,8 +3,9 @@
 Common cathode physics (all per second per square milliradian of object space):
 
 * Photocurrent per cm^2 of cathode (Eq 8.17), A/cm^2:
-  RT, RB = 1/(4 F#^2) int I(l) T(l) R(l) Rsp(l) C(l) dl (trapezoid on the static grid; Rsp
-  the photocathode response, A/W).
+  RT, RB = 1/(4 F#^2) int I(l) T(l) R(l) Rsp(l) C(l) dl (Rsp the photocathode response,
+  A/W; the spectra sampled on the static grid and read as linear between its nodes, the
+  integral of their product exact: :func:`ttpjax.imagers.reflective.spectral_integral`).
 * Signal (Eq 8.18): Eav = 0.5e-6 (RT + RB) Fo^2 Bio / e  (3.13e12 (RT+RB) Fo^2 Bio with
   e = 1.6e-19); Fo in cm, Fo^2 cm^2 of cathode per square radian; Bio = 2 for binocular
   (two tubes), else 1.
@@ -122,14 +123,9 @@ ARRAY_KEYS = ("illumination_W_cm2_um", "atmosphere_transmission_values",
               "cathode_response_A_W", "optics_transmission_values")
 
 
-def _lumens_2856_per_W_cm2() -> float:
-    """683 int P_2856 V dl (lm/cm^2) for the Planck exitance in W cm^-2 um^-1 (numpy)."""
-    g = S.PHOTOPIC_GRID_UM
-    y = S.planck_W_cm2_um(g, S.ILLUMINANT_A_K) * S.photopic(g)
-    return S.LM_PER_W * float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(g)))
-
-
-LUMENS_2856 = _lumens_2856_per_W_cm2()
+#: 683 int P_2856 V dl, lm/cm^2 per (W cm^-2 um^-1) of 2856 K Planck exitance (numpy, at
+#: import; analytic integrand, converged to ~1e-15: :func:`ttpjax.spectra.lumens_2856_per_W_cm2`).
+LUMENS_2856 = S.lumens_2856_per_W_cm2()
 
 
 # ------------------------------------------------------------------- shared cathode
@@ -176,16 +172,18 @@ class _Cathode(FrontEnd):
                 positive(self, name, getattr(self, name))
         check_leaf(self, "noise_factor", self.noise_factor, lambda a: a >= 1.0, "[1, inf)")
 
-    def _spectral(self, reflectance):
-        return (self.illumination_scale * self.illumination * self.atmosphere_transmission
-                * reflectance * self.cathode_response_A_W * self.optics_transmission)
+    def _factors(self, reflectance):
+        """The spectra of Eq 8.17 as separate factors on the grid: illumination (per unit
+        ``illumination_scale``), atmosphere, ``reflectance``, cathode response, optics."""
+        return (self.illumination, self.atmosphere_transmission, reflectance,
+                self.cathode_response_A_W, self.optics_transmission)
 
     def photocurrents_A_cm2(self):
         """(RT, RB): cathode photocurrent density for target and background, A/cm^2 (Eq 8.17)."""
-        k = 1.0 / (4.0 * self.f_number**2)
-        rt = k * spectral_integral(self.wavelength_um, self._spectral(self.target_reflectance))
-        rb = k * spectral_integral(self.wavelength_um,
-                                   self._spectral(self.background_reflectance))
+        k = self.illumination_scale / (4.0 * self.f_number**2)
+        lam = self.wavelength_um
+        rt = k * spectral_integral(lam, *self._factors(self.target_reflectance))
+        rb = k * spectral_integral(lam, *self._factors(self.background_reflectance))
         return rt, rb
 
     def target_contrast(self):
@@ -193,19 +191,25 @@ class _Cathode(FrontEnd):
         return contrast_from_currents(*self.photocurrents_A_cm2())
 
     def responsivity(self):
-        """Resp, uA/lm of 2856 K light: given, or from the response curve (trapezoid)."""
+        """Resp, uA/lm of 2856 K light: given, or from the response curve.
+
+        1e6 int P_2856 Rsp dl / LUMENS_2856, the Planck exitance sampled on the grid and, like
+        the response, read as linear between the nodes (exact product integral,
+        :func:`~ttpjax.imagers.reflective.spectral_integral`; equals
+        :func:`ttpjax.spectra.luminous_responsivity_uA_lm`)."""
         if self.responsivity_uA_lm is not None:
             return self.responsivity_uA_lm
         lam = np.asarray(self.wavelength_um, float)
-        planck = jnp.asarray(S.planck_W_cm2_um(lam, S.ILLUMINANT_A_K))
-        amps = spectral_integral(self.wavelength_um, planck * self.cathode_response_A_W)
+        planck = S.planck_W_cm2_um(lam, S.ILLUMINANT_A_K)
+        amps = spectral_integral(lam, planck, self.cathode_response_A_W)
         return 1e6 * amps / LUMENS_2856
 
     def mean_wavelength_um(self):
-        lam = jnp.asarray(self.wavelength_um, float)
-        w = self._spectral(self.target_reflectance + self.background_reflectance)
-        return spectral_integral(self.wavelength_um, lam * w) / spectral_integral(
-            self.wavelength_um, w)
+        """Signal-weighted mean wavelength, um: int l S dl / int S dl, S the Eq 8.17
+        integrand for RT + RB (lambda one more linear factor, exact; the scale cancels)."""
+        lam = self.wavelength_um
+        f = self._factors(self.target_reflectance + self.background_reflectance)
+        return spectral_integral(lam, np.asarray(lam, float), *f) / spectral_integral(lam, *f)
 
     def binocular_factor(self):
         return 1.0

@@ -6,8 +6,9 @@ Physics (MODEL.md section 7), everything per second per square milliradian of ob
   i = Vdet Hdet / (4 F#^2) * int I(l) T(l) R(l) Rsp(l) C(l) dl, with I the scene
   illumination (W cm^-2 um^-1), T the atmosphere, R the reflectance (target RT or
   background RB), Rsp the detector response (A/W), C the optics/filter transmission and
-  Vdet, Hdet the active detector sizes (cm). The spectral integral is the trapezoid rule on
-  the static wavelength grid (um).
+  Vdet, Hdet the active detector sizes (cm). The spectra are sampled on the static
+  wavelength grid (um) and read as linear between its nodes; the integral of their product
+  is exact (Gauss-Legendre per interval, :func:`spectral_integral`).
 * Signal electrons (Eq 8.2): Eav = 0.5e-6 (RT + RB) Fo^2 / (Vpit Hpit e), Fo and pitches in
   cm: Fo^2/(Vpit Hpit) detectors per square radian, 1e-6 to square milliradians.
 * Noise (Eqs 8.9, 8.12, 8.13), a variance density in electrons^2 (= electrons for Poisson
@@ -124,19 +125,31 @@ def check_grid(owner, wavelength_um, arrays: dict):
                              f"wavelength grid {lam.shape}")
 
 
-def trapezoid_weights(wavelength_um) -> np.ndarray:
-    """Trapezoid weights (um) on a static grid: int y dl ~ sum w y."""
+def spectral_integral(wavelength_um, *factors):
+    """int prod_i y_i(l) dl over the static wavelength grid, um x prod [y_i] (Eqs 8.1, 8.17).
+
+    ``wavelength_um``: the static grid (numpy or a tuple of floats, um); ``factors``: the
+    spectra, each sampled on the grid (arrays of its length, may be JAX tracers), given
+    *separately*. Each spectrum is read as linear between the grid nodes, so on an interval
+    [l_k, l_k+1] of width h_k a factor is (1 - t) y[k] + t y[k+1], t in [0, 1], and the
+    product of m factors is a polynomial of degree m in t. n = m // 2 + 1 Gauss-Legendre
+    points per interval (static numpy nodes and weights, ``ttpjax.spectra.linear_product_rule``)
+    are exact to degree 2n - 1 >= m, so the result is the exact integral of the product of
+    the piecewise-linear spectra (to rounding), for any number of factors: 5 in Eqs 8.1 and
+    8.17 (illumination, atmosphere, reflectance, response, optics: 3 nodes), 6 for the mean
+    wavelength (lambda times those: 4 nodes), 2 for the responsivity (Planck x response:
+    2 nodes). One factor reduces to the trapezoid rule. Differentiable in the factors.
+    """
     lam = np.asarray(wavelength_um, float)
-    d = np.diff(lam)
-    w = np.zeros_like(lam)
-    w[:-1] += 0.5 * d
-    w[1:] += 0.5 * d
-    return w
-
-
-def spectral_integral(wavelength_um, y):
-    """Trapezoid rule of y (on the grid) over wavelength, um * [y]."""
-    return jnp.sum(jnp.asarray(trapezoid_weights(wavelength_um)) * y)
+    t, w = S.linear_product_rule(lam, len(factors))
+    prod = jnp.ones(w.shape)
+    for y in factors:
+        y = jnp.asarray(y, float)
+        if y.shape != lam.shape:
+            raise ValueError(f"spectral_integral: a factor has shape {y.shape}, the "
+                             f"wavelength grid {lam.shape}")
+        prod = prod * (y[:-1, None] * (1.0 - t)[None, :] + y[1:, None] * t[None, :])
+    return jnp.sum(jnp.asarray(w) * prod)
 
 
 def display_spec(d: Display) -> dict:
@@ -409,17 +422,19 @@ class ReflectiveCamera(FrontEnd):
         return self.rows * self.pitch_v_mrad
 
     # ------------------------------------------------------------------ radiometry
-    def _spectral(self, reflectance):
-        return (self.illumination_scale * self.illumination * self.atmosphere_transmission
-                * reflectance * self.response_A_W * self.optics_transmission)
+    def _factors(self, reflectance):
+        """The spectra of Eq 8.1 as separate factors on the grid: illumination (per unit
+        ``illumination_scale``), atmosphere, ``reflectance``, response, optics."""
+        return (self.illumination, self.atmosphere_transmission, reflectance,
+                self.response_A_W, self.optics_transmission)
 
     def photocurrents_A(self):
         """(RT, RB): photocurrent per detector for target and background, A (Eq 8.1)."""
         area = (self.fill_h * self.pitch_h_um * 1e-4) * (self.fill_v * self.pitch_v_um * 1e-4)
-        k = area / (4.0 * self.f_number**2)
-        rt = k * spectral_integral(self.wavelength_um, self._spectral(self.target_reflectance))
-        rb = k * spectral_integral(self.wavelength_um,
-                                   self._spectral(self.background_reflectance))
+        k = area * self.illumination_scale / (4.0 * self.f_number**2)
+        lam = self.wavelength_um
+        rt = k * spectral_integral(lam, *self._factors(self.target_reflectance))
+        rb = k * spectral_integral(lam, *self._factors(self.background_reflectance))
         return rt, rb
 
     def target_contrast(self):
@@ -428,11 +443,12 @@ class ReflectiveCamera(FrontEnd):
         return contrast_from_currents(*self.photocurrents_A())
 
     def mean_wavelength_um(self):
-        """Signal-weighted mean wavelength, um (used for the diffraction MTF by default)."""
-        lam = jnp.asarray(self.wavelength_um, float)
-        w = self._spectral(self.target_reflectance + self.background_reflectance)
-        return spectral_integral(self.wavelength_um, lam * w) / spectral_integral(
-            self.wavelength_um, w)
+        """Signal-weighted mean wavelength, um (used for the diffraction MTF by default):
+        int l S dl / int S dl with S the Eq 8.1 integrand for RT + RB (lambda is one more
+        linear factor: exact, see :func:`spectral_integral`; the scale cancels)."""
+        lam = self.wavelength_um
+        f = self._factors(self.target_reflectance + self.background_reflectance)
+        return spectral_integral(lam, np.asarray(lam, float), *f) / spectral_integral(lam, *f)
 
     def interlace_factors(self):
         """(I_signal, I_amp) of Section 8.1.1."""

@@ -6,13 +6,16 @@ or :class:`~ttpjax.imagers.intensifier.EBCCDCamera`, the system spec dict of
 docs/architecture.md (component specs in the kinds/keys of ``ttpjax/mtf.py``), following
 TR-230 Sections 8.1-8.4 as documented in those modules:
 
-* spectral integrals (Eqs 8.1, 8.17) are ``scipy.integrate.simpson`` on an 8x refined grid
-  of the linearly interpolated spectra (``np.interp``): the spectra are read as piecewise
-  linear between the grid nodes, and Simpson's rule on each node interval (8 sub-intervals)
-  integrates their product to ~1e-7 relative; the JAX path uses the trapezoid rule on the
-  nodes, so the two differ by the O(h^2) trapezoid error (reasoned tolerance in the tests);
+* spectral integrals (Eqs 8.1, 8.17, the mean wavelength and the 2856 K responsivity): the
+  spectra are read as linear between the grid nodes, so on each interval the integrand is
+  a product of linear polynomials; :func:`spectral_integral` multiplies their monomial
+  coefficients (vectorised over the intervals) and integrates the product polynomial
+  analytically, exact to rounding (~1e-14). The JAX path integrates the same product
+  exactly by a different method (Gauss-Legendre points per interval), so the two agree to
+  rounding, not to a quadrature error;
 * the lumen integral of 2856 K light uses ``scipy.integrate.quad`` of the analytic
-  Planck x V(lambda) (the JAX path: a fixed trapezoid grid).
+  Planck x V(lambda) over 0.25-1.0 um (truncation < 1e-15; the JAX path: composite
+  Gauss-Legendre over 0.2-1.2 um).
 
 Only numpy and scipy are imported.
 """
@@ -22,7 +25,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.integrate import quad, simpson
+from scipy.integrate import quad
 
 E = 1.602176634e-19
 CM2_PER_FT2 = 929.0304
@@ -31,7 +34,6 @@ H = 6.62607015e-34
 C = 2.99792458e8
 KB = 1.380649e-23
 T_2856 = 2856.0
-REFINE = 8
 
 __all__ = [
     "reflective_system_spec",
@@ -47,16 +49,24 @@ __all__ = [
 
 # ------------------------------------------------------------------------ spectra
 def spectral_integral(lam, *arrays):
-    """int prod_k y_k(l) dl, each y_k linear between the nodes of ``lam`` (um)."""
+    """int prod_k y_k(l) dl (um x prod [y_k]), each y_k linear between the nodes of ``lam``.
+
+    On the interval [l_i, l_i + h_i], with t = (l - l_i)/h_i, factor k is the polynomial
+    y_k[i] + (y_k[i+1] - y_k[i]) t. The coefficients of the product (in powers of t, one row
+    per interval) are built one factor at a time, c <- c (a + b t), and the integral is
+    sum_i h_i sum_j c[i, j] / (j + 1): exact for the piecewise-linear spectra.
+    """
     lam = np.asarray(lam, float)
-    t = np.linspace(0.0, 1.0, REFINE + 1)[:-1]
-    fine = np.append((lam[:-1, None] + np.diff(lam)[:, None] * t[None, :]).reshape(-1), lam[-1])
-    prod = np.ones_like(fine)
+    coef = np.ones((lam.size - 1, 1))
     for y in arrays:
-        prod = prod * np.interp(fine, lam, np.asarray(y, float))
-    # Simpson on each node interval (REFINE sub-intervals, nodes on the panel edges).
-    idx = np.arange(lam.size - 1)[:, None] * REFINE + np.arange(REFINE + 1)[None, :]
-    return float(np.sum(simpson(prod[idx], x=fine[idx], axis=1)))
+        y = np.broadcast_to(np.asarray(y, float), lam.shape)
+        a, b = y[:-1, None], np.diff(y)[:, None]
+        nxt = np.zeros((coef.shape[0], coef.shape[1] + 1))
+        nxt[:, :-1] += coef * a
+        nxt[:, 1:] += coef * b
+        coef = nxt
+    moments = 1.0 / np.arange(1, coef.shape[1] + 1)
+    return float(np.sum(np.diff(lam) * (coef @ moments)))
 
 
 def _photopic(lam):
@@ -80,8 +90,8 @@ def lumens_2856():
     """683 int P_2856(l) V(l) dl, lm/cm^2 per (W cm^-2 um^-1 Planck exitance), by quad."""
     global _LUMENS_2856
     if _LUMENS_2856 is None:
-        val, _ = quad(lambda x: _planck(x, T_2856) * _photopic(x), 0.3, 0.9, limit=200,
-                      epsrel=1e-11)
+        val, _ = quad(lambda x: _planck(x, T_2856) * _photopic(x), 0.25, 1.0, limit=200,
+                      epsrel=1e-13)
         _LUMENS_2856 = LM_PER_W * val
     return _LUMENS_2856
 
