@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +21,9 @@ def r_at(range_km, p, level=0.5):
     return float(np.exp(x0 + (level - p[i - 1]) * (x1 - x0) / (p[i] - p[i - 1])))
 
 
-def plot_p_vs_range(curves, title, path, ylabel="P (recognise, chance removed)"):
-    """One P-vs-range figure: ``curves`` maps a label to (range_km, probability)."""
+def plot_p_vs_range(curves, title, path, ylabel="P (recognise, chance removed)", style="-"):
+    """One P-vs-range figure: ``curves`` maps a label to (range_km, probability); ``style``:
+    the matplotlib line format ("o-" for markers at the evaluated ranges)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,7 +31,7 @@ def plot_p_vs_range(curves, title, path, ylabel="P (recognise, chance removed)")
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for label, (r, p) in curves.items():
-        ax.plot(r, p, label=label)
+        ax.plot(r, p, style, label=label)
     ax.set_xlabel("range (km)")
     ax.set_ylabel(ylabel)
     ax.set_ylim(0, 1)
@@ -127,3 +129,70 @@ def active_bounds(result, rtol=1e-6):
         elif abs(v - hi) <= rtol * max(abs(hi), 1e-300):
             out.append(f"{p} = upper bound {hi:g}")
     return out
+
+
+def run_variants(scenario, variants, details):
+    """Evaluate an embedded scenario under each set of overrides (P vs range, R50, R80).
+
+    ``variants``: {label: [override, ...]}; ``details(imager)``: the study's own per-variant
+    quantities (a dict, written after the target contrast). Returns (rows, curves, seconds):
+    one JSON-ready row per variant, {label: (range_km, probability)}.
+    """
+    from ttpjax import scenarios
+
+    rows, curves = [], {}
+    t0 = time.time()
+    for label, overrides in variants.items():
+        sc = scenarios.load(scenario, overrides)
+        perf = scenarios.evaluate(sc)
+        cam = sc.imager
+        rng = np.asarray(perf.range_km)
+        p = np.asarray(perf.probability)
+        curves[label] = (rng, p)
+        rows.append({
+            "variant": label,
+            "overrides": overrides,
+            "target_contrast_from_reflectances": float(cam.target_contrast()),
+            **details(cam),
+            "r50_km": r_at(rng, p, 0.5),
+            "r80_km": r_at(rng, p, 0.8),
+            "range_km": rng.tolist(),
+            "probability": p.tolist(),
+        })
+    return rows, curves, time.time() - t0
+
+
+def _km(x):
+    return "beyond range" if x is None else f"{x:.2f}"
+
+
+def write_variants(out, name, scenario, rows, curves, elapsed, *, title, intro, columns):
+    """Write ``NAME.png`` (P vs range), ``NAME.json`` and ``NAME.md`` of :func:`run_variants`.
+
+    ``intro``: the lines under the heading; ``columns``: (header, row key, format) of the
+    study's own table columns, between the target contrast and R50/R80.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_p_vs_range(curves, title, out / f"{name}.png")
+    (out / f"{name}.json").write_text(json.dumps({"scenario": scenario, "variants": rows},
+                                                 indent=1))
+    headers = ["variant", "C_TGT0", *(h for h, _, _ in columns), "R50 (km)", "R80 (km)"]
+    lines = [f"# {name}: P vs range, scenario `{scenario}`", "", *intro,
+             f"Computed in {elapsed:.1f} s. P: model probability, chance removed (Eq 6.6).", "",
+             "| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for r in rows:
+        cells = [r["variant"], f"{r['target_contrast_from_reflectances']:.3f}",
+                 *(fmt.format(r[key]) for _, key, fmt in columns),
+                 _km(r["r50_km"]), _km(r["r80_km"])]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", f"![P vs range]({name}.png)", ""]
+    (out / f"{name}.md").write_text("\n".join(lines))
+
+
+def variant_study(out, name, scenario, variants, details, **table):
+    """:func:`run_variants` then :func:`write_variants` (``table``: title, intro, columns)."""
+    rows, curves, elapsed = run_variants(scenario, variants, details)
+    write_variants(out, name, scenario, rows, curves, elapsed, **table)
+    print(f"wrote {Path(out) / name}.png/.md/.json")
+    return rows

@@ -30,7 +30,6 @@ import sys
 import time
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -79,7 +78,7 @@ def make_evaluator(cfg, gain_paths, knob_path, half_sample, batch=64):
     ``gain_paths``: config paths set to the gain (H and V boost); ``knob_path``: the noise
     knob (PSD or D*). Compiled once (padded batches of ``batch``).
     """
-    base = design._arrayify(design._plain_config(cfg))
+    base = design.array_config(cfg)
     t_j = Task(N50_JOHNSON, "johnson", 0.0, False)
 
     def one(g, k):
@@ -98,18 +97,10 @@ def make_evaluator(cfg, gain_paths, knob_path, half_sample, batch=64):
         fj = perf.n_johnson[0] * r[2] / sc.target.size_m
         return jnp.stack(r + [fj])
 
-    fn = jax.jit(jax.vmap(one))
+    fn = design.batch_map(one, chunk_size=batch)
 
     def ev(gains, knobs):
-        gg, kk = np.asarray(gains, float).ravel(), np.asarray(knobs, float).ravel()
-        out = []
-        for i in range(0, gg.size, batch):
-            g, k = gg[i:i + batch], kk[i:i + batch]
-            pad = batch - g.size
-            if pad:
-                g, k = np.pad(g, (0, pad), mode="edge"), np.pad(k, (0, pad), mode="edge")
-            out.append(np.asarray(fn(jnp.asarray(g), jnp.asarray(k)))[:batch - pad])
-        return np.concatenate(out)
+        return fn(np.asarray(gains, float).ravel(), np.asarray(knobs, float).ravel())
 
     return ev
 

@@ -42,26 +42,23 @@ def main():
                      constraints=cons)
     t_opt = time.time() - t
     print(r.table())
-    prob = design.Problem(cfg, "range@0.5", params, bounds=bounds, constraints=cons)
     t = time.time()
-    import jax.numpy as jnp
-
-    ax = np.linspace(0.0, 1.0, POINTS)
-    mesh = np.stack(np.meshgrid(ax, ax, indexing="ij"), -1).reshape(-1, 2)
-    vals = np.concatenate([np.asarray(opt._vmapped_value(jnp.asarray(mesh[i:i + 81]),
-                                                         prob._cfg, prob.spec))
-                           for i in range(0, mesh.shape[0], 81)])
+    gs = opt.grid_search(cfg, "range@0.5", params, points=POINTS, bounds=bounds,
+                         constraints=cons, batch=POINTS)
     t_grid = time.time() - t
+    vals = gs["values"].ravel()
     k = int(np.argmax(vals))
-    best = np.asarray(prob.from_unit(jnp.asarray(mesh[k])))
-    cell = {p.path: (float(p.from_unit(ax[1])) / float(p.from_unit(ax[0]))) for p in prob.params}
+    best = np.asarray([gs["best"][p] for p in params])
+    axes = [gs["axes"][p] for p in params]
+    cell = {p: float(a[1]) / float(a[0]) for p, a in zip(params, axes)}
+    mesh_size = vals.size
     res = {
-        "grid_points": int(mesh.shape[0]), "grid_best": dict(zip(params, best.tolist())),
+        "grid_points": int(mesh_size), "grid_best": dict(zip(params, best.tolist())),
         "grid_value_km": float(vals[k]), "grid_seconds": t_grid,
         "gradient_optimum": r.optimal, "gradient_value_km": r.value_optimal,
         "gradient_evaluations": r.evaluations, "gradient_iterations": r.iterations,
         "gradient_seconds_incl_compile": t_opt,
-        "evaluation_ratio": mesh.shape[0] / r.evaluations,
+        "evaluation_ratio": mesh_size / r.evaluations,
         "grid_cell_ratio_per_axis": cell,
         "gradient_minus_grid_km": r.value_optimal - float(vals[k]),
     }
@@ -72,8 +69,7 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    g = np.asarray([float(prob.params[0].from_unit(a)) for a in ax])
-    m = np.asarray([float(prob.params[1].from_unit(a)) for a in ax])
+    g, m = axes
     fig, axp = plt.subplots(figsize=(6, 4.5))
     cs = axp.contourf(m, g, vals.reshape(POINTS, POINTS), 30)
     fig.colorbar(cs, label="R50 (km)")

@@ -61,16 +61,20 @@ def config(noise=1.0):
     return design.set_value(cfg, LUM, L0)
 
 
+def _snr_psd(get, psd0):
+    return psd0 * (get(LUM) / L0) ** 2
+
+
 def fixed_snr(cfg):
-    psd0 = design.get_value(cfg, PSD)
-    return design.Coupling("fixed sensor SNR", PSD, lambda get: psd0 * (get(LUM) / L0) ** 2,
-                           (LUM,))
+    """PSD = PSD(L0) x (L / L0)^2; PSD(L0) is the coupling's number, so both noise cases
+    share one compiled model."""
+    return design.Coupling("fixed sensor SNR", PSD, _snr_psd, (LUM,),
+                           (design.get_value(cfg, PSD),))
 
 
 def scan(cfg, coupling, lums):
     prob = design.Problem(cfg, "range@0.5", [LUM], bounds=BOUNDS, constraints=[coupling])
-    ws = jnp.asarray([[float(prob.params[0].to_unit(v))] for v in lums])
-    return np.asarray(opt._vmapped_value(ws, prob._cfg, prob.spec))
+    return prob.value_batch(lums, chunk_size=len(lums))
 
 
 def eye_noise_diagnostic(cfg, coupling, l_a, l_b, xi=2.0):

@@ -13,14 +13,11 @@ from __future__ import annotations
 import json
 import pathlib
 
-import matplotlib
+import numpy as np
+from _common import plot_p_vs_range
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-import ttpjax  # noqa: E402
-from ttpjax import scenarios  # noqa: E402
+import ttpjax
+from ttpjax import scenarios
 
 OUT = pathlib.Path(__file__).resolve().parent / "results"
 
@@ -56,17 +53,10 @@ def main():
         netd = float(sc.imager.netd_K())
     ranges = [float(r) for r in curves[1][0]]
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for (line, interp, stages, _, _), (r, p) in zip(LINES, curves.values()):
-        ax.plot(r, p, "o-", label=f"line {line}: {interp} x{2**stages}")
-    ax.set_xlabel("range (km)")
-    ax.set_ylabel("P(ID), chance removed")
-    ax.set_title("Exp 25 MWIR staring (model): Table A3 e-zoom lines")
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(OUT / "exp25_mwir.png", dpi=120)
+    plot_p_vs_range({f"line {line}: {interp} x{2**stages}": rp
+                     for (line, interp, stages, _, _), rp in zip(LINES, curves.values())},
+                    "Exp 25 MWIR staring (model): Table A3 e-zoom lines",
+                    OUT / "exp25_mwir.png", ylabel="P(ID), chance removed", style="o-")
 
     lines = ["# Experiment 25 (MWIR staring, display interpolation)", "",
              "Scenario `exp25-mwir` (assumptions in the TOML header); per-pixel NETD "

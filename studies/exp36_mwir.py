@@ -15,14 +15,11 @@ from __future__ import annotations
 import json
 import pathlib
 
-import matplotlib
+import numpy as np
+from _common import plot_p_vs_range
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-import ttpjax  # noqa: E402
-from ttpjax import scenarios  # noqa: E402
+import ttpjax
+from ttpjax import scenarios
 
 OUT = pathlib.Path(__file__).resolve().parent / "results"
 
@@ -51,17 +48,10 @@ def main():
         curves.append((line, fill, recon, np.asarray(sc.range_km), np.asarray(perf.probability)))
     ranges = [float(r) for r in curves[0][3]]
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for line, fill, recon, r, p in curves:
-        ax.plot(r, p, "o-", label=f"line {line}: fill {fill:g}, {recon}")
-    ax.set_xlabel("range (km)")
-    ax.set_ylabel("P(ID), chance removed")
-    ax.set_title("Exp 36 MWIR staring (model): fill factor x reconstruction")
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(OUT / "exp36_mwir.png", dpi=120)
+    plot_p_vs_range({f"line {line}: fill {fill:g}, {recon}": (r, p)
+                     for line, fill, recon, r, p in curves},
+                    "Exp 36 MWIR staring (model): fill factor x reconstruction",
+                    OUT / "exp36_mwir.png", ylabel="P(ID), chance removed", style="o-")
 
     md = ["# Experiment 36 (MWIR staring, in-band / out-of-band aliasing)", "",
           "Scenario `exp36-mwir` (assumptions in the TOML header). Sampling factor = "

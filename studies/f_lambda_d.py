@@ -32,7 +32,6 @@ import sys
 import time
 from pathlib import Path
 
-import jax.numpy as jnp
 import numpy as np
 
 import ttpjax  # noqa: F401
@@ -111,16 +110,7 @@ def r50_at(cfg, designs, batch=64):
     """R50 (km) at (F#, pitch) designs, focal length = F# x D (vmapped, padded batches)."""
     prob = design.Problem(cfg, "range@0.5", [F, PITCH], bounds={F: BOUNDS[F],
                           PITCH: BOUNDS[PITCH]}, constraints=[APERTURE])
-    ws = np.array([[float(p.to_unit(v)) for p, v in zip(prob.params, d)] for d in designs])
-    out = []
-    for i in range(0, len(ws), batch):
-        chunk = ws[i:i + batch]
-        pad = batch - len(chunk)
-        if pad:
-            chunk = np.concatenate([chunk, np.repeat(chunk[-1:], pad, 0)])
-        v = np.asarray(opt._vmapped_value(jnp.asarray(chunk), prob._cfg, prob.spec))
-        out.append(v[:batch - pad])
-    return np.concatenate(out)
+    return prob.value_batch(np.asarray(designs, float), chunk_size=batch)
 
 
 def netd_mK(cfg):

@@ -16,13 +16,10 @@ from __future__ import annotations
 import json
 import pathlib
 
-import matplotlib
+import numpy as np
+from _common import plot_p_vs_range
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from ttpjax import metric, scenarios  # noqa: E402
+from ttpjax import metric, scenarios
 
 OUT = pathlib.Path(__file__).resolve().parent / "results"
 CONDITIONS = [("incoherent", [("imager.mode", "incoherent")]),
@@ -48,17 +45,10 @@ def main():
                          np.asarray(perf.probability_measured).tolist()})
     ranges = rows[0]["ranges_km"]
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
-    for row in rows:
-        ax.plot(ranges, row["pid"], "o-", label=row["condition"])
-    ax.set_xlabel("range (km)")
-    ax.set_ylabel("predicted PID (chance and mistakes removed)")
-    ax.set_title("Appendix D LRG imager with speckle (model, contrast 0.37 assumed)")
-    ax.set_ylim(0, 1)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(OUT / "lrg_speckle.png", dpi=120)
+    plot_p_vs_range({row["condition"]: (ranges, row["pid"]) for row in rows},
+                    "Appendix D LRG imager with speckle (model, contrast 0.37 assumed)",
+                    OUT / "lrg_speckle.png",
+                    ylabel="predicted PID (chance and mistakes removed)", style="o-")
 
     head = "| condition | " + " | ".join(f"{x:g} km" for x in ranges) + " |"
     rule = "|---|" + "---|" * len(ranges)

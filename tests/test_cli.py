@@ -380,6 +380,7 @@ def test_gradient_optimize_plumbing(tmp_path, capsys, monkeypatch):
     --out, the documented JSON keys."""
     import ttpjax.design
     import ttpjax.solvers
+    from ttpjax.solvers import STATUS
 
     calls = []
 
@@ -393,6 +394,9 @@ def test_gradient_optimize_plumbing(tmp_path, capsys, monkeypatch):
         calls.append(("optimize", cfg["name"], objective, list(params), solver, bounds,
                       multistart, max_steps, out, stem))
         res = _fake_result()
+        if multistart:
+            res.spread = {"n": multistart + 1, "max": 3.9, "min": 3.8, "std": 0.05,
+                          "converged": multistart + 1, "design_std": {"target.size_m": 0.1}}
         if out is not None:
             res.save(out, stem)
         return res
@@ -408,8 +412,13 @@ def test_gradient_optimize_plumbing(tmp_path, capsys, monkeypatch):
             "--bound", "target.size_m=1:6", "--solver", "bfgs", "--multistart", "2",
             "--max-steps", "30", "--out", "res", "--plot", "h.png"]
     out = _main_json(args + ["--json"], capsys)
-    assert set(OUTPUT_KEYS["optimize"]) <= set(out)
+    # every key written is documented and every documented key is written (spread: only
+    # with --multistart, given here)
+    assert set(out) == set(OUTPUT_KEYS["optimize"])
     assert out["optimal"] == {"target.size_m": 4.5} and out["converged"] is True
+    assert out["status"] == STATUS[1] and out["grad_norm"] == 1e-8
+    assert out["history"] == [2.7, 3.5, 3.9] and out["evaluations"] == 9
+    assert out["spread"]["n"] == 3
     assert out["range_km_optimal"] == {"0.5": 3.9, "0.8": 2.4, "0.9": None}
     assert calls[-1] == ("optimize", "report-4.5", "range@0.5", ["target.size_m"], "bfgs",
                          {"target.size_m": (1.0, 6.0)}, 2, 30, Path("res"), "report-4.5")
@@ -456,7 +465,7 @@ def test_every_command_each_scenario(name, tmp_path):
               f"{param}={size / 2}:{size * 1.5}", "--json", cwd=tmp_path)
     assert res.returncode == 0, res.stderr[-3000:]
     out = strict_json(res.stdout)
-    assert set(OUTPUT_KEYS["optimize"]) <= set(out)
+    assert set(out) == set(OUTPUT_KEYS["optimize"]) - {"spread"}  # spread: --multistart only
     assert out["value_optimal"] >= out["value_initial"] - 1e-9
     for suffix in ("-convergence.png", "-p-vs-range.png", "-result.json"):  # default --out
         assert (tmp_path / "ttpjax-optimize" / f"{name}{suffix}").stat().st_size > 500

@@ -7,6 +7,7 @@ set compiles one problem; solver comparisons, range-at-P and thermal gradient ch
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -34,19 +35,6 @@ def tight_reference():
     rm._EPSREL_METRIC, rm._EPSREL, rm._EPSABS_T = 1e-13, 1e-13, 1e-18
     yield rm
     rm._EPSREL_METRIC, rm._EPSREL, rm._EPSABS_T = saved
-
-
-@pytest.fixture(scope="module")
-def thermal_registered():
-    """Register the thermal front end (until the lead adds it to REGISTRY)."""
-    from ttpjax.imagers import REGISTRY
-
-    thermal = pytest.importorskip("ttpjax.imagers.thermal")
-    added = "thermal" not in REGISTRY
-    REGISTRY.setdefault("thermal", thermal.ThermalImager)
-    yield
-    if added:
-        REGISTRY.pop("thermal", None)
 
 
 def _reference_fd(problem, objective, theta, i, rel=1e-3):
@@ -100,6 +88,28 @@ def test_parse_objective():
             design.parse_objective(bad)
 
 
+def test_parse_objective_band_limit():
+    """A term may carry a TTP band limit: band<=F (cy/mrad) or band<=half-sample, alone or
+    after the task; labels parse back to the same terms."""
+    (t,) = design.parse_objective("range@0.5[band<=half-sample]").terms
+    assert (t.kind, t.task, t.band) == ("range", None, design.HALF_SAMPLE)
+    obj = design.parse_objective(
+        "0.3*probability@2[identify, band<=3.5] + 0.7*mean-probability@1:3[band <= 2e0]")
+    assert [(t.task, t.band) for t in obj.terms] == [("identify-12-target", 3.5), (None, 2.0)]
+    assert obj.text == ("0.3*probability@2[identify-12-target, band<=3.5] + "
+                        "0.7*mean-probability@1:3[band<=2]")
+    assert design.parse_objective(obj.text) == obj
+    assert design.parse_objective("range@0.5").terms[0].band is None
+    cases = {"range@0.5[band<=0]": "F > 0", "range@0.5[band<=fast]": "band<=half-sample",
+             "range@0.5[band=3]": "write the band limit as band<=F",
+             "range@0.5[identify, detect]": "more than one task",
+             "range@0.5[band<=1, band<=2]": "more than one band limit",
+             "range@0.5[band<=3, nothing]": "'nothing' is not a Table 6.2 preset"}
+    for text, needle in cases.items():
+        with pytest.raises(ValueError, match=re.escape(needle)):
+            design.parse_objective(text)
+
+
 def test_paths_with_indices():
     cfg = load_config("report-4.5")
     assert design.parse_path("imager.h_post[1].gain") == ("imager", "h_post", 1, "gain")
@@ -131,7 +141,7 @@ def test_bounds_and_transforms():
         design.free_params(cfg, ["imager.display.luminance_fL"], {"imager.x": (1, 2)})
 
 
-def test_constraint_violated_at_start_raises(thermal_registered):
+def test_constraint_violated_at_start_raises():
     cfg = load_config("exp25-mwir")  # 256 x 30 um / 22 cm = 34.9 mrad
     fov = design.min_field_of_view(40.0)
     with pytest.raises(ValueError, match="minimum field of view"):
@@ -269,7 +279,7 @@ def test_brute_force_agreement():
 # --------------------------------------------------------------------------- entry point
 
 
-def _toy_host(spec, static):
+def _toy_host(static):
     """Stands in for the model: maximise 1 + 0.4 w - 0.3 w^2 on the unit box (optimum
     w = 2/3, linear at the lower bound like R50 against a boost gain)."""
 
@@ -290,7 +300,7 @@ def test_every_solver_from_a_bound_start_toy(solver, monkeypatch):
     import jax.numpy as jnp
 
     monkeypatch.setattr(opt_module, "_host_value_and_grad", _toy_host)
-    run = jax.jit(lambda w0: opt_module._run_one(w0, None, None, solver, 100, 1e-6, None))
+    run = jax.jit(lambda w0: opt_module._run_one(w0, None, solver, 100, 1e-6, None))
     w, f, k, reason, hist = run(jnp.zeros(1))
     assert int(reason) > 0, opt_module.STATUS[int(reason)]
     assert float(w[0]) == pytest.approx(2.0 / 3.0, abs=2e-3)

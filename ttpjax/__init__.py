@@ -21,7 +21,7 @@ from .performance import (  # noqa: E402
     probability,
     range_at_probability,
 )
-from .solvers import OptimizeResult, optimize  # noqa: E402
+from .solvers import OptimizeResult, objective_batch, optimize  # noqa: E402
 from .system import NoiseSource, Observer, System  # noqa: E402
 
 __version__ = "0.1.0"
@@ -50,6 +50,7 @@ __all__ = [
     "metric",
     "mtf",
     "noise",
+    "objective_batch",
     "optimize",
     "probability",
     "range_at_probability",

@@ -935,7 +935,9 @@ def _add_objective(p):
     p.add_argument("--objective", required=True, metavar="OBJ",
                    help="probability@RANGE_KM, range@PROBABILITY, mean-probability@R1:R2 "
                         "or a weighted sum such as '0.5*range@0.5[detect] + "
-                        "0.5*range@0.5[identify]'")
+                        "0.5*range@0.5[identify]'; a term may cut the TTP band: "
+                        "'range@0.5[band<=half-sample]', 'probability@2[identify, "
+                        "band<=3.5]' (cy/mrad)")
     p.add_argument("--params", required=True, metavar="KEY[,KEY...]",
                    help="comma-separated scenario key paths (float values)")
 

@@ -24,6 +24,13 @@ Objectives (:func:`parse_objective`), all *maximised*:
     detect-medium-clutter, ``recognize``/``recognise`` = recognize-tracked-wheeled-truck,
     ``identify`` = identify-12-target) or ``v50=<cycles>``; without one the scenario's task
     is used.
+    Band limit: ``band<=F`` in the brackets (alone or after the task, comma-separated:
+    ``range@0.5[band<=half-sample]``, ``probability@2[identify, band<=3.5]``) cuts the TTP
+    integration band, horizontal and vertical, at F cy/mrad (object space), or at the
+    imager's half-sample frequencies 1/(2 x sample pitch) for ``half-sample`` (H and V each
+    from its own pitch, so it follows a free pitch or focal length): the Appendix A
+    convention, the ``band_limit_h/v`` of :func:`ttpjax.performance.evaluate`. With a
+    Johnson TTPF the cut limits F_J as well.
 
 Transforms
     Users see physical values and units. Internally each parameter is mapped to a unit box
@@ -42,14 +49,32 @@ Kinks (documented physics, values and gradients stay finite there)
       one-sided derivatives; the box solvers handle them as active bounds.
     * range@p when p is not reached inside the range bracket: the returned range sits at the
       bracket end and its gradient is 0 (``bracketed`` False).
+
+Couplings, constraints, penalties (:class:`Coupling`, :class:`Constraint`,
+:class:`Penalty`)
+    equinox Modules: their structure (function, paths, text) is static, their numbers
+    (``values``, a penalty's ``weight``) are traced. Problems that differ only in numbers
+    (``min_field_of_view(30)`` vs ``min_field_of_view(35)``, another fixed aperture, another
+    penalty weight, other config values) share every compiled function: the model, the
+    batched model and the search. A hand-written function is hashed by identity; pass its
+    numbers as ``values`` (``fn(get, *values)``) instead of closing over them.
+
+Batches
+    :meth:`Problem.value_batch` (and ``ttpjax.objective_batch`` on a scenario): the
+    objective at many physical designs, vmapped in compiled chunks of :data:`BATCH_CHUNK`
+    (bounded memory), the designs checked (shape, parameter names, physical limits) before
+    anything compiles. :func:`batch_map` does the same for any per-design function (several
+    metrics at once), on an :func:`array_config`.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+import numbers
 import re
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import equinox as eqx
 import jax
@@ -223,15 +248,7 @@ def default_bounds(config, path, start=None) -> tuple[float, float]:
     """
     toks = parse_path(path)
     x0 = float(get_value(config, path) if start is None else start)
-    lo, hi = -math.inf, math.inf
-    p = _param_table(config, toks)
-    if p is not None:
-        lo = -math.inf if p.low is None else float(p.low)
-        hi = math.inf if p.high is None else float(p.high)
-    limits = MTF_FIELD_LIMITS.get(toks[-1]) if isinstance(toks[-2], int) else None
-    limits = limits or KEY_LIMITS.get(toks[-1])
-    if limits is not None:
-        lo, hi = max(lo, limits[0]), min(hi, limits[1])
+    lo, hi = param_limits(config, path)
     if not x0 > 0.0:
         raise ParameterError(f"{path} = {x0!r}: give explicit bounds for a parameter whose "
                              "starting value is not positive")
@@ -302,20 +319,28 @@ OBJECTIVE_KINDS = ("probability", "range", "mean-probability")
 MEAN_NODES = 16
 
 
+HALF_SAMPLE = "half-sample"
+
+
 @dataclass(frozen=True)
 class Term:
-    """One objective term: weight x kind@argument, optionally for another task."""
+    """One objective term: weight x kind@argument, optionally for another task and with
+    the TTP band cut at ``band`` (cy/mrad, or :data:`HALF_SAMPLE`; None: no cut)."""
 
     kind: str
     a: float
     b: float | None = None
     weight: float = 1.0
     task: str | None = None
+    band: float | str | None = None
 
     def label(self):
         arg = f"{self.a:g}:{self.b:g}" if self.b is not None else f"{self.a:g}"
         w = "" if self.weight == 1.0 else f"{self.weight:g}*"
-        t = f"[{self.task}]" if self.task else ""
+        opts = [self.task] if self.task else []
+        if self.band is not None:
+            opts.append(f"band<={self.band if isinstance(self.band, str) else f'{self.band:g}'}")
+        t = f"[{', '.join(opts)}]" if opts else ""
         return f"{w}{self.kind}@{arg}{t}"
 
 
@@ -389,9 +414,45 @@ def parse_objective(text) -> Objective:
             raise ParameterError(f"objective term {part.strip()!r}: range@p needs 0 < p < 1")
         if kind == "probability" and not a > 0.0:
             raise ParameterError(f"objective term {part.strip()!r}: probability@R needs R > 0 km")
-        task = None if m.group("task") is None else _check_task(m.group("task"), part.strip())
-        terms.append(Term(kind, a, b, w, task))
+        task, band = _term_options(m.group("task"), part.strip())
+        terms.append(Term(kind, a, b, w, task, band))
     return Objective(tuple(terms))
+
+
+_BAND = re.compile(r"^band\s*<=\s*(?P<f>\S+)$")
+
+
+def _term_options(text, part):
+    """(task, band) from the bracket of a term: a task, ``band<=F``, or both, with commas."""
+    task, band = None, None
+    if text is None:
+        return task, band
+    for item in (x.strip() for x in text.split(",")):
+        m = _BAND.match(item)
+        if m:
+            if band is not None:
+                raise ParameterError(f"objective term {part!r}: more than one band limit")
+            f = m.group("f")
+            if f == HALF_SAMPLE:
+                band = HALF_SAMPLE
+            else:
+                try:
+                    band = float(f)
+                except ValueError:
+                    band = -1.0
+                if not (math.isfinite(band) and band > 0.0):
+                    raise ParameterError(
+                        f"objective term {part!r}: band limit {f!r}: expected band<=F with F "
+                        f"> 0 cy/mrad (object space) or band<={HALF_SAMPLE}")
+        elif item.startswith("band"):
+            raise ParameterError(f"objective term {part!r}: {item!r}: write the band limit as "
+                                 f"band<=F (F in cy/mrad) or band<={HALF_SAMPLE}")
+        elif task is not None:
+            raise ParameterError(f"objective term {part!r}: more than one task ({task!r}, "
+                                 f"{item!r})")
+        else:
+            task = _check_task(item, part)
+    return task, band
 
 
 def _task(term: Term, default: Task) -> Task:
@@ -402,10 +463,37 @@ def _task(term: Term, default: Task) -> Task:
     return Task.preset(term.task, default.ttpf, default.mistakes)
 
 
+def band_limits(scenario, term: Term):
+    """(band_limit_h, band_limit_v) in cy/mrad of a term for a built scenario (None, None
+    without a band limit); ``half-sample``: 0.5 / sample pitch of the imager's system, H and
+    V (traced when the pitch is). ParameterError for an unsampled or range-dependent
+    imager, which has no one half-sample frequency."""
+    if term.band is None:
+        return None, None
+    if term.band != HALF_SAMPLE:
+        return term.band, term.band
+    imager = scenario.imager
+    name = getattr(getattr(type(imager), "DOMAIN", None), "name", type(imager).__name__)
+    if getattr(imager, "range_dependent", False):
+        raise ParameterError(f"objective term {term.label()!r}: the {name} front end is range "
+                             "dependent; give the band limit in cy/mrad (band<=F)")
+    from .performance import as_system
+
+    system = as_system(imager)
+    pitches = (system.sample_pitch_h_mrad, system.sample_pitch_v_mrad)
+    if any(p is None for p in pitches):
+        raise ParameterError(f"objective term {term.label()!r}: the {name} imager is not "
+                             "sampled (no sample pitch), so it has no half-sample frequency; "
+                             "give the band limit in cy/mrad (band<=F)")
+    return tuple(0.5 / jnp.asarray(p, float) for p in pitches)
+
+
 def term_value(scenario, term: Term, grid=None):
     """Value of one objective term for a built scenario (differentiable)."""
     task = _task(term, scenario.task)
-    kw = dict(atmosphere=scenario.atmosphere, enhancement=scenario.enhancement, grid=grid)
+    bh, bv = band_limits(scenario, term)
+    kw = dict(atmosphere=scenario.atmosphere, enhancement=scenario.enhancement, grid=grid,
+              band_limit_h=bh, band_limit_v=bv)
     if term.kind == "probability":
         return _evaluate(scenario.imager, scenario.target, task, jnp.array([term.a]),
                          **kw).probability[0]
@@ -425,51 +513,136 @@ def objective_value(scenario, objective, grid=None):
 
 
 # --------------------------------------------------------------------------- constraints
+#
+# Couplings, constraints and penalties are equinox Modules: their *structure* (name, the
+# function, the paths it reads, the text) is static and hashed into the jit cache key, their
+# *numbers* (``values``, a penalty's ``weight``) are array leaves, traced arguments of the
+# compiled model. So min_field_of_view(30) and min_field_of_view(35) share one compiled model
+# (and one compiled search): the built-in constructors below return the same function object
+# for the same paths (cached factories) and put every number into ``values``. A function
+# written by hand (a lambda) is hashed by identity: build it once and reuse it, and pass its
+# numbers as ``values`` (``fn(get, *values)``) rather than closing over them.
 
 
-@dataclass(frozen=True, eq=False)
-class Coupling:
-    """A derived parameter: ``target`` is set to ``fn(get)`` after the free parameters.
+def _numbers(values):
+    """A tuple of float64 numpy scalars (array leaves: traced under jit, not hashed)."""
+    out = []
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (numbers.Real, np.ndarray, jnp.ndarray)):
+            raise ParameterError(f"constraint value {v!r}: expected a number")
+        out.append(np.asarray(v, np.float64) if not isinstance(v, jax.core.Tracer) else v)
+    return tuple(out)
 
-    ``get(path)`` returns the current (possibly traced) value of any config path.
-    Built by :func:`fixed_aperture`, :func:`fixed_focal_length` or directly.
+
+def _getter(config):
+    return lambda p: get_value(config, p)
+
+
+def _fill(template, values):
+    """``template`` with its ``{0}``, ``{1:g}``... filled from concrete ``values``."""
+    if not values or "{" not in template:
+        return template
+    try:
+        return template.format(*(float(v) for v in values))
+    except (IndexError, KeyError, ValueError, TypeError, jax.errors.ConcretizationTypeError):
+        return template
+
+
+class Coupling(eqx.Module):
+    """A derived parameter: ``target`` is set to ``fn(get, *values)`` after the free
+    parameters.
+
+    ``get(path)`` returns the current (possibly traced) value of any config path;
+    ``values`` are numbers, traced in the compiled model (change them without a recompile).
+    Built by :func:`fixed_aperture`, :func:`fixed_focal_length` or directly, e.g.
+    ``Coupling("same boost V", "imager.v_post[1].gain", lambda get: get(GAIN), (GAIN,))``.
+    ``fixed``: a path the coupling holds fixed (it cannot be free); ``resolve(get)``: the
+    values from the starting design, filled in when the problem is set up.
     """
 
-    name: str
-    target: str
-    fn: Callable
-    sources: tuple = ()
+    name: str = eqx.field(static=True)
+    target: str = eqx.field(static=True)
+    fn: Callable = eqx.field(static=True)
+    sources: tuple = eqx.field(static=True)
+    values: tuple
+    fixed: str | None = eqx.field(static=True)
+    resolve: Callable | None = eqx.field(static=True)
+
+    def __init__(self, name, target, fn, sources=(), values=(), *, fixed=None, resolve=None):
+        self.name, self.target, self.fn = name, target, fn
+        self.sources = tuple(sources)
+        self.values = _numbers(values)
+        self.fixed, self.resolve = fixed, resolve
+
+    def resolved(self, config):
+        """This coupling with ``values`` from ``resolve`` at ``config`` (itself if none)."""
+        if self.resolve is None:
+            return self
+        return Coupling(self.name, self.target, self.fn, self.sources,
+                        self.resolve(_getter(config)), fixed=self.fixed)
 
     def apply(self, config):
-        return set_value(config, self.target, self.fn(lambda p: get_value(config, p)))
+        if self.resolve is not None:
+            raise ParameterError(f"{self.name}: its values come from the starting design; "
+                                 "set up a design Problem (or call .resolved(config)) first")
+        return set_value(config, self.target, self.fn(_getter(config), *self.values))
 
 
-@dataclass(frozen=True, eq=False)
-class Constraint:
-    """An inequality g(get) >= 0 (dimensionless, scaled to O(1)); violated when g < 0.
+class Constraint(eqx.Module):
+    """An inequality g = fn(get, *values) >= 0 (dimensionless, scaled to O(1)); violated
+    when g < 0.
 
-    ``describe`` is a human-readable statement (used in error messages and reports).
+    ``describe`` is a human-readable statement (used in error messages and reports); given
+    as a template, its ``{0:g}``, ``{1:g}``... are filled from ``values``, which are traced
+    in the compiled model (a constraint with other numbers reuses the compiled model).
     """
 
-    name: str
-    fn: Callable
-    describe: str = ""
-    sources: tuple = ()
+    name: str = eqx.field(static=True)
+    fn: Callable = eqx.field(static=True)
+    template: str = eqx.field(static=True)
+    sources: tuple = eqx.field(static=True)
+    values: tuple
+
+    def __init__(self, name, fn, describe="", sources=(), values=()):
+        self.name, self.fn, self.template = name, fn, describe
+        self.sources = tuple(sources)
+        self.values = _numbers(values)
+
+    @property
+    def describe(self) -> str:
+        return _fill(self.template, self.values)
 
     def value(self, config):
-        return self.fn(lambda p: get_value(config, p))
+        return self.fn(_getter(config), *self.values)
 
 
-@dataclass(frozen=True, eq=False)
-class Penalty:
-    """An additive term ``weight * fn(get)`` subtracted from the maximised objective."""
+class Penalty(eqx.Module):
+    """An additive term ``weight * fn(get, *values)`` subtracted from the maximised
+    objective (``weight`` and ``values`` traced)."""
 
-    name: str
-    fn: Callable
-    weight: float = 1.0
+    name: str = eqx.field(static=True)
+    fn: Callable = eqx.field(static=True)
+    weight: np.ndarray
+    values: tuple
+
+    def __init__(self, name, fn, weight=1.0, values=()):
+        self.name, self.fn = name, fn
+        (self.weight,) = _numbers((weight,))
+        self.values = _numbers(values)
 
     def value(self, config):
-        return self.weight * self.fn(lambda p: get_value(config, p))
+        return self.weight * self.fn(_getter(config), *self.values)
+
+
+@functools.cache
+def _aperture_fns(f_number, focal_length):
+    def fn(get, diameter):
+        return get(f_number) * diameter
+
+    def resolve(get):
+        return (float(get(focal_length)) / float(get(f_number)),)
+
+    return fn, resolve
 
 
 def fixed_aperture(diameter=None, *, f_number="imager.f_number",
@@ -479,16 +652,20 @@ def fixed_aperture(diameter=None, *, f_number="imager.f_number",
     ``diameter=None`` takes D = focal_length / F# of the starting design (resolved when the
     problem is set up). Use with f_number free (focal length follows).
     """
-    holder = {"D": diameter}
+    fn, resolve = _aperture_fns(f_number, focal_length)
+    if diameter is None:
+        return Coupling(name, focal_length, fn, (f_number, focal_length), (math.nan,),
+                        resolve=resolve)
+    return Coupling(name, focal_length, fn, (f_number, focal_length), (diameter,))
 
-    def fn(get):
-        if holder["D"] is None:
-            raise ParameterError(f"{name}: diameter not resolved")
-        return get(f_number) * holder["D"]
 
-    c = Coupling(name, focal_length, fn, (f_number, focal_length))
-    object.__setattr__(c, "_holder", holder)
-    return c
+@functools.cache
+def _focal_fns(focal_length, f_number, aperture, given):
+    if aperture is None:
+        return (lambda get, fl: fl) if given else (lambda get: get(focal_length))
+    if given:
+        return lambda get, fl: fl / get(f_number)
+    return lambda get: get(focal_length) / get(f_number)
 
 
 def fixed_focal_length(focal_length_value=None, *, focal_length="imager.focal_length_cm",
@@ -498,17 +675,19 @@ def fixed_focal_length(focal_length_value=None, *, focal_length="imager.focal_le
     With ``aperture`` (a config path) the aperture follows as focal_length / F#; without, the
     front end derives it from F# and the (fixed) focal length.
     """
-    holder = {"F": focal_length_value}
+    given = focal_length_value is not None
+    fn = _focal_fns(focal_length, f_number, aperture, given)
+    return Coupling(name, aperture or focal_length, fn, (focal_length, f_number),
+                    (focal_length_value,) if given else (), fixed=focal_length)
 
-    def fn(get):
-        if aperture is None:
-            return get(focal_length) if holder["F"] is None else holder["F"]
-        return (get(focal_length) if holder["F"] is None else holder["F"]) / get(f_number)
 
-    c = Coupling(name, aperture or focal_length, fn, (focal_length, f_number))
-    object.__setattr__(c, "_holder", holder)
-    object.__setattr__(c, "_fixed", focal_length)
-    return c
+@functools.cache
+def _fov_fn(pixels, pitch, focal_length):
+    def fn(get, fov_mrad, mrad_per_unit):
+        fov = get(pixels) * get(pitch) / get(focal_length) * mrad_per_unit
+        return fov / fov_mrad - 1.0
+
+    return fn
 
 
 def min_field_of_view(fov_mrad, *, pixels="imager.pixels_v", pitch="imager.pitch_um",
@@ -518,66 +697,86 @@ def min_field_of_view(fov_mrad, *, pixels="imager.pixels_v", pitch="imager.pitch
 
     ``mrad_per_unit`` converts pitch/focal length to mrad: 0.1 for um over cm.
     """
+    return Constraint(name, _fov_fn(pixels, pitch, focal_length),
+                      f"{pixels} x {pitch} / {focal_length} >= {{0:g}} mrad",
+                      (pixels, pitch, focal_length), (fov_mrad, mrad_per_unit))
 
-    def fn(get):
-        fov = get(pixels) * get(pitch) / get(focal_length) * mrad_per_unit
-        return fov / fov_mrad - 1.0
 
-    return Constraint(name, fn, f"{pixels} x {pitch} / {focal_length} >= {fov_mrad:g} mrad",
-                      (pixels, pitch, focal_length))
+@functools.cache
+def _detector_fn(detector, pitch):
+    return lambda get: 1.0 - get(detector) / get(pitch)
 
 
 def detector_within_pitch(*, detector="imager.detector_um", pitch="imager.pitch_um",
                           name="detector no larger than its pitch"):
     """detector size <= pitch."""
+    return Constraint(name, _detector_fn(detector, pitch), f"{detector} <= {pitch}",
+                      (detector, pitch))
 
-    def fn(get):
-        return 1.0 - get(detector) / get(pitch)
 
-    return Constraint(name, fn, f"{detector} <= {pitch}", (detector, pitch))
+@functools.cache
+def _array_fn(pixels):
+    return lambda get, n_max: 1.0 - get(pixels) / n_max
 
 
 def max_array_size(n_max, *, pixels="imager.pixels_h", name="maximum array size"):
     """pixels <= n_max."""
+    return Constraint(name, _array_fn(pixels), f"{pixels} <= {{0:g}}", (pixels,), (n_max,))
 
-    def fn(get):
-        return 1.0 - get(pixels) / n_max
 
-    return Constraint(name, fn, f"{pixels} <= {n_max:g}", (pixels,))
+@functools.cache
+def _max_aperture_fn(f_number, focal_length):
+    return lambda get, d_max: 1.0 - get(focal_length) / get(f_number) / d_max
 
 
 def max_aperture(diameter_max, *, f_number="imager.f_number",
                  focal_length="imager.focal_length_cm", name="maximum aperture"):
     """Aperture D = focal_length / F# <= diameter_max (weight/size proxy; focal-length units)."""
+    return Constraint(name, _max_aperture_fn(f_number, focal_length),
+                      f"{focal_length} / {f_number} <= {{0:g}}", (f_number, focal_length),
+                      (diameter_max,))
 
-    def fn(get):
-        return 1.0 - get(focal_length) / get(f_number) / diameter_max
 
-    return Constraint(name, fn, f"{focal_length} / {f_number} <= {diameter_max:g}",
-                      (f_number, focal_length))
+@functools.cache
+def _aperture_size_fn(f_number, focal_length):
+    return lambda get: get(focal_length) / get(f_number)
 
 
 def aperture_penalty(weight, *, f_number="imager.f_number",
                      focal_length="imager.focal_length_cm", name="aperture penalty"):
     """Weight proxy: subtract weight x D (D = focal_length / F#) from the objective."""
-    return Penalty(name, lambda get: get(focal_length) / get(f_number), weight)
+    return Penalty(name, _aperture_size_fn(f_number, focal_length), weight)
+
+
+@functools.cache
+def _bound_fn(path, low_sign, high_sign):
+    """g = min of the lower and upper bound terms; ``*_sign``: None (no bound), or whether
+    that bound is > 0 (scaled relative to it) or not (an absolute difference)."""
+
+    def fn(get, *bounds):
+        v, gs, k = get(path), [], 0
+        if low_sign is not None:
+            low = bounds[k]
+            k += 1
+            gs.append(v / low - 1.0 if low_sign else v - low)
+        if high_sign is not None:
+            high = bounds[k]
+            gs.append(1.0 - v / high if high_sign else high - v)
+        return jnp.min(jnp.stack([jnp.asarray(g, float) for g in gs]))
+
+    return fn
 
 
 def bound_constraint(path, low=None, high=None, name=None):
     """A general bound on any path (e.g. a derived focal length): low <= value <= high."""
-
-    def fn(get):
-        v = get(path)
-        gs = []
-        if low is not None:
-            gs.append(v / low - 1.0 if low > 0 else v - low)
-        if high is not None:
-            gs.append(1.0 - v / high if high > 0 else high - v)
-        return jnp.min(jnp.stack([jnp.asarray(g, float) for g in gs]))
-
-    return Constraint(name or f"bound on {path}", fn,
-                      f"{low if low is not None else '-inf'} <= {path} <= "
-                      f"{high if high is not None else 'inf'}", (path,))
+    if low is None and high is None:
+        raise ParameterError(f"bound_constraint({path!r}): give low, high or both")
+    fn = _bound_fn(path, None if low is None else bool(low > 0),
+                   None if high is None else bool(high > 0))
+    lo = "-inf" if low is None else "{0:g}"
+    hi = "inf" if high is None else ("{1:g}" if low is not None else "{0:g}")
+    return Constraint(name or f"bound on {path}", fn, f"{lo} <= {path} <= {hi}", (path,),
+                      tuple(b for b in (low, high) if b is not None))
 
 
 # --------------------------------------------------------------------------- the problem
@@ -619,27 +818,39 @@ def _plain_config(config):
     return config
 
 
-@dataclass(frozen=True, eq=False)
-class Spec:
-    """Static (hashable) part of a problem: params, objective, couplings, constraints, grid."""
+def plain_config(config) -> dict:
+    """A config with every scalar array (traced values excepted) turned back into a Python
+    float: for printing, validation and the numpy reference path."""
+    return _plain_config(config)
 
-    params: tuple
-    objective: Objective
+
+def array_config(config) -> dict:
+    """The config as the design layer traces it: every scalar float leaf a float64 array
+    (a traced argument under jit, so one compile serves every config of the same
+    structure), strings, ints, bools, ``ranges`` and lists of numbers left as they are.
+
+    For hand-written vmapped/jitted evaluations over designs: set free values into it with
+    :func:`set_value` inside the traced function and build it with
+    ``ttpjax.scenarios.build`` (see ``studies/boost.py``).
+    """
+    return _arrayify(_plain_config(config))
+
+
+class Spec(eqx.Module):
+    """What a design problem evaluates: params, objective, couplings, constraints, grid.
+
+    A pytree: the free parameters, the objective, the grid and the *structure* of the
+    couplings, constraints and penalties are static (hashed into the jit cache key), their
+    numbers are array leaves (traced). Two problems that differ only in those numbers
+    (min_field_of_view(30) vs min_field_of_view(35)) share every compiled function.
+    """
+
+    params: tuple = eqx.field(static=True)
+    objective: Objective = eqx.field(static=True)
     couplings: tuple = ()
     constraints: tuple = ()
     penalties: tuple = ()
-    grid: FrequencyGrid | None = None
-
-    def key(self):
-        return (self.params, self.objective, tuple(id(c) for c in self.couplings),
-                tuple(id(c) for c in self.constraints), tuple(id(p) for p in self.penalties),
-                self.grid)
-
-    def __hash__(self):
-        return hash(self.key())
-
-    def __eq__(self, other):
-        return isinstance(other, Spec) and self.key() == other.key()
+    grid: FrequencyGrid | None = eqx.field(static=True, default=None)
 
 
 def design_config(theta, config, spec: Spec):
@@ -688,6 +899,106 @@ def _value(theta, config, spec):
     return physical_objective(theta, config, spec)
 
 
+@eqx.filter_jit
+def _batch_values(thetas, config, spec):
+    return jax.vmap(lambda theta: physical_objective(theta, config, spec))(thetas)
+
+
+#: Designs per compiled call of :meth:`Problem.value_batch` / :func:`batch_map`.
+BATCH_CHUNK = 128
+
+
+def _check_chunk(chunk_size):
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, numbers.Integral) or \
+            chunk_size < 1:
+        raise ParameterError(f"chunk_size={chunk_size!r}: must be an integer >= 1")
+    return int(chunk_size)
+
+
+def _chunked(call, columns, chunk_size):
+    """``call`` on padded chunks of ``chunk_size`` rows of the numpy ``columns`` (equal
+    leading axes); the outputs (a pytree of arrays, leading axis the chunk) concatenated
+    as numpy. Every call has the same shapes, so one executable serves all chunks; at most
+    one chunk's inputs and outputs are alive on the device at a time."""
+    n = columns[0].shape[0]
+    out = []
+    for i in range(0, n, chunk_size):
+        block = [c[i:i + chunk_size] for c in columns]
+        pad = chunk_size - block[0].shape[0]
+        if pad:  # pad with the last design: same shape, same executable
+            block = [np.concatenate([b, np.repeat(b[-1:], pad, 0)]) for b in block]
+        res = call(*(jnp.asarray(b) for b in block))
+        out.append(jax.tree.map(lambda a: np.asarray(a)[:chunk_size - pad], res))
+    return jax.tree.map(lambda *parts: np.concatenate(parts), *out)
+
+
+def batch_map(fn, *, chunk_size=BATCH_CHUNK):
+    """``fn`` (one design -> a pytree of arrays) vmapped and jit-compiled once: the returned
+    function takes arrays of equal length (one entry per design along the leading axis),
+    evaluates them in chunks of ``chunk_size`` (the last padded with its last design, so
+    every call reuses the one executable and device memory stays bounded by a chunk) and
+    returns numpy arrays with the leading design axis.
+
+    The building block of :meth:`Problem.value_batch`, for evaluations that are not one
+    objective (several metrics at once, e.g. ``studies/boost.py``): write ``fn`` for one
+    design on an :func:`array_config`, setting the design's values with :func:`set_value`.
+    """
+    chunk_size = _check_chunk(chunk_size)
+    call = jax.jit(jax.vmap(fn))
+
+    def run(*columns):
+        cols = [np.asarray(c) for c in columns]
+        if not cols:
+            raise ParameterError("batch_map: give at least one array of designs")
+        lengths = {c.shape[0] if c.ndim else None for c in cols}
+        if None in lengths or len(lengths) != 1 or 0 in lengths:
+            raise ParameterError(f"batch_map: the arrays need one common, non-zero leading "
+                                 f"length; got shapes {[c.shape for c in cols]}")
+        return _chunked(call, cols, chunk_size)
+
+    return run
+
+
+def param_limits(config, path) -> tuple[float, float]:
+    """Physical limits (low, high) of a parameter (-inf/inf where none): the Param tables,
+    :data:`MTF_FIELD_LIMITS` for MTF component fields and :data:`KEY_LIMITS`. Inclusive,
+    except where the Param table says ``low_open``/``high_open`` (see :func:`_limits`)."""
+    return _limits(config, path)[:2]
+
+
+def _limits(config, path):
+    """(low, high, low_open, high_open) of a parameter (see :func:`param_limits`)."""
+    toks = parse_path(path)
+    lo, hi, lo_open, hi_open = -math.inf, math.inf, False, False
+    p = _param_table(config, toks)
+    if p is not None:
+        lo = -math.inf if p.low is None else float(p.low)
+        hi = math.inf if p.high is None else float(p.high)
+        lo_open, hi_open = p.low is not None and p.low_open, p.high is not None and p.high_open
+    limits = MTF_FIELD_LIMITS.get(toks[-1]) if len(toks) > 1 and isinstance(toks[-2], int) \
+        else None
+    limits = limits or KEY_LIMITS.get(toks[-1])
+    if limits is not None:
+        if limits[0] >= lo:
+            lo, lo_open = limits[0], False
+        if limits[1] <= hi:
+            hi, hi_open = limits[1], False
+    return lo, hi, lo_open, hi_open
+
+
+def _numeric(values, what) -> np.ndarray:
+    """A float64 array of ``values``; ParameterError for ragged input, bools or non-numbers."""
+    try:
+        raw = np.asarray(values)
+    except ValueError:
+        raw = None
+    if raw is None or raw.dtype == object:
+        raise ParameterError(f"{what}: expected a rectangular array of numbers")
+    if raw.dtype.kind not in "iuf":
+        raise ParameterError(f"{what}: expected numbers, got {raw.dtype} values")
+    return raw.astype(np.float64)
+
+
 class Problem:
     """A design problem: config, free parameters, objective, couplings, constraints.
 
@@ -709,34 +1020,32 @@ class Problem:
         config = _normalise_for(_plain_config(config), params)
         self.objective = parse_objective(objective)
         items = list(constraints or ())
-        couplings = tuple(c for c in items if isinstance(c, Coupling))
-        ineqs = tuple(c for c in items if isinstance(c, Constraint))
-        pens = tuple(c for c in items if isinstance(c, Penalty))
         other = [c for c in items if not isinstance(c, (Coupling, Constraint, Penalty))]
         if other:
             raise ParameterError(f"constraints: {other!r} are not Coupling/Constraint/Penalty "
                                  "(use the named constructors in ttpjax.design)")
-        for c in couplings:
-            for path in c.sources:
+        for c in items:
+            for path in getattr(c, "sources", ()):
                 get_value(config, path)  # names a missing key
+        couplings = []
+        for c in (c for c in items if isinstance(c, Coupling)):
             if c.target in params:
                 raise ParameterError(f"{c.name}: {c.target} is derived (focal length = F# x D "
                                      "and the like) and cannot also be a free parameter")
-            fixed = getattr(c, "_fixed", None)
-            if fixed is not None and fixed in params:
-                raise ParameterError(f"{c.name}: {fixed} is held fixed and cannot be free")
-            holder = getattr(c, "_holder", {})
-            if "D" in holder and holder["D"] is None:
-                f_num, fl = c.sources
-                holder["D"] = float(get_value(config, fl)) / float(get_value(config, f_num))
-        for c in ineqs:
-            for path in c.sources:
-                get_value(config, path)
+            if c.fixed is not None and c.fixed in params:
+                raise ParameterError(f"{c.name}: {c.fixed} is held fixed and cannot be free")
+            couplings.append(c.resolved(config))
+        ineqs = tuple(c for c in items if isinstance(c, Constraint))
+        pens = tuple(c for c in items if isinstance(c, Penalty))
         self.params = free_params(config, params, bounds)
-        self.spec = Spec(self.params, self.objective, couplings, ineqs, pens, grid)
+        self.spec = Spec(self.params, self.objective, tuple(couplings), ineqs, pens, grid)
         self.config = config
         self.start = np.array([float(get_value(config, p)) for p in params])
         self._cfg = _arrayify(config)
+        if any(t.band == HALF_SAMPLE for t in self.objective.terms):
+            sc = _build(design_config(jnp.asarray(self.start), config, self.spec))
+            for t in self.objective.terms:
+                band_limits(sc, t)  # an unsampled imager: ParameterError now, not in a trace
         if check:
             self.check_feasible(self.start, "the starting design")
 
@@ -767,6 +1076,68 @@ class Problem:
         theta = self.start if theta is None else theta
         v, g = _value_and_grad(jnp.asarray(theta, float), self._cfg, self.spec)
         return float(v), np.asarray(g)
+
+    def check_designs(self, designs) -> np.ndarray:
+        """Designs as a float array (n, len(params)), checked (ParameterError otherwise).
+
+        ``designs``: an array (n, k) in the order of :attr:`paths`, a 1-D array of n
+        values when there is one free parameter, or a dict {path: n values} naming every
+        free parameter. Every value must be finite and inside the parameter's physical
+        limits (:func:`param_limits`); the search bounds do not apply.
+        """
+        paths, k = self.paths, len(self.params)
+        if isinstance(designs, dict):
+            unknown = [str(p) for p in designs if p not in paths]
+            missing = [p for p in paths if p not in designs]
+            if unknown or missing:
+                what = ([f"unknown parameter(s) {', '.join(unknown)}"] if unknown else []) + (
+                    [f"missing {', '.join(missing)}"] if missing else [])
+                raise ParameterError(f"designs: {'; '.join(what)}; the free parameters are "
+                                     f"{', '.join(paths)}")
+            cols = [_numeric(designs[p], f"designs[{p!r}]") for p in paths]
+            if any(c.ndim != 1 for c in cols) or len({c.size for c in cols}) != 1:
+                raise ParameterError("designs: each dict entry must be a 1-D list of values, "
+                                     f"all of one length; got shapes {[c.shape for c in cols]}")
+            arr = np.stack(cols, axis=1)
+        else:
+            arr = _numeric(designs, "designs")
+            if arr.ndim == 1 and k == 1:
+                arr = arr[:, None]
+            if arr.ndim != 2 or arr.shape[1] != k:
+                want = "(n,) or (n, 1)" if k == 1 else f"(n, {k})"
+                raise ParameterError(f"designs: shape {arr.shape}; expected {want}: one row "
+                                     f"per design, columns {', '.join(paths)}")
+        if arr.shape[0] == 0:
+            raise ParameterError("designs: no designs given")
+        arr = arr.astype(np.float64)
+        for j, p in enumerate(paths):
+            lo, hi, lo_open, hi_open = _limits(self.config, p)
+            col = arr[:, j]
+            below = (col <= lo) if lo_open else (col < lo)
+            above = (col >= hi) if hi_open else (col > hi)
+            out = np.nonzero(~np.isfinite(col) | below | above)[0]
+            if out.size:
+                i = int(out[0])
+                rng = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+                more = f" ({out.size} designs out of range)" if out.size > 1 else ""
+                raise ParameterError(f"designs[{i}] {p} = {float(col[i])!r}: outside its "
+                                     f"physical limits {rng} or not finite{more}")
+        return arr
+
+    def value_batch(self, designs, *, chunk_size=BATCH_CHUNK) -> np.ndarray:
+        """The objective (physical units: P, or km) at many physical designs, vmapped.
+
+        ``designs``: see :meth:`check_designs` (checked before anything is compiled). Evaluated
+        in compiled chunks of ``chunk_size`` designs (the last padded), so device memory
+        is bounded by one chunk; couplings apply, inequality constraints and penalties do
+        not (evaluate them with :func:`constraint_values`). One compile per problem
+        *structure*: problems that differ only in config values or constraint numbers
+        reuse it. Returns a float array of shape (n,).
+        """
+        chunk_size = _check_chunk(chunk_size)
+        thetas = self.check_designs(designs)
+        cfg, spec = self._cfg, self.spec
+        return _chunked(lambda t: _batch_values(t, cfg, spec), [thetas], chunk_size)
 
     def to_unit(self, theta):
         return jnp.stack([p.to_unit(theta[i]) for i, p in enumerate(self.params)])
@@ -900,10 +1271,18 @@ def reference_inputs(scenario):
 
 
 def reference_objective(config, objective, task_override=None):
-    """The objective computed by the numpy reference path (for gradient checks)."""
+    """The objective computed by the numpy reference path (for gradient checks).
+
+    A band-limited term (``band<=F``) raises ParameterError: the reference path's
+    ``performance`` has no band-limit argument (its ``ReferenceSystem.ttp_h/ttp_v`` do).
+    """
     from . import reference
 
     obj = parse_objective(objective)
+    for t in obj.terms:
+        if t.band is not None:
+            raise ParameterError(f"reference objective: term {t.label()!r} has a band limit, "
+                                 "which ttpjax.reference.performance does not take")
     sc = _build(_plain_config(config))
     spec, target, atm, enh, task = reference_inputs(sc)
     system = reference.ReferenceSystem(spec)
@@ -927,14 +1306,20 @@ def reference_objective(config, objective, task_override=None):
 
 
 __all__ = [
+    "BATCH_CHUNK",
     "Constraint",
     "Coupling",
     "FreeParam",
+    "HALF_SAMPLE",
     "Objective",
     "Penalty",
     "Problem",
+    "Spec",
     "Term",
     "aperture_penalty",
+    "array_config",
+    "band_limits",
+    "batch_map",
     "bound_constraint",
     "default_bounds",
     "detector_within_pitch",
@@ -949,7 +1334,9 @@ __all__ = [
     "numeric_paths",
     "objective_value",
     "parse_objective",
+    "param_limits",
     "parse_path",
+    "plain_config",
     "reference_inputs",
     "reference_objective",
     "sensitivity",
@@ -957,4 +1344,3 @@ __all__ = [
     "set_value",
     "tornado_plot",
 ]
-_ = field  # dataclasses.field kept for subclasses

@@ -71,7 +71,22 @@ OUTPUT_KEYS = {
         "value_optimal": "objective at the optimum",
         "iterations": "solver iterations",
         "converged": "whether the solver reports convergence",
+        "status": "why the search stopped: a convergence test passed (which one) or "
+                  "\"max_steps reached (not converged)\" (ttpjax.solvers.STATUS)",
         "solver": "solver name",
+        "grad_norm": "norm of the projected gradient of the normalised objective on the "
+                     "unit box at the optimum",
+        "evaluations": "objective + gradient evaluations",
+        "history": "objective (physical units) at each iteration",
+        "range_km_initial": "object keyed by \"0.5\", \"0.8\", \"0.9\": range in km where "
+                            "the starting design's model probability falls to that value, "
+                            "null when not crossed within 0.01-100 km",
+        "range_km_optimal": "the same for the optimised design",
+        "files": "list of the files written (--out: convergence and P-vs-range plots and "
+                 "the result JSON; --plot)",
+        "spread": "with --multistart only: object with the number of starts n, the best "
+                  "(max), worst (min) and std of the optimal objective over the starts, how "
+                  "many converged, and design_std (per parameter)",
     },
     "sweep": {
         "scenario": "scenario name",

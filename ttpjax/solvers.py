@@ -26,10 +26,17 @@ gradient on the unit box <= tol, or an objective that improved by less than tol 
 
 Each solver is driven step by step inside one ``lax.while_loop`` so that the objective
 history is recorded in a fixed-size buffer; the whole search (all starts, vmapped) is one
-``eqx.filter_jit`` call, compiled once per problem (the config's numbers, the augmented
-Lagrangian weights and the starting points are traced arguments). The model is reached
-through ``jax.pure_callback`` to its ahead-of-time compiled value-and-gradient, so the
-model compiles once per problem.
+``eqx.filter_jit`` call, compiled once per problem *structure*: the config's numbers,
+the numbers of the couplings, constraints and penalties (``min_field_of_view(30)`` and
+``min_field_of_view(35)`` are one structure, see :class:`ttpjax.design.Spec`), the
+augmented Lagrangian weights and the starting points are traced arguments. The model is
+reached through ``jax.pure_callback`` to its ahead-of-time compiled value-and-gradient
+(kept in :data:`_EXECUTABLES` by structure), so the model, too, compiles once per
+structure: a second search that differs only in such numbers compiles nothing.
+
+Batches: :func:`objective_batch` (``ttpjax.objective_batch``) evaluates the objective at
+many physical designs, vmapped in chunks (:meth:`ttpjax.design.Problem.value_batch`);
+:func:`grid_search` is a dense unit-box grid through it.
 
 Inequality constraints g(design) >= 0 (:class:`ttpjax.design.Constraint`) are handled by
 an augmented Lagrangian: a few outer rounds, each a warm-started inner solve of
@@ -59,6 +66,7 @@ import numpy as np
 import optimistix as optx
 
 from .design import (
+    BATCH_CHUNK,
     Problem,
     _build,
     _normalise_for,
@@ -70,7 +78,6 @@ from .design import (
     objective_value,
     parse_objective,
     parse_path,
-    physical_objective,
 )
 from .params import ParameterError
 
@@ -80,6 +87,7 @@ BOUND_MARGIN = 0.02  # logit-space solvers start at least this far inside the un
 MAX_LOGIT_STEP = 3.0  # largest step of the logit-space solvers in u per iteration
 STALL_STEPS = 5  # stop when the objective improved by < tol (relative) over this many steps
 MAX_LINESEARCH = 10  # jaxopt LBFGSB line-search trials per iteration (jaxopt's default: 30)
+LBFGS_HISTORY = 10  # curvature pairs kept by the "lbfgs" solver
 #: Why a search stopped (OptimizeResult.status), by the reason code of _run_one.
 STATUS = ("max_steps reached (not converged)",
           "converged: gradient test (projected gradient on the unit box <= tol)",
@@ -220,14 +228,22 @@ class OptimizeResult:
 # --------------------------------------------------------------------------- internals
 
 
-def _unit_objective(w, args, spec, static):
+def _split(problem):
+    """(dyn, static) of a problem's (config, spec): the array leaves (the config's numbers
+    and the constraint numbers: traced arguments) and the rest (strings, ints, the
+    problem's structure: hashed into the compile cache key)."""
+    return eqx.partition((problem._cfg, problem.spec), eqx.is_array)
+
+
+def _unit_objective(w, args, static):
     """Minimised function on the unit box: -objective/scale + penalties + AL terms.
 
-    args = (array part of the config, scale, rho, lambda); ``static`` is the non-array part
-    (strings, ints), closed over so that solvers may pass args through lax control flow.
+    args = (array part of (config, spec), scale, rho, lambda); ``static`` is the non-array
+    part (:func:`_split`), closed over so that solvers may pass args through lax control
+    flow.
     """
     dyn, scale, rho, lam = args
-    config = eqx.combine(dyn, static)
+    config, spec = eqx.combine(dyn, static)
     params = spec.params
     theta = jnp.stack([p.from_unit(w[i]) for i, p in enumerate(params)])
     cfg = design_config(theta, config, spec)
@@ -242,9 +258,9 @@ def _unit_objective(w, args, spec, static):
 
 
 @eqx.filter_jit
-def _unit_value_and_grad(w, args, spec, static):
+def _unit_value_and_grad(w, args, static):
     """The one compiled model evaluation of a problem: ((f, objective), df/dw)."""
-    return jax.value_and_grad(_unit_objective, has_aux=True)(w, args, spec, static)
+    return jax.value_and_grad(_unit_objective, has_aux=True)(w, args, static)
 
 
 #: Compiled (ahead-of-time) model executables of the latest problems, keyed by
@@ -255,42 +271,52 @@ _EXECUTABLES: dict = {}
 _MAX_EXECUTABLES = 8
 
 
-def _model_key(spec, static):
+def _model_key(static, w=None, args=None):
+    """Cache key of a problem's compiled model: its static part (structure) and, when
+    given, the shapes and dtypes of the traced arguments."""
     leaves, treedef = jax.tree_util.tree_flatten(static)
-    return (spec, tuple(leaves), treedef)
+    types = () if w is None else tuple((np.shape(a), np.result_type(a))
+                                       for a in jax.tree_util.tree_leaves((w, args)))
+    return (tuple(leaves), treedef, types)
 
 
-def _compile_model(w, args, spec, static):
-    """AOT-compile :func:`_unit_value_and_grad` for these argument types (a cache hit when
-    it was just called with them) and register it for the callback."""
-    key = _model_key(spec, static)
-    _EXECUTABLES.pop(key, None)
-    _EXECUTABLES[key] = _unit_value_and_grad.lower(w, args, spec, static).compile()
+def _compile_model(w, args, static):
+    """AOT-compile :func:`_unit_value_and_grad` for these argument types and register it
+    for the callback; a problem of the same structure (other config or constraint numbers)
+    reuses the registered executable. Returns whether it compiled."""
+    key = _model_key(static)
+    full = _model_key(static, w, args)
+    hit = _EXECUTABLES.pop(key, None)
+    if hit is not None and hit[0] == full:
+        _EXECUTABLES[key] = hit  # most recently used last
+        return False
+    _EXECUTABLES[key] = (full, _unit_value_and_grad.lower(w, args, static).compile())
     while len(_EXECUTABLES) > _MAX_EXECUTABLES:
         _EXECUTABLES.pop(next(iter(_EXECUTABLES)))
+    return True
 
 
-def _host_value_and_grad(spec, static):
+def _host_value_and_grad(static):
     """Host function for pure_callback: runs the compiled model, counts evaluations."""
-    key = _model_key(spec, static)
+    key = _model_key(static)
 
     def host(w, args):
         _tick()
         w, args = jax.tree.map(lambda a: jnp.asarray(np.asarray(a)), (w, args))
-        compiled = _EXECUTABLES.get(key)
-        if compiled is None:  # not registered (a direct call of the search)
-            (f, _), g = _unit_value_and_grad(w, args, spec, static)
+        entry = _EXECUTABLES.get(key)
+        if entry is None:  # not registered (a direct call of the search)
+            (f, _), g = _unit_value_and_grad(w, args, static)
         else:
             try:
-                (f, _), g = compiled(w, args, spec, static)
+                (f, _), g = entry[1](w, args, static)
             except TypeError:  # argument types differ from the compiled ones
-                (f, _), g = _unit_value_and_grad(w, args, spec, static)
+                (f, _), g = _unit_value_and_grad(w, args, static)
         return np.asarray(f, np.float64), np.asarray(g, np.float64)
 
     return host
 
 
-def _callback_objective(spec, static):
+def _callback_objective(static):
     """f(w, args) and its value_and_grad, evaluated through ``jax.pure_callback``.
 
     The solver loops are compiled around an opaque call to the once-compiled model
@@ -299,7 +325,7 @@ def _callback_objective(spec, static):
     probability objective, against 25 s for the model's value_and_grad alone). A custom JVP
     supplies the exact gradient to solvers that linearise (optimistix).
     """
-    return _through_callback(_host_value_and_grad(spec, static))
+    return _through_callback(_host_value_and_grad(static))
 
 
 def _through_callback(host):
@@ -406,7 +432,30 @@ class _GrowingStep(optx.AbstractSearch):
         return t_new, accept, optx.RESULTS.successful, _StepState(t_new)
 
 
-class _TrustRegionBFGS(optx.AbstractBFGS):
+class _GrowingStepQuasiNewton(eqx.Module):
+    """The fields and constructor that :class:`_TrustRegionBFGS` and
+    :class:`_TrustRegionLBFGS` share: optimistix's max-norm termination on (rtol, atol),
+    the inverse-Hessian form, the capped Newton descent and the growing step."""
+
+    rtol: float
+    atol: float
+    norm: Callable
+    use_inverse: bool
+    descent: _CappedNewtonDescent
+    search: _GrowingStep
+    verbose: Callable
+
+    def __init__(self, rtol, atol):
+        self.rtol = rtol
+        self.atol = atol
+        self.norm = optx.max_norm
+        self.use_inverse = True
+        self.descent = _CappedNewtonDescent(optx.NewtonDescent(), MAX_LOGIT_STEP)
+        self.search = _GrowingStep()
+        self.verbose = lambda **_: None
+
+
+class _TrustRegionBFGS(_GrowingStepQuasiNewton, optx.AbstractBFGS):
     """optimistix BFGS (inverse-Hessian form) whose step length comes from
     :class:`_GrowingStep` instead of ``optx.BacktrackingArmijo``, with Newton steps capped
     in u (:class:`_CappedNewtonDescent`).
@@ -420,45 +469,11 @@ class _TrustRegionBFGS(optx.AbstractBFGS):
     crosses the flat region in a few steps; the BFGS update itself is optimistix's.
     """
 
-    rtol: float
-    atol: float
-    norm: Callable
-    use_inverse: bool
-    descent: _CappedNewtonDescent
-    search: _GrowingStep
-    verbose: Callable
 
-    def __init__(self, rtol, atol):
-        self.rtol = rtol
-        self.atol = atol
-        self.norm = optx.max_norm
-        self.use_inverse = True
-        self.descent = _CappedNewtonDescent(optx.NewtonDescent(), MAX_LOGIT_STEP)
-        self.search = _GrowingStep()
-        self.verbose = lambda **_: None
+class _TrustRegionLBFGS(_GrowingStepQuasiNewton, optx.AbstractLBFGS):
+    """optimistix L-BFGS (:data:`LBFGS_HISTORY` pairs) with the same growing, capped step."""
 
-
-class _TrustRegionLBFGS(optx.AbstractLBFGS):
-    """optimistix L-BFGS (10 pairs) with the same growing, capped step."""
-
-    rtol: float
-    atol: float
-    norm: Callable
-    use_inverse: bool
-    descent: _CappedNewtonDescent
-    search: _GrowingStep
-    history_length: int
-    verbose: Callable
-
-    def __init__(self, rtol, atol):
-        self.rtol = rtol
-        self.atol = atol
-        self.norm = optx.max_norm
-        self.use_inverse = True
-        self.descent = _CappedNewtonDescent(optx.NewtonDescent(), MAX_LOGIT_STEP)
-        self.search = _GrowingStep()
-        self.history_length = 10
-        self.verbose = lambda **_: None
+    history_length: int = LBFGS_HISTORY
 
 
 def _optx_solver(solver, tol):
@@ -485,12 +500,12 @@ def _stall(f, ref, count, tol):
     return jnp.where(better, f, ref), jnp.where(better, 0, count + 1)
 
 
-def _run_one(w0, args, spec, solver, max_steps, tol, static):
+def _run_one(w0, args, solver, max_steps, tol, static):
     """One search from unit-box start w0: (w_opt, f_opt, iterations, reason, history).
 
     reason: an index of :data:`STATUS` (0: max_steps reached).
     """
-    fun, vg = _callback_objective(spec, static)
+    fun, vg = _callback_objective(static)
     hist0 = jnp.full((max_steps + 1,), jnp.nan)
     zero = jnp.array(0)
 
@@ -575,9 +590,10 @@ def _run_one(w0, args, spec, solver, max_steps, tol, static):
 
 
 @eqx.filter_jit
-def _feasibility(w, dyn, spec, static):
+def _feasibility(w, dyn, static):
+    config, spec = eqx.combine(dyn, static)
     theta = jnp.stack([p.from_unit(w[i]) for i, p in enumerate(spec.params)])
-    return constraint_values(theta, eqx.combine(dyn, static), spec)
+    return constraint_values(theta, config, spec)
 
 
 # --------------------------------------------------------------------------- inputs
@@ -660,6 +676,40 @@ def check_params(config, params) -> list:
     return params
 
 
+# --------------------------------------------------------------------------- batches
+
+
+def objective_batch(scenario, objective, params, designs, *, constraints=None, grid=None,
+                    overrides=None, chunk_size=BATCH_CHUNK) -> np.ndarray:
+    """The objective at many designs (``ttpjax.objective_batch``): physical values in,
+    physical values (P, or km for range objectives) out, one per design.
+
+    scenario: an embedded scenario name, a TOML path or a config dict (``overrides`` as
+    for :func:`load_scenario`). objective: a :func:`ttpjax.design.parse_objective` string.
+    params: the free config paths (a list, or one comma-separated string). designs: an
+    array (n, len(params)) in the order of ``params``, a 1-D array when there is one
+    parameter, or a dict {path: n values}. constraints: couplings (derived parameters)
+    applied at every design; inequality constraints and penalties are accepted but not
+    applied (they are not part of the objective). Evaluated vmapped, in compiled chunks
+    of ``chunk_size`` designs (the last padded; device memory bounded by one chunk).
+
+    Every input (scenario, params, objective, the designs' shape, numbers and physical
+    limits, chunk_size) is checked before anything is compiled; ParameterError naming it
+    otherwise. For repeated batches on one problem, set up a
+    :class:`ttpjax.design.Problem` and call its ``value_batch``: problems of the same
+    structure (other config values, other constraint numbers) share one compile.
+    """
+    from .design import _check_chunk
+
+    _check_chunk(chunk_size)
+    parse_objective(objective)
+    config = load_scenario(scenario, overrides)
+    params = check_params(config, params)
+    problem = Problem(config, objective, params, constraints=constraints, grid=grid,
+                      check=False, bounds={p: (-math.inf, math.inf) for p in params})
+    return problem.value_batch(designs, chunk_size=chunk_size)
+
+
 # --------------------------------------------------------------------------- entry point
 
 
@@ -737,7 +787,7 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
     spec = problem.spec
     n = len(spec.params)
     n_c = len(spec.constraints)
-    dyn, static = eqx.partition(problem._cfg, eqx.is_array)
+    dyn, static = _split(problem)
     reset_evaluation_count()
 
     def model_args(w, scale, rho, lam):
@@ -745,7 +795,7 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
                                 jnp.asarray(lam, float))
 
     def model(w, scale, rho, lam):
-        (f, obj), g = _unit_value_and_grad(*model_args(w, scale, rho, lam), spec, static)
+        (f, obj), g = _unit_value_and_grad(*model_args(w, scale, rho, lam), static)
         return float(f), float(obj), np.asarray(g)
 
     w_start = np.asarray(problem.to_unit(jnp.asarray(problem.start, float)))
@@ -753,7 +803,7 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
     if not math.isfinite(v0):
         raise ValueError(f"objective {problem.objective.text} is not finite at the start")
     scale = abs(v0) if v0 != 0.0 else 1.0
-    _compile_model(*model_args(w_start, scale, rho, np.zeros(n_c)), spec, static)
+    _compile_model(*model_args(w_start, scale, rho, np.zeros(n_c)), static)
     w0s = [w_start]
     if multistart:
         key = jax.random.PRNGKey(seed)
@@ -767,13 +817,12 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
     rho_k = float(rho)
     for r in range(rounds):
         w, f, k, reason, hist = _search_lam(w, (dyn, jnp.asarray(scale), jnp.asarray(rho_k)),
-                                            lam,
-                                          spec, solver, int(max_steps), float(tol), static)
+                                            lam, solver, int(max_steps), float(tol), static)
         iters += np.asarray(k)
         hist_all.append(np.asarray(hist))
         if not n_c:
             break
-        g = np.stack([np.asarray(_feasibility(w[i], dyn, spec, static))
+        g = np.stack([np.asarray(_feasibility(w[i], dyn, static))
                       for i in range(w.shape[0])])
         lam = jnp.maximum(0.0, lam - rho_k * jnp.asarray(g))
         if verbose:
@@ -790,7 +839,7 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
     feas = np.ones(w.shape[0], bool)
     g_end = None
     if n_c:
-        g_end = np.stack([np.asarray(_feasibility(w[i], dyn, spec, static))
+        g_end = np.stack([np.asarray(_feasibility(w[i], dyn, static))
                           for i in range(w.shape[0])])
         feas = np.all(g_end >= -1e-4, axis=1)
     score = np.where(feas & np.isfinite(vals), vals, -np.inf)
@@ -834,11 +883,11 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
 
 
 @eqx.filter_jit
-def _search_lam(w0s, args3, lam, spec, solver, max_steps, tol, static):
+def _search_lam(w0s, args3, lam, solver, max_steps, tol, static):
     dyn, scale, rho = args3
 
     def run(w0, l0):
-        return _run_one(w0, (dyn, scale, rho, l0), spec, solver, max_steps, tol, static)
+        return _run_one(w0, (dyn, scale, rho, l0), solver, max_steps, tol, static)
 
     return jax.vmap(run)(w0s, lam)
 
@@ -847,41 +896,25 @@ def _search_lam(w0s, args3, lam, spec, solver, max_steps, tol, static):
 
 
 def grid_search(config, objective, params, points=21, bounds=None, grid=None,
-                batch=256):
+                batch=BATCH_CHUNK, constraints=None):
     """Dense grid search (vmap over designs) on the unit box: points per axis.
 
     Returns dict(best={path: value}, value=float, evaluations=int, values=array
-    (points,)*n, axes={path: array of physical values}).
+    (points,)*n, axes={path: array of physical values}). ``batch``: designs per compiled
+    call (:meth:`ttpjax.design.Problem.value_batch`); ``constraints``: couplings applied at
+    every grid point (inequality constraints are not applied: every point is evaluated).
     """
-    problem = Problem(config, objective, params, bounds=bounds, grid=grid)
+    problem = Problem(config, objective, params, bounds=bounds, grid=grid,
+                      constraints=constraints)
     n = len(problem.params)
-    ax = np.linspace(0.0, 1.0, points)
-    mesh = np.stack(np.meshgrid(*([ax] * n), indexing="ij"), -1).reshape(-1, n)
-    f = _vmapped_value
-    vals = []
-    for i in range(0, mesh.shape[0], batch):
-        chunk = jnp.asarray(mesh[i:i + batch])
-        pad = batch - chunk.shape[0]
-        if pad:
-            chunk = jnp.concatenate([chunk, jnp.repeat(chunk[-1:], pad, 0)])
-        v = np.asarray(f(chunk, problem._cfg, problem.spec))
-        vals.append(v[:batch - pad] if pad else v)
-    vals = np.concatenate(vals)
+    ax = jnp.asarray(np.linspace(0.0, 1.0, points))
+    axes = {p.path: np.asarray(p.from_unit(ax)) for p in problem.params}
+    thetas = np.stack(np.meshgrid(*axes.values(), indexing="ij"), -1).reshape(-1, n)
+    vals = problem.value_batch(thetas, chunk_size=batch)
     k = int(np.nanargmax(vals))
-    theta = np.asarray(problem.from_unit(jnp.asarray(mesh[k])))
-    axes = {p.path: np.asarray([float(p.from_unit(a)) for a in ax]) for p in problem.params}
-    return dict(best={p: float(theta[i]) for i, p in enumerate(problem.paths)},
-                value=float(vals[k]), evaluations=int(mesh.shape[0]),
+    return dict(best={p: float(thetas[k, i]) for i, p in enumerate(problem.paths)},
+                value=float(vals[k]), evaluations=int(thetas.shape[0]),
                 values=vals.reshape((points,) * n), axes=axes)
-
-
-@eqx.filter_jit
-def _vmapped_value(ws, cfg, spec):
-    def one(w):
-        theta = jnp.stack([p.from_unit(w[i]) for i, p in enumerate(spec.params)])
-        return physical_objective(theta, cfg, spec)
-
-    return jax.vmap(one)(ws)
 
 
 # --------------------------------------------------------------------------- performance
@@ -980,11 +1013,13 @@ def _objective_label(result) -> str:
     terms = parse_objective(result.objective).terms if result.objective else ()
     if len(terms) == 1 and terms[0].weight == 1.0 and terms[0].task is None:
         t = terms[0]
+        band = "" if t.band is None else (
+            f", band <= {t.band}" if isinstance(t.band, str) else f", band <= {t.band:g}")
         if t.kind == "range":
-            return f"range at P = {t.a:g} (km)"
+            return f"range at P = {t.a:g} (km{band})"
         if t.kind == "probability":
-            return f"P at {t.a:g} km"
-        return f"mean P over {t.a:g}-{t.b:g} km"
+            return f"P at {t.a:g} km{band}"
+        return f"mean P over {t.a:g}-{t.b:g} km{band}"
     return f"{result.objective} {result.unit}".strip()
 
 
@@ -1096,6 +1131,7 @@ __all__ = [
     "evaluation_count",
     "grid_search",
     "load_scenario",
+    "objective_batch",
     "optimize",
     "plot_convergence",
     "plot_probability_vs_range",
