@@ -60,3 +60,76 @@ def test_gradient_with_respect_to_the_curve_matches_finite_differences():
     h = 1e-5
     fd = float((ttp(h) - ttp(-h)) / (2 * h))
     assert np.isfinite(g) and abs(g - fd) <= 1e-6 * abs(fd)
+
+
+# --- the fast band evaluation equals the every-interval rule -------------------------
+
+LEVELS = jnp.log(jnp.geomspace(0.003, 0.9, 40))
+
+
+def _wiggly(lnctf):
+    """A curve with several dips below the levels (several separate bands)."""
+    return lnctf + 1.5 * jnp.sin(6.0 * jnp.asarray(GRID.s))
+
+
+def _both(prep, levels, smag, limit):
+    dense = jax.vmap(lambda lv: M._band_eval_dense(prep, lv, smag, GRID, limit))(levels)
+    return dense, M.band_eval(prep, levels, smag, GRID, limit)
+
+
+def test_band_eval_equals_the_every_interval_rule_single_and_several_bands():
+    """band_eval integrates only the cut intervals (O(log n) per level on a single band,
+    every cut interval otherwise); the result must be the every-interval rule's, to
+    rounding, with no band limit, a limit inside an interval and a limit on a node."""
+    lnctf, smag = _curve("lwir-staring")
+    node_limit = float(smag * np.exp(GRID.s[120]))
+    for curve, single in ((lnctf, True), (_wiggly(lnctf), False)):
+        assert bool(M._one_band(curve, LEVELS)[0]) is single
+        prep = M.band_prep(curve, GRID)
+        for limit in (None, 0.05, 0.5, node_limit):
+            (ttp_d, fj_d), (ttp, fj) = _both(prep, LEVELS, smag, limit)
+            assert jnp.all(ttp_d > 0.0) | (limit is not None)
+            np.testing.assert_allclose(ttp, ttp_d, rtol=1e-14, atol=0.0)
+            np.testing.assert_allclose(fj, fj_d, rtol=1e-14, atol=0.0)
+
+
+def test_band_eval_batch_mixing_single_and_several_bands():
+    """One multi-band curve in a vmapped batch sends the batch to the general rule; every
+    curve's result is still its own every-interval value."""
+    lnctf, smag = _curve("report-4.5")
+    curves = jnp.stack([lnctf, _wiggly(lnctf), lnctf + 0.3])
+    preps = jax.vmap(lambda c: M.band_prep(c, GRID))(curves)
+    ttp, fj = jax.vmap(lambda p: M.band_eval(p, LEVELS, smag, GRID))(preps)
+    for i in range(curves.shape[0]):
+        prep = jax.tree.map(lambda x: x[i], preps)
+        ttp_d, fj_d = _both(prep, LEVELS, smag, None)[0]
+        np.testing.assert_allclose(ttp[i], ttp_d, rtol=1e-14)
+        np.testing.assert_allclose(fj[i], fj_d, rtol=1e-14)
+
+
+def test_band_eval_gradient_equals_the_every_interval_rule():
+    """The custom JVP (local derivatives of the cut pieces) against autodiff of the
+    every-interval rule, reverse and forward mode, for a curve scale/offset, the levels,
+    the magnification and the band limit, on a single band and on several bands (the
+    curve is traced, so one compiled function covers both rules)."""
+    lnctf, smag = _curve("report-4.5")
+    weights = jnp.arange(1.0, LEVELS.size + 1.0)
+
+    def objective(x, curve, dense):
+        prep = M.band_prep(curve * x[0] + x[1], GRID)
+        mag, limit = smag * x[3], 0.5 * x[4]
+        if dense:
+            ttp, fj = jax.vmap(lambda lv: M._band_eval_dense(prep, lv + x[2], mag, GRID,
+                                                             limit))(LEVELS)
+        else:
+            ttp, fj = M.band_eval(prep, LEVELS + x[2], mag, GRID, limit)
+        return jnp.sum(weights * ttp) + jnp.sum(jnp.sqrt(weights) * fj)
+
+    x0 = jnp.asarray([1.0, 0.01, 0.02, 1.0, 1.0])
+    want, got = (jax.jit(jax.grad(objective), static_argnums=2) for _ in range(2))
+    fwd = jax.jit(jax.jacfwd(objective), static_argnums=2)
+    for curve in (lnctf, _wiggly(lnctf)):
+        w = want(x0, curve, True)
+        assert np.all(np.abs(np.asarray(w)) > 0.0)
+        np.testing.assert_allclose(got(x0, curve, False), w, rtol=1e-12)
+        np.testing.assert_allclose(fwd(x0, curve, False), w, rtol=1e-12)

@@ -4,7 +4,10 @@ TTP (Eqs 6.1, 6.8, 8.46-8.47): TTP_H = int sqrt(C_TGT / CTFH_sys(xi)) dxi over t
 where CTFH_sys < C_TGT. On the log grid we work with d = ln(C_TGT / CTF_sys); band edges
 are located *inside* grid intervals where d changes sign (see :func:`band_integral`). The
 integrand is 1 at a band edge, so the metric and its gradient (including the boundary
-term) are continuous in every parameter, with no staircase; the error is O(ds^4).
+term) are continuous in every parameter, with no staircase; the error is O(ds^4). The
+evaluation works only on the intervals a band edge or the band limit cuts: for the usual
+single band (CTF_sys falls to one minimum below the target contrast, then rises) binary
+searches find them and prefix sums add the whole intervals, O(log n) per range.
 
 Johnson (Section 6.4): F_J = highest frequency where C_TGT > CTF_sys.
 TTPF (Eqs 6.6-6.7): P = x^E/(1 + x^E), x = N/V50, E = 1.51 + 0.24 x, and the variants of
@@ -13,6 +16,7 @@ Appendix A (A-3, A-4), Appendix D (D.24) and the Johnson criteria (A-5).
 
 from __future__ import annotations
 
+import functools
 from typing import NamedTuple
 
 import jax
@@ -27,7 +31,6 @@ F_LOG_MAX = 50.0
 CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a 4-node stencil is not trusted (clipped)
 EDGE_SAFE_STEPS = 4  # safeguarded Newton/bisection steps for a band edge (no gradient)
 EDGE_NEWTON_STEPS = 3  # plain Newton steps after them: these carry the implicit derivative
-
 
 
 class BandPrep(NamedTuple):
@@ -113,13 +116,15 @@ def _edge(coef, level, rising):
     return t
 
 
-def _interval_pieces(coef, whole, s_k, h, level, t_lim):
+def _interval_pieces(coef, end, whole, s_k, h, level, t_lim):
     """Integral of F over the in-band part of each interval (t <= t_lim), and its top.
 
-    coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep);
-    in band: ln CTF_sys < level. Returns (integral in s units, top s or -inf if none).
+    coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep); end:
+    ln CTF_sys at each interval's upper node. In band: ln CTF_sys < level at a node (the
+    node values decide, so that neighbouring intervals agree). Returns (integral in s
+    units, top s or -inf if none).
     """
-    in0, in1 = coef[0] < level, _poly(coef, 1.0) < level
+    in0, in1 = coef[0] < level, end < level
     t_x = _edge(coef, level, in0)
     t_a = jnp.where(in0, 0.0, t_x)
     t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_x, 0.0)), t_lim)
@@ -148,6 +153,189 @@ def _result(pieces, top, log_contrast, magnification):
     return ttp, f_j
 
 
+@functools.partial(jax.jit, static_argnums=(3,))
+def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid,
+                     band_limit=None):
+    """:func:`band_eval` for one scalar level by evaluating every grid interval.
+
+    The definition that :func:`band_eval` reproduces with work on the few cut intervals
+    only; kept to test that (values and gradients) and as the readable form of the rule.
+    """
+    s_k = jnp.asarray(grid.s)[:-1]
+    _, t_lim = _band_limit(grid, magnification, band_limit)
+    value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
+                                  log_contrast, t_lim)
+    return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
+
+
+def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
+    """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
+
+    Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
+    top with respect to coef (4, R, n), t_lim (R, n) and the level (R,), assembled from each
+    piece's local derivative (pieces are independent: one JVP per input direction).
+    Levels are the minor axis, so that the arithmetic vectorises over them.
+    """
+    n = coef.shape[1]
+    # one row gather of a per-interval table (separate element gathers are slow on CPU)
+    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1]])]).T
+    rows = jnp.moveaxis(table[idx], -1, 0)  # (7, m, R)
+    c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
+    lev = jnp.broadcast_to(levels[None, :], idx.shape)
+
+    def pieces(c, t, level):
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t)
+        return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
+
+    v, top = pieces(c_k, t_k, lev)
+    best = jnp.argmax(top, axis=0)[None, :]
+    top_best = jnp.take_along_axis(top, best, axis=0)[0]
+    if not jac:
+        return jnp.sum(v, axis=0), top_best, ()
+    # one JVP, vmapped over the 6 unit directions (4 coefficients, t_lim, level)
+    eye = jnp.eye(6)[:, :, None, None]
+    units = (eye[:, :4] * jnp.ones_like(c_k)[None], eye[:, 4] * jnp.ones_like(t_k)[None],
+             eye[:, 5] * jnp.ones_like(t_k)[None])
+    dv, dtop = jax.vmap(lambda u: jax.jvp(pieces, (c_k, t_k, lev), u)[1])(units)  # (6, m, R)
+    r = levels.shape[0]
+    cols = jnp.broadcast_to(jnp.arange(r)[None, :], idx.shape)
+    gc = jnp.zeros((4, r, n)).at[:, cols, idx].add(dv[:4])
+    gt = jnp.zeros((r, n)).at[cols, idx].add(dv[4])
+    i_best = jnp.take_along_axis(idx, best, axis=0)[0]
+    at_best = jnp.take_along_axis(dtop, best[None], axis=1)[:, 0]  # (6, R)
+    hc = jnp.zeros((4, r, n)).at[:, jnp.arange(r), i_best].add(at_best[:4])
+    ht = jnp.zeros((r, n)).at[jnp.arange(r), i_best].add(at_best[4])
+    return jnp.sum(v, axis=0), top_best, ((gc, gt, jnp.sum(dv[5], axis=0)),
+                                          (hc, ht, at_best[5]))
+
+
+def _one_band(lnctf, levels):
+    """Whether ln CTF_sys has a single dip below every level: with the nodes above all
+    levels flattened, it falls to its minimum and then rises (no other local minimum)."""
+    c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
+    k = jnp.arange(c.size)
+    m = jnp.argmin(c)
+    left, right = jnp.where(k <= m, c, c[m]), jnp.where(k >= m, c, c[m])
+    return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
+
+
+def _single_band(coef, lnctf, whole, t_lim, levels, grid, jac):
+    """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
+
+    Binary searches on the falling and rising branches find a and b; the full intervals
+    [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
+    and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
+    interval when it lies inside the band. O(log n) per level.
+    """
+    n = coef.shape[1]
+    _, left, right = _one_band(lnctf, levels)
+    a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
+    b = jnp.searchsorted(right, levels, side="left", method="scan_unrolled") - 1
+    below = jnp.sum(t_lim >= 1.0)  # intervals wholly below the band limit: 0 .. below-1
+    k_lim = jnp.minimum(below, n - 1)
+    has_lim = (below < n) & (t_lim[k_lim] > 0.0)
+    hi = jnp.minimum(b, below)
+    some = a <= b
+    entry, leave = jnp.maximum(a - 1, 0), jnp.minimum(b, n - 1)
+    valid = jnp.stack([some & (a >= 1) & (t_lim[entry] > 0.0),
+                       some & (b <= n - 1) & (t_lim[leave] > 0.0),
+                       has_lim & (a <= k_lim) & (k_lim + 1 <= b)])
+    idx = jnp.stack([entry, leave, jnp.broadcast_to(k_lim, a.shape)])
+    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, levels, grid, jac)
+    prefix = jnp.concatenate([jnp.zeros(1), jax.lax.associative_scan(jnp.add, whole)])
+    has_full = hi > a
+    total = jnp.where(has_full, prefix[jnp.clip(hi, 0, n)] - prefix[jnp.clip(a, 0, n)], 0.0)
+    top = jnp.maximum(cut_top, jnp.where(has_full, jnp.asarray(grid.s)[jnp.clip(hi, 0, n)],
+                                         -jnp.inf))
+    if not jac:
+        return total + value, top
+    k = jnp.arange(n)[None]
+    full = has_full[:, None] & (k >= a[:, None]) & (k < hi[:, None])
+    return (total + value, top), (full, deriv, cut_top)
+
+
+def _any_bands(coef, lnctf, whole, t_lim, levels, grid, jac):
+    """The general rule: every cut interval of every level (any number of bands)."""
+    n = coef.shape[1]
+    lev = levels[:, None]
+    in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
+    full = in0 & in1 & (t_lim[None] >= 1.0)
+    cut = (in0 | in1) & ~full & (t_lim[None] > 0.0)
+    idx = jnp.broadcast_to(jnp.arange(n)[:, None], cut.shape[::-1])
+    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, levels, grid, jac)
+    top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
+                                                 -jnp.inf), 1))
+    out = (full.astype(float) @ whole + value, top)
+    return (out, (full, deriv, cut_top)) if jac else out
+
+
+def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac):
+    """:func:`_band_sums` for a batch of curves (leading axis).
+
+    When every curve of the batch has a single band at all its levels (the usual case)
+    the O(log n) rule runs (:func:`_single_band`), otherwise the general one; the choice is
+    one scalar for the whole batch, so no work of the other rule is done.
+    """
+    single = jnp.all(jax.vmap(lambda lc, lv: _one_band(lc, lv)[0])(lnctf, levels))
+    rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac))
+             for rule in (_any_bands, _single_band)]
+    return jax.lax.cond(single, rules[1], rules[0], coef, lnctf, whole, t_lim, levels)
+
+
+@functools.lru_cache(maxsize=None)
+def _band_core(grid: FrequencyGrid, jac: bool):
+    """:func:`_band_batch` whose vmap folds the new batch axis into the existing one."""
+
+    @jax.custom_batching.custom_vmap
+    def core(coef, lnctf, whole, t_lim, levels):
+        return _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac)
+
+    @core.def_vmap
+    def _rule(axis_size, in_batched, *args):
+        args = [x if b else jnp.broadcast_to(x, (axis_size,) + x.shape)
+                for x, b in zip(args, in_batched)]
+        flat = core(*(x.reshape((-1,) + x.shape[2:]) for x in args))
+        out = jax.tree.map(lambda y: y.reshape((axis_size, -1) + y.shape[1:]), flat)
+        return out, jax.tree.map(lambda _: True, out)
+
+    return core
+
+
+def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac):
+    """:func:`_band_core` for one curve (no batch axis)."""
+    out = _band_core(grid, jac)(coef[None], lnctf[None], whole[None], t_lim[None],
+                                levels[None])
+    return jax.tree.map(lambda y: y[0], out)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(5,))
+def _band_sums(coef, lnctf, whole, t_lim, levels, grid):
+    """(integral of F over the band, top s of the band) at each level (1-D ``levels``).
+
+    Equal to summing :func:`_interval_pieces` over every interval (``_band_eval_dense``),
+    but only the cut intervals (a band edge or the band-limit cut inside them) run the edge
+    solve and partial Simpson rule; wholly in-band intervals add their prepared
+    whole-interval integrals. The derivative (custom JVP) is assembled from each cut
+    piece's local derivative, so it equals the dense rule's and works in reverse mode.
+    """
+    return _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac=False)
+
+
+@_band_sums.defjvp
+def _band_sums_jvp(grid, primals, tangents):
+    coef, lnctf, whole, t_lim, levels = primals
+    d_coef, _, d_whole, d_tlim, d_lev = tangents  # node values only classify intervals
+    out, (full, ((gc, gt, gl), (hc, ht, hl)), cut_top) = _band_pass_all(
+        coef, lnctf, whole, t_lim, levels, grid, jac=True)
+    # the top moves only when a cut piece holds it (a full interval's top is a grid node)
+    moves = (out[1] == cut_top).astype(float)
+    d_value = (full.astype(float) @ d_whole + jnp.einsum("crn,cn->r", gc, d_coef)
+               + gt @ d_tlim + gl * d_lev)
+    d_top = moves * (jnp.einsum("crn,cn->r", hc, d_coef) + ht @ d_tlim + hl * d_lev)
+    return out, (d_value, d_top)
+
+
+@functools.partial(jax.jit, static_argnums=(3,))
 def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, band_limit=None):
     """TTP and Johnson cutoff for target contrast exp(log_contrast) on a prepared curve.
 
@@ -159,13 +347,19 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     rule on the same interpolant: O(h^4) overall. Because one rule covers whole and partial
     intervals, TTP stays continuous when an edge crosses a grid node, and the integrand is
     1 (f = e^s) at an edge, so TTP is smooth in every parameter. A band narrower than one
-    grid interval (both edges inside it) is missed.
-    Returns (ttp, f_j) in cy/mrad (object space); f_j = 0 when there is no band.
+    grid interval (both edges inside it) is missed. Only the cut intervals run the edge
+    solve (:func:`_band_sums`): on a single band that is 3 intervals and O(log n) work per
+    level.
+    ``log_contrast``: a scalar or a 1-D array of levels (e.g. one per range).
+    Returns (ttp, f_j) in cy/mrad (object space), shaped like ``log_contrast``; f_j = 0
+    when there is no band.
     """
-    s_k = jnp.asarray(grid.s)[:-1]
+    log_contrast = jnp.asarray(log_contrast, float)
     _, t_lim = _band_limit(grid, magnification, band_limit)
-    value, top = _interval_pieces(prep.coef, prep.whole, s_k, grid.step, log_contrast, t_lim)
-    return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
+    value, top = _band_sums(prep.coef, prep.lnctf, prep.whole, t_lim,
+                            jnp.atleast_1d(log_contrast), grid)
+    shape = log_contrast.shape
+    return _result(value.reshape(shape), top.reshape(shape), log_contrast, magnification)
 
 
 def band_integral(d, magnification, grid: FrequencyGrid, band_limit=None):

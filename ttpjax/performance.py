@@ -123,11 +123,18 @@ def _design_terms(imager, range_km, grid):
 
 
 def _bands(lnctf_h, lnctf_v, log_c, smag, grid, limits):
-    """TTP and Johnson cutoff, H and V, at one range (1-D curves, scalar state)."""
-    out = []
-    for lnctf, limit in ((lnctf_h, limits[0]), (lnctf_v, limits[1])):
-        out.extend(band_eval(band_prep(lnctf, grid), log_c, smag, grid, limit))
-    return tuple(out)
+    """TTP and Johnson cutoff, H and V, at the levels log_c (scalar or one per range).
+
+    The two curves go through one band evaluation (a batch of 2): one compiled instance
+    instead of two. A missing band limit of one direction is +inf there (no cut).
+    """
+    preps = jax.vmap(lambda lc: band_prep(lc, grid))(jnp.stack([lnctf_h, lnctf_v]))
+    if limits[0] is None and limits[1] is None:
+        ttp, f_j = jax.vmap(lambda p: band_eval(p, log_c, smag, grid))(preps)
+    else:
+        lim = jnp.stack([jnp.asarray(jnp.inf if x is None else x, float) for x in limits])
+        ttp, f_j = jax.vmap(lambda p, x: band_eval(p, log_c, smag, grid, x))(preps, lim)
+    return ttp[0], f_j[0], ttp[1], f_j[1]
 
 
 def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits):
@@ -141,14 +148,9 @@ def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, gri
         # contrast-dependent part runs per range.
         lc_h = log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, curves.contrast_gain)
         lc_v = log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, curves.contrast_gain)
-        prep_h, prep_v = band_prep(lc_h, grid), band_prep(lc_v, grid)
-
-        def one(lc):
-            th, fh = band_eval(prep_h, lc, curves.magnification, grid, limits[0])
-            tv, fv = band_eval(prep_v, lc, curves.magnification, grid, limits[1])
-            return th, fh, tv, fv
-
-        ttp_h, fj_h, ttp_v, fj_v = jax.vmap(one)(log_c)
+        # all ranges' levels go to one band evaluation
+        ttp_h, fj_h, ttp_v, fj_v = _bands(lc_h, lc_v, log_c, curves.magnification, grid,
+                                          limits)
     else:
         axis = 0 if per_range else None
 
