@@ -188,3 +188,10 @@ def design_batch(nominal, n, spread=0.2, seed=0):
     rng = np.random.default_rng(seed)
     nominal = np.asarray(nominal, float)
     return nominal * (1.0 - spread * rng.uniform(0.0, 1.0, size=(n, nominal.size)))
+
+
+def np_pad_rows(theta, pad):
+    """theta with its last row repeated ``pad`` times (how a sweep pads its last chunk)."""
+    import numpy as np
+
+    return np.concatenate([theta, np.repeat(theta[-1:], pad, axis=0)])

@@ -43,7 +43,9 @@ def main():
             t_compile = time.perf_counter() - t0
             theta = C.design_batch(nominal, n)
             if n <= chunk:
-                x = fn.put(theta)
+                # the chunk is rounded up to a multiple of the device count: pad like run()
+                pad = fn.chunk_size - n
+                x = fn.put(theta if not pad else C.np_pad_rows(theta, pad))
                 _, t_min, t_med, runs = C.timeit(lambda: fn(x)["probability"],
                                                  repeats=args.repeats)
             else:
