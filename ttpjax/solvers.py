@@ -275,7 +275,8 @@ def _model_key(static, w=None, args=None):
     """Cache key of a problem's compiled model: its static part (structure) and, when
     given, the shapes and dtypes of the traced arguments."""
     leaves, treedef = jax.tree_util.tree_flatten(static)
-    types = () if w is None else tuple((np.shape(a), np.result_type(a))
+    # a.dtype, not np.result_type(a): numpy >= 2.4 deprecates reading a jax array's dtype
+    types = () if w is None else tuple((np.shape(a), np.dtype(getattr(a, "dtype", type(a))))
                                        for a in jax.tree_util.tree_leaves((w, args)))
     return (tuple(leaves), treedef, types)
 
