@@ -22,12 +22,14 @@ from ._numerics import safe_sqrt
 from .eye import observer_mtf
 from .system import System, chain_mtf
 
-#: Nodes on [0, 2.5 nu] (nu/2 falls on node 160, nu on node 320). The trapezoid error is
-#: O(h^2) at the kinks of |H|. Against 8001 nodes on the embedded scenarios |dSRR| is
-#: 1.2e-6 at 1001 nodes and 5.8e-6 at 401; against the reference over the 200-design
-#: parity registry the worst relative error is 2.6e-4 at 1001 nodes and 3.7e-4 at 801
-#: (design 78, a small SRR), all within the registry's tolerance at 801; 401 is not.
-SRR_NODES = 801
+#: Nodes on [0, 2.5 nu] (nu/2 falls on node 200, nu on node 400). The trapezoid error is
+#: O(h^2) at the kinks of |H|: against 8001 nodes on the embedded scenarios |dSRR| is
+#: 1.2e-6 here (5.8e-6 at 401); against the reference over the 200-design parity registry
+#: the worst relative error is 2.6e-4 on a small SRR (design 78, inside the registry's
+#: absolute floor). Fewer nodes were tried: 801 costs the Exp 25 fill-factor gradient check
+#: (tests/test_imager_gradients.py) 1.6e-5 against its 1e-5, and 401 the registry's SRR
+#: tolerance.
+SRR_NODES = 1001
 
 
 @functools.lru_cache(maxsize=4)
