@@ -39,14 +39,13 @@ class BandPrep(NamedTuple):
     lnctf: ln CTF_sys at the nodes. coef: (4, n-1) monomial coefficients in t in [0, 1] of
     interval k's interpolant of ln CTF_sys: the cubic through nodes k-1..k+2 (ends
     extrapolated linearly), or the chord where that stencil holds clipped values
-    (|ln CTF| > CUBIC_SAFE). big_f: F = exp(s - lnctf/2) at the nodes, so that the integrand
-    in s is f = sqrt(C_TGT) F. whole: Simpson's rule for F on each whole interval (midpoint
-    from the same interpolant the band edges use).
+    (|ln CTF| > CUBIC_SAFE). whole: Simpson's rule on each whole interval for
+    F = exp(s - lnctf/2), the integrand in s being f = sqrt(C_TGT) F (midpoint from the same
+    interpolant the band edges use).
     """
 
     lnctf: jnp.ndarray
     coef: jnp.ndarray
-    big_f: jnp.ndarray
     whole: jnp.ndarray
 
 
@@ -87,7 +86,7 @@ def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
     big_f = jnp.exp(jnp.minimum(s - 0.5 * lnctf, F_LOG_MAX))
     f_mid = _big_f(coef, s[:-1], grid.step, 0.5)
     whole = grid.step / 6.0 * (big_f[:-1] + 4.0 * f_mid + big_f[1:])
-    return BandPrep(lnctf, coef, big_f, whole)
+    return BandPrep(lnctf, coef, whole)
 
 
 def _edge(coef, level, rising):
@@ -219,7 +218,7 @@ def _one_band(lnctf, levels):
     return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, grid, jac):
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
@@ -228,7 +227,6 @@ def _single_band(coef, lnctf, whole, t_lim, levels, grid, jac):
     interval when it lies inside the band. O(log n) per level.
     """
     n = coef.shape[1]
-    _, left, right = _one_band(lnctf, levels)
     a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
     b = jnp.searchsorted(right, levels, side="left", method="scan_unrolled") - 1
     below = jnp.sum(t_lim >= 1.0)  # intervals wholly below the band limit: 0 .. below-1
@@ -254,8 +252,9 @@ def _single_band(coef, lnctf, whole, t_lim, levels, grid, jac):
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, grid, jac):
-    """The general rule: every cut interval of every level (any number of bands)."""
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
+    """The general rule: every cut interval of every level (any number of bands); left and
+    right (the single-band rule's branches) are not used."""
     n = coef.shape[1]
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
@@ -276,10 +275,11 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac):
     the O(log n) rule runs (:func:`_single_band`), otherwise the general one; the choice is
     one scalar for the whole batch, so no work of the other rule is done.
     """
-    single = jnp.all(jax.vmap(lambda lc, lv: _one_band(lc, lv)[0])(lnctf, levels))
+    single, left, right = jax.vmap(_one_band)(lnctf, levels)
     rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac))
              for rule in (_any_bands, _single_band)]
-    return jax.lax.cond(single, rules[1], rules[0], coef, lnctf, whole, t_lim, levels)
+    return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
+                        left, right)
 
 
 @functools.lru_cache(maxsize=None)
