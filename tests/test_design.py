@@ -168,8 +168,8 @@ def test_gradient_probability_matches_reference_fd(tight_reference):
     differences of the reference path at randomised interior points.
 
     Tolerance 1e-5 relative: the reference FD is accurate to ~1e-9 with the tightened
-    quadrature; what is left is the JAX discretisation (log grid of FINE nodes, the fixed
-    1001-node SRR grid), measured at < 3e-6 here.
+    quadrature; what is left is the JAX discretisation (log grid of FINE nodes, the SRR
+    rule's fixed nodes), measured at < 3e-6 here.
     """
     cfg = load_config("report-4.5")
     params = ["imager.display.luminance_fL", "imager.noise_psd_fL2_s_mrad2",

@@ -6,7 +6,9 @@
 
 Hpost here includes the eye MTF at xi/SMAG (Section 7.2: Hpost = Helec Hdsp Heye) and
 Hsys = Hpre Hpost is the transfer response. Overlapping replicas add root-sum-square.
-Integrals use a fixed uniform grid scaled by nu (so they are smooth in the pitch).
+Integrals run in t = xi/nu on fixed nodes (so they are smooth in the pitch): a per-interval
+cubic rule that splits sign-change intervals at their roots (:func:`abs_integral`), with
+graded nodes where the eye MTF is singular at f = 0.
 MTFs are even functions of frequency (tests/test_mtf.py::test_even), which lets the four
 replicas share one evaluation of the pre-sample chain.
 """
@@ -18,60 +20,131 @@ import functools
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics import safe_sqrt
+from ._numerics import safe_div, safe_sqrt
 from .eye import observer_mtf
 from .system import System, chain_mtf
 
-#: Nodes on [0, 2.5 nu] (nu/2 falls on node 200, nu on node 400). The trapezoid error is
-#: O(h^2) at the kinks of |H|: against 8001 nodes on the embedded scenarios |dSRR| is
-#: 1.2e-6 here (5.8e-6 at 401); against the reference over the 200-design parity registry
-#: the worst relative error is 2.6e-4 on a small SRR (design 78, inside the registry's
-#: absolute floor). Fewer nodes were tried: 801 costs the Exp 25 fill-factor gradient check
-#: (tests/test_imager_gradients.py) 1.6e-5 against its 1e-5, and 401 the registry's SRR
-#: tolerance.
-SRR_NODES = 1001
+#: Nodes per nu in t = xi/nu. The rule (:func:`abs_integral`) is O(h^4) on smooth stretches
+#: and splits every sign-change interval at the local cubic's root, so the kinks of |sinc|
+#: products cost nothing in order; a kink of a tabulated (piecewise-linear) MTF stays O(h^2)
+#: locally.
+SRR_PER_NU = 60
+
+#: Panel ends in t of the uniform part: the lower limit of the spurious integral at 1/2 and
+#: the cusps of the even-extended replicas Hpre(|t - n|) at t = 1 and 2; every panel gets
+#: one-sided end stencils.
+_PANEL_ENDS = (0.5, 1.0, 2.0, 2.5)
+
+#: The transfer integral's first panel [0, 1/2] runs in u with t = u^GRADING / 2: the eye MTF
+#: goes as exp(-c |f|^0.75) at f = 0 (Eq D.16's exponent e0 < 1), which would leave the
+#: uniform rule O(h^1.75); in u the integrand is C^4 there.
+GRADING = 3
+
+#: Stencil shifts of the per-interval cubic: interval k reads nodes k + s, s in _SHIFTS.
+_SHIFTS = tuple(range(-2, 4))
+
+
+def _stencil_weights(ends):
+    """[4, len(_SHIFTS), intervals]: the cubic of interval k in its local s = (t - t_k)/h has
+    coefficients sum_s w[c, s, k] q[k + s]; ``ends`` are the panels' node indices, and the
+    intervals next to a panel end use one-sided stencils (nodes k..k+3 or k-2..k+1)."""
+    n_int = ends[-1] - ends[0]
+    offset = np.full(n_int, -1)  # interior: nodes k-1..k+2
+    for a, b in zip(ends[:-1], ends[1:]):
+        if b - a < 3:
+            raise ValueError(f"SRR rule: a panel of {b - a} intervals (need >= 3)")
+        offset[a - ends[0]], offset[b - 1 - ends[0]] = 0, -2
+    weights = np.zeros((4, len(_SHIFTS), n_int))
+    for o in (-1, 0, -2):
+        vander = np.array([[float(o + i) ** c for c in range(4)] for i in range(4)])
+        inv = np.linalg.inv(vander)  # coefficients = inv @ values at s = o..o+3
+        ks = np.nonzero(offset == o)[0]
+        for i in range(4):
+            weights[:, _SHIFTS.index(o + i), ks] = inv[:, i, None]
+    return weights
 
 
 @functools.lru_cache(maxsize=4)
-def _srr_grid(nodes: int = SRR_NODES):
-    """Uniform t = xi/nu on [0, 2.5], trapezoid weights (all, and from t = 1/2 on), the
-    extended grid [0, 4.5] with the same step, and (nodes per nu, nodes): node i of
-    |t - n| (n = -2, -1, 1, 2) is node |i - n per_nu| of the extended grid."""
-    per_nu = (nodes - 1) / 2.5
-    if per_nu != int(per_nu) or int(per_nu) % 2:
-        raise ValueError(f"SRR nodes={nodes}: need (nodes - 1)/2.5 an even integer")
-    per_nu = int(per_nu)
-    t = np.linspace(0.0, 2.5, nodes)
-    w = np.full(nodes, t[1] - t[0])
-    w[0] = w[-1] = 0.5 * w[0]
-    start = per_nu // 2
-    w_out = w.copy()
-    w_out[:start] = 0.0
-    w_out[start] = 0.5 * w[1]
+def _srr_rule(per_nu: int = SRR_PER_NU):
+    """Static pieces of the SRR rule for ``per_nu`` nodes per nu (even, >= 6).
+
+    t: uniform nodes on [1/2, 5/2]; u: graded nodes of [0, 1/2] (t = u^GRADING / 2, u on
+    [0, 1]); extended: [0, 4.5] with the uniform step; weights of the uniform part and of
+    the graded panel (:func:`_stencil_weights`).
+    """
+    if per_nu % 2 or per_nu < 6:
+        raise ValueError(f"SRR per_nu={per_nu}: need an even number >= 6")
+    ends = [int(round(e * per_nu)) for e in _PANEL_ENDS]
+    t = np.arange(ends[0], ends[-1] + 1) / per_nu
+    half = per_nu // 2
+    u = np.arange(half + 1) / half
     extended = np.arange(int(4.5 * per_nu) + 1) / per_nu
-    return t, w, w_out, extended, (per_nu, nodes)
+    return t, u, extended, _stencil_weights(ends), _stencil_weights([0, half]), per_nu
+
+
+def abs_integral(q, weights, step):
+    """int |q| dt from node values q on a uniform grid (step h), O(h^4).
+
+    Each interval's cubic (coefficients from the static stencil ``weights``) is integrated
+    exactly; where q changes sign between the interval's nodes the cubic is split at its
+    root (3 Newton steps from the chord's root) and the two parts enter with their own
+    signs. The integrand vanishes at the root, so the root's derivative drops out and
+    gradients keep the rule's order.
+    """
+    n_int = weights.shape[-1]
+    pad = jnp.pad(q, (-_SHIFTS[0], _SHIFTS[-1]))
+    cols = [pad[j: j + n_int] for j in range(len(_SHIFTS))]
+    c0, c1, c2, c3 = (sum(w[j] * col for j, col in enumerate(cols) if np.any(w[j]))
+                      for w in weights)
+    whole = c0 + c1 / 2.0 + c2 / 3.0 + c3 / 4.0
+    end = c0 + c1 + c2 + c3
+    change = c0 * end < 0.0
+    s = safe_div(c0, c0 - end, 0.5)
+    for _ in range(3):
+        p = c0 + s * (c1 + s * (c2 + s * c3))
+        dp = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+        s = jnp.clip(s - safe_div(p, dp, 0.0), 0.0, 1.0)
+    s = jnp.where(change, s, 0.5)
+    part = s * (c0 + s * (c1 / 2.0 + s * (c2 / 3.0 + s * c3 / 4.0)))
+    split = jnp.abs(part) + jnp.abs(whole - part)
+    return step * jnp.sum(jnp.where(change, split, jnp.abs(whole)))
+
+
+def _mirrored(a, start, count):
+    """a[|i|] for i = start .. start + count - 1 (static slices; a is even about index 0)."""
+    if start >= 0:
+        return a[start: start + count]
+    return jnp.concatenate([a[-start:0:-1], a[: start + count]])
 
 
 def spurious_response_ratio(pre, post, pitch_mrad, observer, luminance_fL, magnification):
     """SRR_out in one direction (Eq 7.3/7.4); pitch in mrad (nu = 1/pitch cy/mrad).
 
-    MTFs are even in frequency, so the replicas Hpre(xi - n nu) are one evaluation of the
-    pre-sample chain on the extended grid [0, 4.5 nu], read at |t - n| (static slices).
+    Both integrals run in t = xi/nu (the 1/nu of dxi cancels): the spurious one and the
+    transfer one above t = 1/2 on uniform nodes, the transfer one below t = 1/2 on graded
+    nodes (:data:`GRADING`). MTFs are even in frequency, so the replicas Hpre(xi - n nu) are
+    one evaluation of the pre-sample chain on the extended grid [0, 4.5 nu], read at
+    |t - n| (static slices).
     """
-    t, w, w_out, extended, shifted = _srr_grid()
-    t, w, w_out = (jnp.asarray(a) for a in (t, w, w_out))
+    t, u, extended, weights, weights_low, k = _srr_rule()
     nu = 1.0 / pitch_mrad
-    xi = nu * t
-    post_eye = chain_mtf(post, xi) * observer_mtf(observer, xi / magnification, luminance_fL)
+
+    def post_eye(tt):
+        xi = nu * jnp.asarray(tt)
+        return chain_mtf(post, xi) * observer_mtf(observer, xi / magnification, luminance_fL)
+
+    hpost = post_eye(t)
     pre_ext = chain_mtf(pre, nu * jnp.asarray(extended))
-    transfer = jnp.abs(pre_ext[: t.size] * post_eye)
+    first, m = k // 2, t.size  # extended index of t[0]; uniform nodes
     sq = pre_ext**2
-    k, m = shifted
-    replicas = (sq[2 * k: 2 * k + m] + sq[k: k + m]
-                + jnp.concatenate([sq[k:0:-1], sq[: m - k]])
-                + jnp.concatenate([sq[2 * k:0:-1], sq[: m - 2 * k]]))
-    spurious = safe_sqrt(replicas * post_eye**2)
-    return jnp.sum(w_out * spurious) / jnp.sum(w * transfer)
+    replicas = sum(_mirrored(sq, first - n * k, m) for n in (-2, -1, 1, 2))
+    spurious = abs_integral(safe_sqrt(replicas) * hpost, weights, 1.0 / k)
+    t_low = 0.5 * u**GRADING
+    jac = 0.5 * GRADING * u ** (GRADING - 1)
+    low = chain_mtf(pre, nu * jnp.asarray(t_low)) * post_eye(t_low) * jnp.asarray(jac)
+    transfer = (abs_integral(pre_ext[first: first + m] * hpost, weights, 1.0 / k)
+                + abs_integral(low, weights_low, 1.0 / (u.size - 1)))
+    return spurious / transfer
 
 
 def system_srr(system: System):
