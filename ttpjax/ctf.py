@@ -76,11 +76,14 @@ def _refined_peak(pre, post, magnification, grid: FrequencyGrid, values):
 
     dg = jax.grad(g)
     d2g = jax.grad(dg)
-    x = jax.lax.stop_gradient(s0)
-    for _ in range(3):
+
+    def newton(_, x):
         g1, g2 = dg(x), d2g(x)
         step = jnp.where(g2 < 0.0, g1 / jnp.where(g2 < 0.0, g2, -1.0), 0.0)
-        x = jax.lax.stop_gradient(x - jnp.clip(step, -grid.step, grid.step))
+        return x - jnp.clip(step, -grid.step, grid.step)
+
+    # a loop, not unrolled: the second-order chain is traced and compiled once
+    x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 3, newton, jax.lax.stop_gradient(s0)))
     return jnp.maximum(jnp.max(values), jnp.abs(g(x)))
 
 

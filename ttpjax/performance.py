@@ -245,9 +245,23 @@ def _check_ranges(range_km):
 
 
 @eqx.filter_jit
-def _evaluate(imager, target, task, range_km, atmosphere, enhancement, grid, limits):
+def _range_independent_terms(imager, grid):
+    """Curves and SRRs of a range-independent imager: one executable that evaluate and
+    range_at_probability share (called eagerly, the second finds it compiled)."""
+    return _design_terms(imager, None, grid)
+
+
+def _terms(imager, grid):
+    """Precomputed design terms, or None for a range-dependent front end."""
+    if getattr(imager, "range_dependent", False):
+        return None
+    return _range_independent_terms(imager, grid)
+
+
+@eqx.filter_jit
+def _evaluate(imager, terms, target, task, range_km, atmosphere, enhancement, grid, limits):
     range_km = jnp.atleast_1d(jnp.asarray(range_km, float))
-    curves, srr = _design_terms(imager, range_km, grid)
+    curves, srr = _design_terms(imager, range_km, grid) if terms is None else terms
     return _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits)
 
 
@@ -271,14 +285,17 @@ def evaluate(
     """
     _check_ranges(range_km)
     check_validity(imager)
+    imager = arrayify(imager)
+    grid = grid if grid is not None else default_grid()
     return _evaluate(
-        arrayify(imager),
+        imager,
+        _terms(imager, grid),
         arrayify(target),
         arrayify(task),
         jnp.asarray(range_km, float),
         atmosphere if atmosphere is not None else Atmosphere(),
         enhancement if enhancement is not None else ContrastEnhancement(),
-        grid if grid is not None else default_grid(),
+        grid,
         (band_limit_h, band_limit_v),
     )
 
@@ -292,13 +309,11 @@ RANGE_SCAN = 96  # log-spaced ranges used to bracket P(R) = p before bisection
 
 
 @eqx.filter_jit
-def _range_at(imager, target, task, p, atmosphere, enhancement, grid, limits, r_min, r_max, measured):
+def _range_at(imager, terms, target, task, p, atmosphere, enhancement, grid, limits, r_min,
+              r_max, measured):
     p = jnp.asarray(p, float)
     x_scan = jnp.linspace(jnp.log(r_min), jnp.log(r_max), RANGE_SCAN)
-
-    per_range = getattr(imager, "range_dependent", False)
-    # range-independent curves and SRRs are computed once, not in every bisection step
-    terms = None if per_range else _design_terms(imager, jnp.ones(1), grid)
+    # range-independent curves and SRRs (terms) are computed once, not in every bisection step
 
     def prob(x, args):
         imager, terms, target, task, atmosphere, enhancement = args
@@ -363,14 +378,17 @@ def range_at_probability(
         raise ValueError(f"probability p={p!r}: must lie strictly between 0 and 1")
     if not (0.0 < r_min_km < r_max_km):
         raise ValueError(f"range bracket [{r_min_km}, {r_max_km}] km: need 0 < r_min < r_max")
+    imager = arrayify(imager)
+    grid = grid if grid is not None else default_grid()
     return _range_at(
-        arrayify(imager),
+        imager,
+        _terms(imager, grid),
         arrayify(target),
         arrayify(task),
         jnp.asarray(p, float),
         atmosphere if atmosphere is not None else Atmosphere(),
         enhancement if enhancement is not None else ContrastEnhancement(),
-        grid if grid is not None else default_grid(),
+        grid,
         (band_limit_h, band_limit_v),
         float(r_min_km),
         float(r_max_km),
