@@ -482,8 +482,8 @@ def test_gradient_thermal_exp25_parameters(tight_reference):  # noqa: F811
     """The parameters of the former test_design thermal check (F#, pitch, fill factor, boost
     gain, luminance, integration time) at P(3.5 km) of the Exp 25 sensor: Jacobian in all
     six, differenced in the four that lwir-staring does not cover (pitch and luminance:
-    measured 1.8e-6, 2.1e-6 here). Measured: F# 2.9e-6, fill 2.9e-6, boost 1.8e-6, t_int
-    5e-8; value 1.6e-7 (with the SRR trapezoid on 1001 nodes before the cubic rule of
+    measured 1.8e-6, 2.1e-6 here). Measured: F# 9.8e-7, fill 9.2e-7, boost 1.4e-6, t_int
+    4.9e-8; value 1.7e-7 (with the SRR trapezoid on 1001 nodes before the cubic rule of
     ttpjax.sampling: 6.1e-6, 4.9e-6, 2.3e-6, 1.7e-7; 1.2e-6)."""
     params = ["imager.f_number", "imager.pitch_um", "imager.fill_factor", "imager.boost_gain",
               "imager.display.luminance_fL", "imager.integration_time_s"]

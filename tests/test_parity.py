@@ -31,11 +31,11 @@ REGISTRY = {
             "~5e-6 (benchmarks/bench_grid.py), worst of the 200 designs 2.1e-5 (design 153, a "
             "small TTP); the project requirement is 1e-4; reference epsrel 1e-7"),
     "n_resolved": (5e-5, 0.0, "proportional to TTP"),
-    "srr_h": (2e-4, 1e-6, "per-interval cubic rule, 60 nodes per nu, sign-change intervals "
-              "split at their roots (ttpjax.sampling): worst of the 200 designs 1.9e-4 "
-              "relative on a tiny SRR (design 144, 1.7e-5: 3e-9 absolute), 2.4e-5 wherever "
-              "the error exceeds 1e-7, median 5.7e-6 (the 1001-node trapezoid before it: "
-              "2.6e-4, typically ~1e-5); tiny SRRs judged absolutely"),
+    "srr_h": (2e-4, 1e-6, "per-interval cubic rule, 48 nodes per nu, sign-change intervals "
+              "split at their roots (ttpjax.sampling): worst of the 200 designs 2.8e-4 "
+              "relative on a tiny SRR (design 144, 1.7e-5: 5e-9 absolute), 5.3e-5 wherever "
+              "the error exceeds 1e-7, median 3.1e-6, worst absolute 4e-7 (the 1001-node "
+              "trapezoid before it: 2.6e-4, typically ~1e-5); tiny SRRs judged absolutely"),
     "srr_v": (2e-4, 1e-6, "as srr_h"),
     "probability": (0.0, 2e-5, "dP = dN/N * O(1); N within 2e-5 and SRR within 2e-4"),
 }

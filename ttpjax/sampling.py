@@ -28,17 +28,19 @@ from .system import System, chain_mtf
 #: and splits every sign-change interval at the local cubic's root, so the kinks of |sinc|
 #: products cost nothing in order; a kink of a tabulated (piecewise-linear) MTF stays O(h^2)
 #: locally.
-SRR_PER_NU = 60
+SRR_PER_NU = 48
 
 #: Panel ends in t of the uniform part: the lower limit of the spurious integral at 1/2 and
 #: the cusps of the even-extended replicas Hpre(|t - n|) at t = 1 and 2; every panel gets
 #: one-sided end stencils.
 _PANEL_ENDS = (0.5, 1.0, 2.0, 2.5)
 
-#: The transfer integral's first panel [0, 1/2] runs in u with t = u^GRADING / 2: the eye MTF
-#: goes as exp(-c |f|^0.75) at f = 0 (Eq D.16's exponent e0 < 1), which would leave the
-#: uniform rule O(h^1.75); in u the integrand is C^4 there.
-GRADING = 3
+#: The transfer integral's first panel [0, 1/2] runs in u with t = u^GRADING / 2, on
+#: SRR_PER_NU intervals (so no step in t exceeds the uniform one): the eye MTF goes as
+#: exp(-c |f|^0.75) at f = 0 (Eq D.16's exponent e0 < 1), which would leave the uniform rule
+#: O(h^1.75). Against 1280 nodes per nu this panel is then within 6e-7 (Exp 25, parity
+#: design 0); with t = u^3/2 on half as many intervals it was 2e-5 to 4e-5 off.
+GRADING = 2
 
 #: Stencil shifts of the per-interval cubic: interval k reads nodes k + s, s in _SHIFTS.
 _SHIFTS = tuple(range(-2, 4))
@@ -69,17 +71,16 @@ def _srr_rule(per_nu: int = SRR_PER_NU):
     """Static pieces of the SRR rule for ``per_nu`` nodes per nu (even, >= 6).
 
     t: uniform nodes on [1/2, 5/2]; u: graded nodes of [0, 1/2] (t = u^GRADING / 2, u on
-    [0, 1]); extended: [0, 4.5] with the uniform step; weights of the uniform part and of
+    [0, 1] in per_nu steps); extended: [0, 4.5] with the uniform step; weights of the uniform part and of
     the graded panel (:func:`_stencil_weights`).
     """
     if per_nu % 2 or per_nu < 6:
         raise ValueError(f"SRR per_nu={per_nu}: need an even number >= 6")
     ends = [int(round(e * per_nu)) for e in _PANEL_ENDS]
     t = np.arange(ends[0], ends[-1] + 1) / per_nu
-    half = per_nu // 2
-    u = np.arange(half + 1) / half
+    u = np.arange(per_nu + 1) / per_nu
     extended = np.arange(int(4.5 * per_nu) + 1) / per_nu
-    return t, u, extended, _stencil_weights(ends), _stencil_weights([0, half]), per_nu
+    return t, u, extended, _stencil_weights(ends), _stencil_weights([0, per_nu]), per_nu
 
 
 def abs_integral(q, weights, step):
