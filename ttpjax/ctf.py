@@ -80,10 +80,10 @@ def _refined_peak(pre, post, magnification, grid: FrequencyGrid, values):
     def newton(_, x):
         g1, g2 = dg(x), d2g(x)
         step = jnp.where(g2 < 0.0, g1 / jnp.where(g2 < 0.0, g2, -1.0), 0.0)
-        return x - jnp.clip(step, -grid.step, grid.step)
+        return jax.lax.stop_gradient(x - jnp.clip(step, -grid.step, grid.step))
 
     # a loop, not unrolled: the second-order chain is traced and compiled once
-    x = jax.lax.stop_gradient(jax.lax.fori_loop(0, 3, newton, jax.lax.stop_gradient(s0)))
+    x = jax.lax.fori_loop(0, 3, newton, jax.lax.stop_gradient(s0))
     return jnp.maximum(jnp.max(values), jnp.abs(g(x)))
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import functools
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -89,8 +90,9 @@ def abs_integral(q, weights, step):
     Each interval's cubic (coefficients from the static stencil ``weights``) is integrated
     exactly; where q changes sign between the interval's nodes the cubic is split at its
     root (3 Newton steps from the chord's root) and the two parts enter with their own
-    signs. The integrand vanishes at the root, so the root's derivative drops out and
-    gradients keep the rule's order.
+    signs. The integrand vanishes at the root, so the root's derivative drops out (it is
+    not traced: reverse mode does no work for the Newton steps) and gradients keep the
+    rule's order.
     """
     n_int = weights.shape[-1]
     pad = jnp.pad(q, (-_SHIFTS[0], _SHIFTS[-1]))
@@ -100,10 +102,12 @@ def abs_integral(q, weights, step):
     whole = c0 + c1 / 2.0 + c2 / 3.0 + c3 / 4.0
     end = c0 + c1 + c2 + c3
     change = c0 * end < 0.0
-    s = safe_div(c0, c0 - end, 0.5)
+    # the root is not differentiated: d(part)/ds is the cubic at its root, zero
+    g = [jax.lax.stop_gradient(c) for c in (c0, c1, c2, c3)]
+    s = safe_div(g[0], g[0] - jax.lax.stop_gradient(end), 0.5)
     for _ in range(3):
-        p = c0 + s * (c1 + s * (c2 + s * c3))
-        dp = c1 + s * (2.0 * c2 + s * 3.0 * c3)
+        p = g[0] + s * (g[1] + s * (g[2] + s * g[3]))
+        dp = g[1] + s * (2.0 * g[2] + s * 3.0 * g[3])
         s = jnp.clip(s - safe_div(p, dp, 0.0), 0.0, 1.0)
     s = jnp.where(change, s, 0.5)
     part = s * (c0 + s * (c1 / 2.0 + s * (c2 / 3.0 + s * c3 / 4.0)))
