@@ -17,7 +17,6 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import optimistix as optx
 
 from ._numerics import safe_sqrt
 from .atmosphere import Atmosphere, ContrastEnhancement
@@ -305,49 +304,61 @@ def probability(imager, target, task, range_km, **kwargs):
     return evaluate(imager, target, task, range_km, **kwargs).probability
 
 
-RANGE_SCAN = 96  # log-spaced ranges used to bracket P(R) = p before bisection
+#: R(P = p) by rounds of RANGE_SCAN log-spaced ranges: the first spans [r_min, r_max], each
+#: next one the sub-interval holding the first crossing (31x narrower), and after
+#: RANGE_ROUNDS rounds a chord finishes it. ln(r_max/r_min) = ln(1e4) leaves a bracket of
+#: 1e-8 in ln R, so the chord's error is ~1e-17. Every round evaluates P at all its ranges
+#: in one call, so the search compiles one evaluation (the bisection it replaces compiled a
+#: second, one-range one for its steps).
+RANGE_SCAN = 32
+RANGE_ROUNDS = 6
 
 
 @eqx.filter_jit
 def _range_at(imager, terms, target, task, p, atmosphere, enhancement, grid, limits, r_min,
               r_max, measured):
     p = jnp.asarray(p, float)
-    x_scan = jnp.linspace(jnp.log(r_min), jnp.log(r_max), RANGE_SCAN)
-    # range-independent curves and SRRs (terms) are computed once, not in every bisection step
+    x_lo, x_hi = jnp.log(r_min), jnp.log(r_max)
+    # range-independent curves and SRRs (terms) are computed once, not in every round
 
-    def prob(x, args):
-        imager, terms, target, task, atmosphere, enhancement = args
+    def residual(x):
+        """P(e^x) - p, at any shape of x (one evaluation for all of them)."""
         r = jnp.exp(jnp.atleast_1d(x))
         curves, srr = _design_terms(imager, r, grid) if terms is None else terms
         perf = _at_ranges(curves, srr, target, task, r, atmosphere, enhancement, grid, limits)
         out = perf.probability_measured if measured else perf.probability
-        return out.reshape(jnp.shape(x))
+        return out.reshape(jnp.shape(x)) - p
 
-    args = (imager, terms, target, task, atmosphere, enhancement)
-    p_scan = prob(x_scan, args)
-    below = p_scan < p
-    k = jnp.clip(jnp.argmax(below), 1, RANGE_SCAN - 1)
-    bracketed = below[-1] & ~below[0]
-    lower, upper = x_scan[k - 1], x_scan[k]
-    mid = 0.5 * (lower + upper)
+    def solve(_f, _x0):
+        """Rounds of scans; outside [x_lo, x_hi] (one step) when p is not bracketed there."""
 
-    def residual(x, a):
-        # without a bracket, bisect a stand-in root (x = mid) instead: Bisection checks the
-        # end signs even with throw=False; the result is replaced below, gradient zero
-        model_args, ok = a
-        return jnp.where(ok, prob(x, model_args) - p, x - mid)
+        def one_round(i, carry):
+            lo, hi, d_lo, d_hi, first_lo, first_hi = carry
+            xs = jnp.linspace(lo, hi, RANGE_SCAN)
+            d = residual(xs)
+            below = d < 0.0
+            k = jnp.clip(jnp.argmax(below), 1, RANGE_SCAN - 1)
+            start = i == 0
+            return (xs[k - 1], xs[k], d[k - 1], d[k], jnp.where(start, d[0], first_lo),
+                    jnp.where(start, d[-1], first_hi))
 
-    sol = optx.root_find(
-        residual,
-        optx.Bisection(rtol=1e-12, atol=1e-12),
-        mid,
-        (args, bracketed),
-        options={"lower": lower, "upper": upper},
-        throw=False,
-        max_steps=200,
-    )
-    x = jnp.where(bracketed, sol.value, jnp.where(below[0], x_scan[0], x_scan[-1]))
-    return jnp.exp(x), bracketed
+        zero = jnp.zeros(())
+        lo, hi, d_lo, d_hi, first_lo, first_hi = jax.lax.fori_loop(
+            0, RANGE_ROUNDS, one_round, (x_lo, x_hi, zero, zero, zero, zero))
+        chord = lo + (hi - lo) * d_lo / jnp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
+        bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
+        outside = jnp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
+        return jnp.where(bracketed, jnp.clip(chord, lo, hi), outside)
+
+    def f(x):
+        # outside the bracket the root is the stand-in x itself (derivative 1): its tangent
+        # solve stays finite and the design gradient there is 0
+        inside = (x >= x_lo) & (x <= x_hi)
+        return jnp.where(inside, residual(jnp.clip(x, x_lo, x_hi)), x - jax.lax.stop_gradient(x))
+
+    x = jax.lax.custom_root(f, 0.5 * (x_lo + x_hi), solve, lambda g, y: y / g(1.0))
+    bracketed = (x >= x_lo) & (x <= x_hi)
+    return jnp.exp(jnp.clip(x, x_lo, x_hi)), bracketed
 
 
 def range_at_probability(
@@ -368,8 +379,9 @@ def range_at_probability(
     """Range (km) at which the probability equals p, and whether [r_min, r_max] brackets it.
 
     P(R) falls monotonically with range; the root of P(R) - p is bracketed on a log scan and
-    refined by bisection (optimistix). Its derivative with respect to any design leaf comes
-    from the implicit function theorem (optimistix's ImplicitAdjoint), not from unrolling.
+    refined by narrower scans, then a chord (:data:`RANGE_ROUNDS`). Its derivative with
+    respect to any design leaf comes from the implicit function theorem
+    (``jax.lax.custom_root``), not from unrolling.
     When p is not reached inside the bracket the nearer end is returned with
     ``bracketed = False``. ``measured=True`` solves for the probability with chance (and
     mistakes) put back.
