@@ -17,6 +17,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ._numerics import safe_sqrt
 from .atmosphere import Atmosphere, ContrastEnhancement
@@ -314,51 +315,70 @@ RANGE_SCAN = 32
 RANGE_ROUNDS = 6
 
 
+def _residual(model, p, x, *, grid, limits, measured):
+    """P(e^x) - p at any shape of x (one evaluation for all of them); model = (imager,
+    terms, target, task, atmosphere, enhancement), terms None for range-dependent ones."""
+    imager, terms, target, task, atmosphere, enhancement = model
+    r = jnp.exp(jnp.atleast_1d(x))
+    curves, srr = _design_terms(imager, r, grid) if terms is None else terms
+    perf = _at_ranges(curves, srr, target, task, r, atmosphere, enhancement, grid, limits)
+    out = perf.probability_measured if measured else perf.probability
+    return out.reshape(jnp.shape(x)) - p
+
+
+@eqx.filter_custom_jvp
+def _log_range_root(model, p, *, grid, limits, bounds, measured):
+    """ln R where P(R) = p: rounds of scans, then a chord (see :data:`RANGE_ROUNDS`).
+
+    Outside ``bounds`` (ln r_min, ln r_max) by 1 when p is not bracketed there: below when
+    P < p already at r_min, above when P > p still at r_max.
+    """
+    x_lo, x_hi = bounds
+
+    def one_round(i, carry):
+        lo, hi, d_lo, d_hi, first_lo, first_hi = carry
+        xs = jnp.linspace(lo, hi, RANGE_SCAN)
+        d = _residual(model, p, xs, grid=grid, limits=limits, measured=measured)
+        k = jnp.clip(jnp.argmax(d < 0.0), 1, RANGE_SCAN - 1)
+        start = i == 0
+        return (xs[k - 1], xs[k], d[k - 1], d[k], jnp.where(start, d[0], first_lo),
+                jnp.where(start, d[-1], first_hi))
+
+    zero = jnp.zeros(())
+    lo, hi, d_lo, d_hi, first_lo, first_hi = jax.lax.fori_loop(
+        0, RANGE_ROUNDS, one_round, (jnp.asarray(x_lo, float), jnp.asarray(x_hi, float),
+                                     zero, zero, zero, zero))
+    chord = lo + (hi - lo) * d_lo / jnp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
+    bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
+    outside = jnp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
+    return jnp.where(bracketed, jnp.clip(chord, lo, hi), outside)
+
+
+@_log_range_root.def_jvp
+def _log_range_root_jvp(primals, tangents, *, grid, limits, bounds, measured):
+    """Implicit function theorem: dx = -(dF/dtheta . dtheta) / (dF/dx) at the root; 0 when
+    p is not bracketed (the end is returned, whatever the design)."""
+    model, p = primals
+    x = _log_range_root(model, p, grid=grid, limits=limits, bounds=bounds, measured=measured)
+    inside = (x >= bounds[0]) & (x <= bounds[1])
+    xc = jnp.clip(x, *bounds)
+    kw = dict(grid=grid, limits=limits, measured=measured)
+    _, d_f = eqx.filter_jvp(lambda m, q: _residual(m, q, xc, **kw), primals, tangents)
+    _, f_x = jax.jvp(lambda y: _residual(model, p, y, **kw), (xc,), (jnp.ones(()),))
+    ok = inside & (f_x != 0.0)
+    return x, jnp.where(ok, -d_f / jnp.where(ok, f_x, 1.0), 0.0)
+
+
 @eqx.filter_jit
 def _range_at(imager, terms, target, task, p, atmosphere, enhancement, grid, limits, r_min,
               r_max, measured):
-    p = jnp.asarray(p, float)
-    x_lo, x_hi = jnp.log(r_min), jnp.log(r_max)
     # range-independent curves and SRRs (terms) are computed once, not in every round
-
-    def residual(x):
-        """P(e^x) - p, at any shape of x (one evaluation for all of them)."""
-        r = jnp.exp(jnp.atleast_1d(x))
-        curves, srr = _design_terms(imager, r, grid) if terms is None else terms
-        perf = _at_ranges(curves, srr, target, task, r, atmosphere, enhancement, grid, limits)
-        out = perf.probability_measured if measured else perf.probability
-        return out.reshape(jnp.shape(x)) - p
-
-    def solve(_f, _x0):
-        """Rounds of scans; outside [x_lo, x_hi] (one step) when p is not bracketed there."""
-
-        def one_round(i, carry):
-            lo, hi, d_lo, d_hi, first_lo, first_hi = carry
-            xs = jnp.linspace(lo, hi, RANGE_SCAN)
-            d = residual(xs)
-            below = d < 0.0
-            k = jnp.clip(jnp.argmax(below), 1, RANGE_SCAN - 1)
-            start = i == 0
-            return (xs[k - 1], xs[k], d[k - 1], d[k], jnp.where(start, d[0], first_lo),
-                    jnp.where(start, d[-1], first_hi))
-
-        zero = jnp.zeros(())
-        lo, hi, d_lo, d_hi, first_lo, first_hi = jax.lax.fori_loop(
-            0, RANGE_ROUNDS, one_round, (x_lo, x_hi, zero, zero, zero, zero))
-        chord = lo + (hi - lo) * d_lo / jnp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
-        bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
-        outside = jnp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
-        return jnp.where(bracketed, jnp.clip(chord, lo, hi), outside)
-
-    def f(x):
-        # outside the bracket the root is the stand-in x itself (derivative 1): its tangent
-        # solve stays finite and the design gradient there is 0
-        inside = (x >= x_lo) & (x <= x_hi)
-        return jnp.where(inside, residual(jnp.clip(x, x_lo, x_hi)), x - jax.lax.stop_gradient(x))
-
-    x = jax.lax.custom_root(f, 0.5 * (x_lo + x_hi), solve, lambda g, y: y / g(1.0))
-    bracketed = (x >= x_lo) & (x <= x_hi)
-    return jnp.exp(jnp.clip(x, x_lo, x_hi)), bracketed
+    bounds = (float(np.log(r_min)), float(np.log(r_max)))
+    x = _log_range_root((imager, terms, target, task, atmosphere, enhancement),
+                        jnp.asarray(p, float), grid=grid, limits=limits, bounds=bounds,
+                        measured=measured)
+    bracketed = (x >= bounds[0]) & (x <= bounds[1])
+    return jnp.exp(jnp.clip(x, *bounds)), bracketed
 
 
 def range_at_probability(
@@ -381,7 +401,7 @@ def range_at_probability(
     P(R) falls monotonically with range; the root of P(R) - p is bracketed on a log scan and
     refined by narrower scans, then a chord (:data:`RANGE_ROUNDS`). Its derivative with
     respect to any design leaf comes from the implicit function theorem
-    (``jax.lax.custom_root``), not from unrolling.
+    (a custom JVP), not from unrolling.
     When p is not reached inside the bracket the nearer end is returned with
     ``bracketed = False``. ``measured=True`` solves for the probability with chance (and
     mistakes) put back.
