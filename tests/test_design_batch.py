@@ -170,6 +170,13 @@ def test_band_limited_terms_match_evaluate(r45):
     h = 1e-6
     fd = (prob.value([0.3 + h]) - prob.value([0.3 - h])) / (2 * h)
     assert np.isfinite(g[0]) and g[0] == pytest.approx(fd, rel=1e-4)
+    # and through R(P = 0.5): the band limit is part of the implicit derivative's model
+    prob = design.Problem(cfg, "range@0.5[band<=half-sample]", [PITCH_H],
+                          bounds={PITCH_H: (0.2, 0.45)})
+    v, g = prob.value_and_grad()
+    assert v == pytest.approx(float(r_cut), rel=1e-10)
+    fd = (prob.value([0.3 + h]) - prob.value([0.3 - h])) / (2 * h)
+    assert np.isfinite(g[0]) and g[0] == pytest.approx(fd, rel=1e-4)
 
 
 def test_half_sample_band_needs_one_sample_pitch(r45):

@@ -315,10 +315,12 @@ RANGE_SCAN = 32
 RANGE_ROUNDS = 6
 
 
-def _residual(model, p, x, *, grid, limits, measured):
+def _residual(model, p, x, *, grid, measured):
     """P(e^x) - p at any shape of x (one evaluation for all of them); model = (imager,
-    terms, target, task, atmosphere, enhancement), terms None for range-dependent ones."""
-    imager, terms, target, task, atmosphere, enhancement = model
+    terms, target, task, atmosphere, enhancement, band limits), terms None for
+    range-dependent front ends. The band limits may be traced (a free pitch's half-sample
+    frequency), so they are differentiated like the rest of the model."""
+    imager, terms, target, task, atmosphere, enhancement, limits = model
     r = jnp.exp(jnp.atleast_1d(x))
     curves, srr = _design_terms(imager, r, grid) if terms is None else terms
     perf = _at_ranges(curves, srr, target, task, r, atmosphere, enhancement, grid, limits)
@@ -327,7 +329,7 @@ def _residual(model, p, x, *, grid, limits, measured):
 
 
 @eqx.filter_custom_jvp
-def _log_range_root(model, p, *, grid, limits, bounds, measured):
+def _log_range_root(model, p, *, grid, bounds, measured):
     """ln R where P(R) = p: rounds of scans, then a chord (see :data:`RANGE_ROUNDS`).
 
     Outside ``bounds`` (ln r_min, ln r_max) by 1 when p is not bracketed there: below when
@@ -338,7 +340,7 @@ def _log_range_root(model, p, *, grid, limits, bounds, measured):
     def one_round(i, carry):
         lo, hi, d_lo, d_hi, first_lo, first_hi = carry
         xs = jnp.linspace(lo, hi, RANGE_SCAN)
-        d = _residual(model, p, xs, grid=grid, limits=limits, measured=measured)
+        d = _residual(model, p, xs, grid=grid, measured=measured)
         k = jnp.clip(jnp.argmax(d < 0.0), 1, RANGE_SCAN - 1)
         start = i == 0
         return (xs[k - 1], xs[k], d[k - 1], d[k], jnp.where(start, d[0], first_lo),
@@ -355,14 +357,14 @@ def _log_range_root(model, p, *, grid, limits, bounds, measured):
 
 
 @_log_range_root.def_jvp
-def _log_range_root_jvp(primals, tangents, *, grid, limits, bounds, measured):
+def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
     """Implicit function theorem: dx = -(dF/dtheta . dtheta) / (dF/dx) at the root; 0 when
     p is not bracketed (the end is returned, whatever the design)."""
     model, p = primals
-    x = _log_range_root(model, p, grid=grid, limits=limits, bounds=bounds, measured=measured)
+    x = _log_range_root(model, p, grid=grid, bounds=bounds, measured=measured)
     inside = (x >= bounds[0]) & (x <= bounds[1])
     xc = jnp.clip(x, *bounds)
-    kw = dict(grid=grid, limits=limits, measured=measured)
+    kw = dict(grid=grid, measured=measured)
     _, d_f = eqx.filter_jvp(lambda m, q: _residual(m, q, xc, **kw), primals, tangents)
     _, f_x = jax.jvp(lambda y: _residual(model, p, y, **kw), (xc,), (jnp.ones(()),))
     ok = inside & (f_x != 0.0)
@@ -374,9 +376,8 @@ def _range_at(imager, terms, target, task, p, atmosphere, enhancement, grid, lim
               r_max, measured):
     # range-independent curves and SRRs (terms) are computed once, not in every round
     bounds = (float(np.log(r_min)), float(np.log(r_max)))
-    x = _log_range_root((imager, terms, target, task, atmosphere, enhancement),
-                        jnp.asarray(p, float), grid=grid, limits=limits, bounds=bounds,
-                        measured=measured)
+    x = _log_range_root((imager, terms, target, task, atmosphere, enhancement, limits),
+                        jnp.asarray(p, float), grid=grid, bounds=bounds, measured=measured)
     bracketed = (x >= bounds[0]) & (x <= bounds[1])
     return jnp.exp(jnp.clip(x, *bounds)), bracketed
 
