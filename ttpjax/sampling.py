@@ -72,8 +72,8 @@ def _srr_rule(per_nu: int = SRR_PER_NU):
     """Static pieces of the SRR rule for ``per_nu`` nodes per nu (even, >= 6).
 
     t: uniform nodes on [1/2, 5/2]; u: graded nodes of [0, 1/2] (t = u^GRADING / 2, u on
-    [0, 1] in per_nu steps); extended: [0, 4.5] with the uniform step; weights of the uniform part and of
-    the graded panel (:func:`_stencil_weights`).
+    [0, 1] in per_nu steps); extended: [0, 4.5] with the uniform step; weights of the
+    uniform part and of the graded panel (:func:`_stencil_weights`).
     """
     if per_nu % 2 or per_nu < 6:
         raise ValueError(f"SRR per_nu={per_nu}: need an even number >= 6")
@@ -97,10 +97,11 @@ def abs_integral(q, weights, step):
     n_int = weights.shape[-1]
     pad = jnp.pad(q, (-_SHIFTS[0], _SHIFTS[-1]))
     cols = [pad[j: j + n_int] for j in range(len(_SHIFTS))]
-    c0, c1, c2, c3 = (sum(w[j] * col for j, col in enumerate(cols) if np.any(w[j]))
-                      for w in weights)
+    # every stencil holds the interval's own two nodes: the cubic is q there (s = 0, 1)
+    c0, end = q[:-1], q[1:]
+    c1, c2, c3 = (sum(w[j] * col for j, col in enumerate(cols) if np.any(w[j]))
+                  for w in weights[1:])
     whole = c0 + c1 / 2.0 + c2 / 3.0 + c3 / 4.0
-    end = c0 + c1 + c2 + c3
     change = c0 * end < 0.0
     # the root is not differentiated: d(part)/ds is the cubic at its root, zero
     g = [jax.lax.stop_gradient(c) for c in (c0, c1, c2, c3)]
