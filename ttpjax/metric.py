@@ -29,7 +29,7 @@ from .grids import FrequencyGrid
 #: sqrt(C/CTF) e^s <= e^15), and a low cap keeps 0 * inf out of masked-out gradients.
 F_LOG_MAX = 50.0
 CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a 4-node stencil is not trusted (clipped)
-EDGE_SAFE_STEPS = 4  # safeguarded Newton/bisection steps for a band edge (no gradient)
+EDGE_SAFE_STEPS = 2  # safeguarded Newton/bisection steps for a band edge (no gradient)
 EDGE_NEWTON_STEPS = 3  # plain Newton steps after them: these carry the implicit derivative
 
 
@@ -53,7 +53,9 @@ def _interpolant(lnctf):
     """Monomial coefficients (4, n-1) of each interval's interpolant (see BandPrep)."""
     pad = jnp.concatenate([2.0 * lnctf[:1] - lnctf[1:2], lnctf, 2.0 * lnctf[-1:] - lnctf[-2:-1]])
     dm, d0, d1, d2 = pad[:-3], lnctf[:-1], lnctf[1:], pad[3:]
-    trusted = jnp.max(jnp.abs(jnp.stack([dm, d0, d1, d2])), axis=0) < CUBIC_SAFE
+    # elementwise, not a max over a stacked axis (a small reduction is slow on XLA CPU)
+    trusted = jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d0)),
+                          jnp.maximum(jnp.abs(d1), jnp.abs(d2))) < CUBIC_SAFE
     # Lagrange cubic through t = -1, 0, 1, 2 in monomial form
     c1 = -dm / 3.0 - d0 / 2.0 + d1 - d2 / 6.0
     c2 = dm / 2.0 - d0 + d1 / 2.0
@@ -115,16 +117,19 @@ def _edge(coef, level, rising):
     return t
 
 
-def _interval_pieces(coef, end, whole, s_k, h, level, t_lim):
+def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False):
     """Integral of F over the in-band part of each interval (t <= t_lim), and its top.
 
     coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep); end:
     ln CTF_sys at each interval's upper node. In band: ln CTF_sys < level at a node (the
     node values decide, so that neighbouring intervals agree). Returns (integral in s
-    units, top s or -inf if none).
+    units, top s or -inf if none). ``materialised``: the edges (shape (m, ...), m <= 16) are
+    computed once, not again in each consumer of the integral and of the top.
     """
     in0, in1 = coef[0] < level, end < level
     t_x = _edge(coef, level, in0)
+    if materialised:
+        t_x = materialise(t_x)
     t_a = jnp.where(in0, 0.0, t_x)
     t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_x, 0.0)), t_lim)
     full = in0 & in1 & (t_lim >= 1.0)
@@ -167,6 +172,43 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
 
 
+#: Up to this many pieces per level are summed and compared by unrolled elementwise ops: a
+#: reduction over so short an axis is slow on XLA CPU (and pulls its producers into it).
+UNROLLED_PIECES = 4
+
+
+def _sum_pieces(x, axis=0):
+    """Sum over the pieces axis (unrolled when short, see :data:`UNROLLED_PIECES`)."""
+    if x.shape[axis] > UNROLLED_PIECES:
+        return jnp.sum(x, axis=axis)
+    parts = [jnp.take(x, i, axis=axis) for i in range(x.shape[axis])]
+    return functools.reduce(jnp.add, parts)
+
+
+def _first_max(top):
+    """(index, value) of the first maximum of ``top`` (m, R) over its pieces axis 0."""
+    if top.shape[0] > UNROLLED_PIECES:
+        best = jnp.argmax(top, axis=0)
+        return best, jnp.take_along_axis(top, best[None], axis=0)[0]
+    best, value = jnp.zeros(top.shape[1:], dtype=int), top[0]
+    for i in range(1, top.shape[0]):
+        up = top[i] > value
+        best, value = jnp.where(up, i, best), jnp.where(up, top[i], value)
+    return best, value
+
+
+def _pick(x, best, axis=0):
+    """x at piece ``best`` along ``axis`` (the pieces axis of x; best broadcasts against
+    the remaining axes after it)."""
+    if x.shape[axis] > UNROLLED_PIECES:
+        at = jnp.expand_dims(best, tuple(range(axis + 1)))
+        return jnp.take_along_axis(x, at, axis=axis).squeeze(axis)
+    out = jnp.take(x, 0, axis=axis)
+    for i in range(1, x.shape[axis]):
+        out = jnp.where(best == i, jnp.take(x, i, axis=axis), out)
+    return out
+
+
 def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
 
@@ -183,14 +225,14 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
     def pieces(c, t, level):
-        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t)
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t,
+                                  materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
     v, top = pieces(c_k, t_k, lev)
-    best = jnp.argmax(top, axis=0)[None, :]
-    top_best = jnp.take_along_axis(top, best, axis=0)[0]
+    best, top_best = _first_max(top)
     if not jac:
-        return jnp.sum(v, axis=0), top_best, ()
+        return _sum_pieces(v), top_best, ()
     # one JVP, vmapped over the 6 unit directions (4 coefficients, t_lim, level)
     eye = jnp.eye(6)[:, :, None, None]
     units = (eye[:, :4] * jnp.ones_like(c_k)[None], eye[:, 4] * jnp.ones_like(t_k)[None],
@@ -200,12 +242,11 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     cols = jnp.broadcast_to(jnp.arange(r)[None, :], idx.shape)
     gc = jnp.zeros((4, r, n)).at[:, cols, idx].add(dv[:4])
     gt = jnp.zeros((r, n)).at[cols, idx].add(dv[4])
-    i_best = jnp.take_along_axis(idx, best, axis=0)[0]
-    at_best = jnp.take_along_axis(dtop, best[None], axis=1)[:, 0]  # (6, R)
+    i_best = _pick(idx, best)
+    at_best = _pick(dtop, best, axis=1)  # (6, R)
     hc = jnp.zeros((4, r, n)).at[:, jnp.arange(r), i_best].add(at_best[:4])
     ht = jnp.zeros((r, n)).at[jnp.arange(r), i_best].add(at_best[4])
-    return jnp.sum(v, axis=0), top_best, ((gc, gt, jnp.sum(dv[5], axis=0)),
-                                          (hc, ht, at_best[5]))
+    return _sum_pieces(v), top_best, ((gc, gt, _sum_pieces(dv[5])), (hc, ht, at_best[5]))
 
 
 def _one_band(lnctf, levels):
@@ -218,13 +259,14 @@ def _one_band(lnctf, levels):
     return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limited):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
     [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
     and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
-    interval when it lies inside the band. O(log n) per level.
+    interval when it lies inside the band (``limited``, static: without a band limit that
+    third piece is never cut and is not evaluated). O(log n) per level.
     """
     n = coef.shape[1]
     a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
@@ -235,10 +277,12 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
     hi = jnp.minimum(b, below)
     some = a <= b
     entry, leave = jnp.maximum(a - 1, 0), jnp.minimum(b, n - 1)
-    valid = jnp.stack([some & (a >= 1) & (t_lim[entry] > 0.0),
-                       some & (b <= n - 1) & (t_lim[leave] > 0.0),
-                       has_lim & (a <= k_lim) & (k_lim + 1 <= b)])
-    idx = jnp.stack([entry, leave, jnp.broadcast_to(k_lim, a.shape)])
+    valid = [some & (a >= 1) & (t_lim[entry] > 0.0), some & (b <= n - 1) & (t_lim[leave] > 0.0)]
+    idx = [entry, leave]
+    if limited:
+        valid.append(has_lim & (a <= k_lim) & (k_lim + 1 <= b))
+        idx.append(jnp.broadcast_to(k_lim, a.shape))
+    valid, idx = jnp.stack(valid), jnp.stack(idx)
     value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, levels, grid, jac)
     prefix = jnp.concatenate([jnp.zeros(1), jax.lax.associative_scan(jnp.add, whole)])
     has_full = hi > a
@@ -252,9 +296,9 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limited):
     """The general rule: every cut interval of every level (any number of bands); left and
-    right (the single-band rule's branches) are not used."""
+    right (the single-band rule's branches) and ``limited`` are not used."""
     n = coef.shape[1]
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
@@ -268,7 +312,7 @@ def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, grid, jac):
     return (out, (full, deriv, cut_top)) if jac else out
 
 
-def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac):
+def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     """:func:`_band_sums` for a batch of curves (leading axis).
 
     When every curve of the batch has a single band at all its levels (the usual case)
@@ -276,19 +320,19 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac):
     one scalar for the whole batch, so no work of the other rule is done.
     """
     single, left, right = jax.vmap(_one_band)(lnctf, levels)
-    rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac))
+    rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
              for rule in (_any_bands, _single_band)]
     return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
                         left, right)
 
 
 @functools.lru_cache(maxsize=None)
-def _band_core(grid: FrequencyGrid, jac: bool):
+def _band_core(grid: FrequencyGrid, jac: bool, limited: bool):
     """:func:`_band_batch` whose vmap folds the new batch axis into the existing one."""
 
     @jax.custom_batching.custom_vmap
     def core(coef, lnctf, whole, t_lim, levels):
-        return _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac)
+        return _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited)
 
     @core.def_vmap
     def _rule(axis_size, in_batched, *args):
@@ -301,15 +345,15 @@ def _band_core(grid: FrequencyGrid, jac: bool):
     return core
 
 
-def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac):
+def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     """:func:`_band_core` for one curve (no batch axis)."""
-    out = _band_core(grid, jac)(coef[None], lnctf[None], whole[None], t_lim[None],
+    out = _band_core(grid, jac, limited)(coef[None], lnctf[None], whole[None], t_lim[None],
                                 levels[None])
     return jax.tree.map(lambda y: y[0], out)
 
 
-@functools.partial(jax.custom_jvp, nondiff_argnums=(5,))
-def _band_sums(coef, lnctf, whole, t_lim, levels, grid):
+@functools.partial(jax.custom_jvp, nondiff_argnums=(5, 6))
+def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
     """(integral of F over the band, top s of the band) at each level (1-D ``levels``).
 
     Equal to summing :func:`_interval_pieces` over every interval (``_band_eval_dense``),
@@ -318,15 +362,15 @@ def _band_sums(coef, lnctf, whole, t_lim, levels, grid):
     whole-interval integrals. The derivative (custom JVP) is assembled from each cut
     piece's local derivative, so it equals the dense rule's and works in reverse mode.
     """
-    return _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac=False)
+    return _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, False, limited)
 
 
 @_band_sums.defjvp
-def _band_sums_jvp(grid, primals, tangents):
+def _band_sums_jvp(grid, limited, primals, tangents):
     coef, lnctf, whole, t_lim, levels = primals
     d_coef, _, d_whole, d_tlim, d_lev = tangents  # node values only classify intervals
     out, (full, ((gc, gt, gl), (hc, ht, hl)), cut_top) = _band_pass_all(
-        coef, lnctf, whole, t_lim, levels, grid, jac=True)
+        coef, lnctf, whole, t_lim, levels, grid, True, limited)
     # the top moves only when a cut piece holds it (a full interval's top is a grid node)
     moves = (out[1] == cut_top).astype(float)
     d_value = (full.astype(float) @ d_whole + jnp.einsum("crn,cn->r", gc, d_coef)
@@ -357,7 +401,7 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     log_contrast = jnp.asarray(log_contrast, float)
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _band_sums(prep.coef, prep.lnctf, prep.whole, t_lim,
-                            jnp.atleast_1d(log_contrast), grid)
+                            jnp.atleast_1d(log_contrast), grid, band_limit is not None)
     shape = log_contrast.shape
     return _result(value.reshape(shape), top.reshape(shape), log_contrast, magnification)
 
