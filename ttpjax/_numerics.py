@@ -6,6 +6,8 @@ Each returns finite values *and* finite gradients over the whole real line, so t
 
 import jax.numpy as jnp
 
+from ._elementary import sin_pi
+
 TINY = 1e-300
 
 
@@ -13,9 +15,8 @@ def safe_sinc(x):
     """sinc(x) = sin(pi x)/(pi x), with the limit 1 at x = 0 (value and gradient)."""
     small = jnp.abs(x) < 1e-4
     xs = jnp.where(small, 1.0, x)
-    px = jnp.pi * xs
     series = 1.0 - (jnp.pi * x) ** 2 / 6.0 + (jnp.pi * x) ** 4 / 120.0
-    return jnp.where(small, series, jnp.sin(px) / px)
+    return jnp.where(small, series, sin_pi(xs) / (jnp.pi * xs))
 
 
 def safe_log(x, floor=TINY):
@@ -40,6 +41,18 @@ def safe_div(num, den, fallback=0.0):
     """num/den where den != 0, else ``fallback`` (finite gradients either way)."""
     ok = den != 0.0
     return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)
+
+
+def materialise_rows(*rows):
+    """The 1-D arrays ``rows``, each computed once (see :func:`materialise`).
+
+    Shorter rows are zero-padded to the longest, stacked, passed through one identity
+    product and sliced back: an expensive elementwise result (a chain of MTFs with
+    trigonometric factors) that feeds several consumers is then not recomputed in each.
+    """
+    size = max(r.shape[0] for r in rows)
+    out = materialise(jnp.stack([jnp.pad(r, (0, size - r.shape[0])) for r in rows]))
+    return tuple(out[i, : r.shape[0]] for i, r in enumerate(rows))
 
 
 def concrete(x):

@@ -118,15 +118,20 @@ def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves
     f_eye = jnp.asarray(grid.f_eye)
     xi = smag * f_eye
     eye = observer_mtf(system.observer, f_eye, lum)
-    mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
-    mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
+    on_grid = {}  # component values at the grid nodes xi, shared by every chain below
+    chains = [chain_mtf(system.h_pre, xi, on_grid) * chain_mtf(system.h_post, xi, on_grid),
+              chain_mtf(system.v_pre, xi, on_grid) * chain_mtf(system.v_post, xi, on_grid)]
+    for src in system.noise:
+        chains += [chain_mtf(src.h_filters, xi, on_grid), chain_mtf(src.v_filters, xi, on_grid)]
+    mtf_h, mtf_v, *filters = chains
     gain = peak_gain(system, grid, mtf_h, mtf_v)
     f_eval = None
     if frequency is not None:
         xi = jnp.abs(jnp.asarray(frequency, float)).reshape(-1)
         f_eval = xi / smag
-        mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
-        mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
+        at_xi = {}
+        mtf_h = chain_mtf(system.h_pre, xi, at_xi) * chain_mtf(system.h_post, xi, at_xi)
+        mtf_v = chain_mtf(system.v_pre, xi, at_xi) * chain_mtf(system.v_post, xi, at_xi)
     ctf_eye = observer_ctf(system.observer, xi / smag, lum, smag)
     m_dsp = display_modulation(lum, jnp.asarray(system.glare_fL, float))
     log_ctf = jnp.log(ctf_eye) - jnp.log(m_dsp)
@@ -135,9 +140,8 @@ def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves
     qh = qh_v = jnp.zeros_like(xi)
     qv_h = qv = jnp.zeros(())
     for i, src in enumerate(system.noise):
-        xg = smag * jnp.asarray(grid.f_eye)
-        p_h = filtered_power(chain_mtf(src.h_filters, xg), eye)
-        p_v = filtered_power(chain_mtf(src.v_filters, xg), eye)
+        p_h = filtered_power(filters[2 * i], eye)
+        p_v = filtered_power(filters[2 * i + 1], eye)
         qh_k = bandpass_bandwidth(p_h, smag, grid, f_eval)
         qv_k = bandpass_bandwidth(p_v, smag, grid, f_eval)
         qv_for_h, qh_for_v = flat_bandwidth(p_v, smag, grid), flat_bandwidth(p_h, smag, grid)

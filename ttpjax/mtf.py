@@ -40,6 +40,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ._elementary import arccos, cos_pi
 from ._numerics import concrete as _concrete
 from ._numerics import safe_div, safe_pow, safe_sinc
 
@@ -95,7 +96,7 @@ def _chord(x):
     """
     inside = x < 1.0
     xs = jnp.where(inside, x, 0.5)
-    val = (2.0 / jnp.pi) * (jnp.arccos(xs) - xs * jnp.sqrt(1.0 - xs**2))
+    val = (2.0 / jnp.pi) * (arccos(xs) - xs * jnp.sqrt(1.0 - xs**2))
     return jnp.where(inside, val, 0.0)
 
 
@@ -359,8 +360,8 @@ class ChargeTransfer(MTF):
         _nonneg(self, "pitch_mrad", self.pitch_mrad)
 
     def __call__(self, f):
-        phase = 2.0 * jnp.pi * self.pitch_mrad * _absf(f)
-        return jnp.exp(-self.transfers * (1.0 - self.efficiency) * (1.0 - jnp.cos(phase)))
+        c = cos_pi(2.0 * self.pitch_mrad * _absf(f))
+        return jnp.exp(-self.transfers * (1.0 - self.efficiency) * (1.0 - c))
 
     def spec(self):
         return {
@@ -380,7 +381,7 @@ class PseudoInterlace(MTF):
         _nonneg(self, "spacing_mrad", self.spacing_mrad)
 
     def __call__(self, f):
-        return jnp.cos(jnp.pi * self.spacing_mrad * _absf(f))
+        return cos_pi(self.spacing_mrad * _absf(f))
 
     def spec(self):
         return {"kind": "pseudo_interlace", "spacing_mrad": _f(self.spacing_mrad)}
@@ -502,6 +503,31 @@ class Tabulated(MTF):
         }
 
 
+def _fir_response(taps, u):
+    """sum_k t_k cos(2 pi u x_k), x_k = k - (N-1)/2, with one cosine per frequency.
+
+    cos is even, so taps k and N-1-k share cos(2 pi u |x_k|) (any taps, symmetric or not);
+    the |x_k| are j + 1/2 (N even) or j (N odd), and cos((m + 2) theta) =
+    2 cos(2 theta) cos(m theta) - cos((m - 2) theta), theta = pi u, gives them all from
+    cos(theta) (error a few ulp for the short kernels of display interpolation).
+    """
+    n = taps.shape[0]
+    half = n // 2
+    folded = taps[n - half:] + taps[:half][::-1]  # pairs by |x_k|, nearest the centre first
+    if n % 2:  # |x| = 0 (the centre tap), 1, 2, ...: cos(0), cos(2 theta), ...
+        out = taps[half] * jnp.ones_like(u)
+        c2 = cos_pi(2.0 * u)
+        prev, cur = jnp.ones_like(u), c2
+    else:  # |x| = 1/2, 3/2, ...: cos(theta), cos(3 theta), ...
+        out = jnp.zeros_like(u)
+        cur = cos_pi(u)
+        c2, prev = 2.0 * cur**2 - 1.0, cur
+    for j in range(half):
+        out = out + folded[j] * cur
+        prev, cur = cur, 2.0 * c2 * cur - prev
+    return out
+
+
 class Reconstruction(MTF):
     """Display reconstruction (interpolation) of samples at pitch_mrad (App A, Table A3).
 
@@ -570,14 +596,8 @@ class Reconstruction(MTF):
             return safe_sinc(u) ** 2
         if self.method == "bicubic":
             s = safe_sinc(u)
-            return s**3 * (3.0 * s - 2.0 * jnp.cos(jnp.pi * u))
-        # fir
-        n = self.taps.shape[0]
-        lead = (1,) * u.ndim
-        pos = (jnp.arange(n) - 0.5 * (n - 1)).reshape(lead + (n,))
-        t = self.taps.reshape(lead + (n,))
-        phase = 2.0 * jnp.pi * u[..., None] * pos
-        return jnp.sum(t * jnp.cos(phase), axis=-1) / jnp.sum(self.taps)
+            return s**3 * (3.0 * s - 2.0 * cos_pi(u))
+        return _fir_response(self.taps, u) / jnp.sum(self.taps)
 
     def spec(self):
         out = {"kind": "reconstruction", "method": self.method, "pitch_mrad": _f(self.pitch_mrad)}
@@ -608,7 +628,7 @@ class Boost(MTF):
         _nonneg(self, "pitch_mrad", self.pitch_mrad)
 
     def __call__(self, f):
-        c = jnp.cos(2.0 * jnp.pi * self.pitch_mrad * _absf(f))
+        c = cos_pi(2.0 * self.pitch_mrad * _absf(f))
         return 1.0 + (self.gain - 1.0) * (1.0 - c) / 2.0
 
     def spec(self):

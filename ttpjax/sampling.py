@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics import safe_div, safe_sqrt
+from ._numerics import materialise_rows, safe_div, safe_sqrt
 from .eye import observer_mtf
 from .system import System, chain_mtf
 
@@ -139,15 +139,16 @@ def spurious_response_ratio(pre, post, pitch_mrad, observer, luminance_fL, magni
         xi = nu * jnp.asarray(tt)
         return chain_mtf(post, xi) * observer_mtf(observer, xi / magnification, luminance_fL)
 
-    hpost = post_eye(t)
-    pre_ext = chain_mtf(pre, nu * jnp.asarray(extended))
+    t_low = 0.5 * u**GRADING
+    jac = 0.5 * GRADING * u ** (GRADING - 1)
+    # each chain is computed once, not again in every stencil slice that reads it
+    hpost, pre_ext, low = materialise_rows(
+        post_eye(t), chain_mtf(pre, nu * jnp.asarray(extended)),
+        chain_mtf(pre, nu * jnp.asarray(t_low)) * post_eye(t_low) * jnp.asarray(jac))
     first, m = k // 2, t.size  # extended index of t[0]; uniform nodes
     sq = pre_ext**2
     replicas = sum(_mirrored(sq, first - n * k, m) for n in (-2, -1, 1, 2))
     spurious = abs_integral(safe_sqrt(replicas) * hpost, weights, 1.0 / k)
-    t_low = 0.5 * u**GRADING
-    jac = 0.5 * GRADING * u ** (GRADING - 1)
-    low = chain_mtf(pre, nu * jnp.asarray(t_low)) * post_eye(t_low) * jnp.asarray(jac)
     transfer = (abs_integral(pre_ext[first: first + m] * hpost, weights, 1.0 / k)
                 + abs_integral(low, weights_low, 1.0 / (u.size - 1)))
     return spurious / transfer

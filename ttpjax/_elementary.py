@@ -1,0 +1,112 @@
+"""sin(pi x), cos(pi x) and arccos(x) from vectorisable arithmetic (float64, ~1 ulp).
+
+XLA on CPU computes float64 ``sin``, ``cos`` and ``acos`` (via ``atan2``) one element at a
+time through libm, about 10 ns (cos) to 30 ns (acos) per element inside a fusion, against
+~1 ns for a polynomial that the loop emitter vectorises. The MTF chains evaluate sincs,
+cosines and the diffraction chord on every grid node of every design, so these are on the
+hot path of every sweep.
+
+* :func:`sin_pi` / :func:`cos_pi`: the argument is reduced exactly, x = n/2 + r with
+  n = round(2x) and |r| <= 1/4 (both steps are exact in binary floating point), then
+  sin(pi r) and cos(pi r) are Taylor polynomials in r to degree 17 and 16, whose
+  truncation error is below 5e-17 on |pi r| <= pi/4. Unlike ``jnp.sin(jnp.pi * x)`` there
+  is no rounding of pi x, so large arguments lose nothing.
+* :func:`arccos`: the fdlibm (Sun, 1993) rational approximation of asin on [0, 1/2],
+  with acos(x) = pi/2 - asin(x) for |x| <= 1/2 and 2 asin(sqrt((1 - x)/2)) (or pi minus it)
+  beyond; finite at x = +-1.
+
+Derivatives are given exactly (custom JVPs from the same functions), so they are as
+accurate as the values and differentiable again.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+
+#: pi^(2k+1)/(2k+1)! (-1)^k, k = 0..8: sin(pi r) = r * poly(r^2).
+_SIN_PI = tuple((-1) ** k * math.pi ** (2 * k + 1) / math.factorial(2 * k + 1) for k in range(9))
+#: pi^(2k)/(2k)! (-1)^k, k = 0..8: cos(pi r) = poly(r^2).
+_COS_PI = tuple((-1) ** k * math.pi ** (2 * k) / math.factorial(2 * k) for k in range(9))
+
+# fdlibm e_asin.c: asin(x) = x + x R(x^2) on |x| <= 1/2, R = x^2 P(x^2) / Q(x^2)
+_PS = (1.66666666666666657415e-01, -3.25565818622400915405e-01, 2.01212532134862925881e-01,
+       -4.00555345006794114027e-02, 7.91534994289814532176e-04, 3.47933107596021167570e-05)
+_QS = (-2.40339491173441421878e+00, 2.02094576023350569471e+00, -6.88283971605453293030e-01,
+       7.70381505559019352791e-02)
+
+
+def _horner(coefs, z):
+    out = coefs[-1]
+    for c in coefs[-2::-1]:
+        out = out * z + c
+    return out
+
+
+def _sincos_pi(x):
+    """(sin(pi x), cos(pi x)) by exact reduction to |r| <= 1/4 and Taylor polynomials."""
+    x = jnp.asarray(x, float)
+    n = jnp.round(2.0 * x)
+    r = x - 0.5 * n
+    z = r * r
+    s = r * _horner(_SIN_PI, z)
+    c = _horner(_COS_PI, z)
+    q = n - 4.0 * jnp.floor(0.25 * n)  # n mod 4, in {0, 1, 2, 3}
+    swap = (q == 1.0) | (q == 3.0)
+    sin_x = jnp.where(swap, c, s)
+    cos_x = jnp.where(swap, s, c)
+    sin_x = jnp.where(q >= 2.0, -sin_x, sin_x)
+    cos_x = jnp.where((q == 1.0) | (q == 2.0), -cos_x, cos_x)
+    return sin_x, cos_x
+
+
+@jax.custom_jvp
+def sin_pi(x):
+    """sin(pi x), float64, with exact argument reduction (see the module docstring)."""
+    return _sincos_pi(x)[0]
+
+
+@jax.custom_jvp
+def cos_pi(x):
+    """cos(pi x), float64, with exact argument reduction (see the module docstring)."""
+    return _sincos_pi(x)[1]
+
+
+@sin_pi.defjvp
+def _sin_pi_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    return sin_pi(x), math.pi * cos_pi(x) * dx
+
+
+@cos_pi.defjvp
+def _cos_pi_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    return cos_pi(x), -math.pi * sin_pi(x) * dx
+
+
+def _asin_small(x):
+    """asin(x) for |x| <= 1/2 (fdlibm rational form)."""
+    z = x * x
+    return x + x * (z * _horner(_PS, z) / (1.0 + z * _horner(_QS, z)))
+
+
+@jax.custom_jvp
+def arccos(x):
+    """arccos(x) on [-1, 1], float64 (fdlibm's asin kernel; see the module docstring)."""
+    x = jnp.asarray(x, float)
+    a = jnp.abs(x)
+    small = a <= 0.5
+    inner = _asin_small(jnp.where(small, x, 0.0))
+    w = jnp.sqrt(jnp.maximum(0.5 * (1.0 - jnp.where(small, 0.5, a)), 0.0))
+    outer = 2.0 * _asin_small(w)  # acos(|x|) for |x| > 1/2
+    big = jnp.where(x > 0.0, outer, math.pi - outer)
+    return jnp.where(small, 0.5 * math.pi - inner, big)
+
+
+@arccos.defjvp
+def _arccos_jvp(primals, tangents):
+    """d acos/dx = -1/sqrt(1 - x^2); infinite at |x| = 1, as for jnp.arccos."""
+    (x,), (dx,) = primals, tangents
+    return arccos(x), -dx / jnp.sqrt(1.0 - x * x)
