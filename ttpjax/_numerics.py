@@ -43,16 +43,25 @@ def safe_div(num, den, fallback=0.0):
     return jnp.where(ok, num / jnp.where(ok, den, 1.0), fallback)
 
 
+#: Rows per identity product in :func:`materialise_rows` (its cost grows as rows^2).
+MATERIALISE_GROUP = 4
+
+
 def materialise_rows(*rows):
     """The 1-D arrays ``rows``, each computed once (see :func:`materialise`).
 
-    Shorter rows are zero-padded to the longest, stacked, passed through one identity
-    product and sliced back: an expensive elementwise result (a chain of MTFs with
-    trigonometric factors) that feeds several consumers is then not recomputed in each.
+    Shorter rows are zero-padded to the longest, stacked in groups of up to
+    MATERIALISE_GROUP, passed through identity products and sliced back: an expensive
+    elementwise result (a chain of MTFs) that feeds several consumers is then not
+    recomputed in each.
     """
     size = max(r.shape[0] for r in rows)
-    out = materialise(jnp.stack([jnp.pad(r, (0, size - r.shape[0])) for r in rows]))
-    return tuple(out[i, : r.shape[0]] for i, r in enumerate(rows))
+    out = []
+    for start in range(0, len(rows), MATERIALISE_GROUP):
+        group = rows[start: start + MATERIALISE_GROUP]
+        block = materialise(jnp.stack([jnp.pad(r, (0, size - r.shape[0])) for r in group]))
+        out += [block[i, : r.shape[0]] for i, r in enumerate(group)]
+    return tuple(out)
 
 
 def concrete(x):

@@ -20,7 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._numerics import safe_log
+from ._numerics import materialise_rows, safe_log
 from .eye import observer_ctf, observer_mtf
 from .grids import FrequencyGrid
 from .noise import bandpass_bandwidth, filtered_power, flat_bandwidth
@@ -117,21 +117,29 @@ def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves
     lum = jnp.asarray(system.luminance_fL, float)
     f_eye = jnp.asarray(grid.f_eye)
     xi = smag * f_eye
-    eye = observer_mtf(system.observer, f_eye, lum)
-    on_grid = {}  # component values at the grid nodes xi, shared by every chain below
-    chains = [chain_mtf(system.h_pre, xi, on_grid) * chain_mtf(system.h_post, xi, on_grid),
-              chain_mtf(system.v_pre, xi, on_grid) * chain_mtf(system.v_post, xi, on_grid)]
-    for src in system.noise:
-        chains += [chain_mtf(src.h_filters, xi, on_grid), chain_mtf(src.v_filters, xi, on_grid)]
-    mtf_h, mtf_v, *filters = chains
+    # Every distinct chain (and the eye) is evaluated once on the grid and materialised:
+    # the signal MTFs, the noise filters, the peak search and ln CTF_sys all read them.
+    distinct = {}
+    for chain in (system.h_pre, system.v_pre, system.h_post, system.v_post,
+                  *(c for src in system.noise for c in (src.h_filters, src.v_filters))):
+        distinct.setdefault(tuple(map(id, chain)), chain)
+    keys = list(distinct)
+    values = materialise_rows(observer_mtf(system.observer, f_eye, lum),
+                              *(chain_mtf(c, xi) for c in distinct.values()))
+    eye, on_grid = values[0], dict(zip(keys, values[1:]))
+
+    def at_grid(chain):
+        return on_grid[tuple(map(id, chain))]
+
+    mtf_h = at_grid(system.h_pre) * at_grid(system.h_post)
+    mtf_v = at_grid(system.v_pre) * at_grid(system.v_post)
     gain = peak_gain(system, grid, mtf_h, mtf_v)
     f_eval = None
     if frequency is not None:
         xi = jnp.abs(jnp.asarray(frequency, float)).reshape(-1)
         f_eval = xi / smag
-        at_xi = {}
-        mtf_h = chain_mtf(system.h_pre, xi, at_xi) * chain_mtf(system.h_post, xi, at_xi)
-        mtf_v = chain_mtf(system.v_pre, xi, at_xi) * chain_mtf(system.v_post, xi, at_xi)
+        mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
+        mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
     ctf_eye = observer_ctf(system.observer, xi / smag, lum, smag)
     m_dsp = display_modulation(lum, jnp.asarray(system.glare_fL, float))
     log_ctf = jnp.log(ctf_eye) - jnp.log(m_dsp)
@@ -140,8 +148,8 @@ def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves
     qh = qh_v = jnp.zeros_like(xi)
     qv_h = qv = jnp.zeros(())
     for i, src in enumerate(system.noise):
-        p_h = filtered_power(filters[2 * i], eye)
-        p_v = filtered_power(filters[2 * i + 1], eye)
+        p_h = filtered_power(at_grid(src.h_filters), eye)
+        p_v = filtered_power(at_grid(src.v_filters), eye)
         qh_k = bandpass_bandwidth(p_h, smag, grid, f_eval)
         qv_k = bandpass_bandwidth(p_v, smag, grid, f_eval)
         qv_for_h, qh_for_v = flat_bandwidth(p_v, smag, grid), flat_bandwidth(p_h, smag, grid)

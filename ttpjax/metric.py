@@ -61,8 +61,10 @@ def _interpolant(lnctf):
     c2 = dm / 2.0 - d0 + d1 / 2.0
     c3 = -dm / 6.0 + d0 / 2.0 - d1 / 2.0 + d2 / 6.0
     zero = jnp.zeros_like(d0)
-    return materialise(jnp.stack([d0, jnp.where(trusted, c1, d1 - d0),
-                                   jnp.where(trusted, c2, zero), jnp.where(trusted, c3, zero)]))
+    # not materialised: each consumer (whole-interval rule, the gathered cut intervals)
+    # computes the few flops it needs from the (materialised) curve
+    return jnp.stack([d0, jnp.where(trusted, c1, d1 - d0), jnp.where(trusted, c2, zero),
+                      jnp.where(trusted, c3, zero)])
 
 
 def _poly(coef, t):

@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics import safe_sqrt
+from ._numerics import materialise, safe_sqrt
 from .atmosphere import Atmosphere, ContrastEnhancement
 from .ctf import log_ctf_sys, system_curves
 from .grids import FrequencyGrid, default_grid
@@ -128,7 +128,8 @@ def _bands(lnctf_h, lnctf_v, log_c, smag, grid, limits):
     The two curves go through one band evaluation (a batch of 2): one compiled instance
     instead of two. A missing band limit of one direction is +inf there (no cut).
     """
-    preps = jax.vmap(lambda lc: band_prep(lc, grid))(jnp.stack([lnctf_h, lnctf_v]))
+    # materialised: every interval's stencil reads the curves, which are not recomputed
+    preps = jax.vmap(lambda lc: band_prep(lc, grid))(materialise(jnp.stack([lnctf_h, lnctf_v])))
     if limits[0] is None and limits[1] is None:
         ttp, f_j = jax.vmap(lambda p: band_eval(p, log_c, smag, grid))(preps)
     else:

@@ -23,22 +23,11 @@ import jax.numpy as jnp
 from .mtf import MTF
 
 
-def chain_mtf(components: tuple[MTF, ...], f, memo: dict | None = None):
-    """Product of component MTFs at frequency f (cy/mrad); 1 for an empty chain.
-
-    ``memo``: a dict shared by calls at the *same* f, so that a component object that
-    appears in several chains (one optics MTF in the horizontal and vertical chains,
-    post-noise filters in the signal chain) is evaluated once; keyed by object identity,
-    so it must not outlive the call that made it.
-    """
+def chain_mtf(components: tuple[MTF, ...], f):
+    """Product of component MTFs at frequency f (cy/mrad); 1 for an empty chain."""
     out = jnp.ones_like(jnp.asarray(f, dtype=float))
     for c in components:
-        if memo is None:
-            out = out * c(f)
-            continue
-        if id(c) not in memo:
-            memo[id(c)] = (c, c(f))  # holding c keeps its id from being reused
-        out = out * memo[id(c)][1]
+        out = out * c(f)
     return out
 
 
