@@ -4,6 +4,7 @@ Each returns finite values *and* finite gradients over the whole real line, so t
 ``jax_debug_nans`` stays quiet at zero frequency, beyond cutoffs and at band edges.
 """
 
+import jax
 import jax.numpy as jnp
 
 from ._elementary import sin_pi
@@ -53,8 +54,14 @@ def materialise_rows(*rows):
     Shorter rows are zero-padded to the longest, stacked in groups of up to
     MATERIALISE_GROUP, passed through identity products and sliced back: an expensive
     elementwise result (a chain of MTFs) that feeds several consumers is then not
-    recomputed in each.
+    recomputed in each. The derivative is the identity on each row (no padded
+    cotangents in reverse mode).
     """
+    return _materialise_rows(tuple(rows))
+
+
+@jax.custom_jvp
+def _materialise_rows(rows):
     size = max(r.shape[0] for r in rows)
     out = []
     for start in range(0, len(rows), MATERIALISE_GROUP):
@@ -62,6 +69,11 @@ def materialise_rows(*rows):
         block = materialise(jnp.stack([jnp.pad(r, (0, size - r.shape[0])) for r in group]))
         out += [block[i, : r.shape[0]] for i, r in enumerate(group)]
     return tuple(out)
+
+
+@_materialise_rows.defjvp
+def _materialise_rows_jvp(primals, tangents):
+    return _materialise_rows(primals[0]), tangents[0]
 
 
 def concrete(x):
@@ -80,15 +92,22 @@ def concrete(x):
         return None
 
 
+@jax.custom_jvp
 def materialise(x):
     """x, through an identity matrix product along its (short) first axis: a no-op in value.
 
     A dot is a fusion boundary on XLA CPU. Without one, an elementwise chain whose result
     feeds several slices or a concatenation (tables, shifted copies) is fused into each
     consumer and recomputed there; measured 2.5x slower in a full pipeline.
-    ``jax.lax.optimization_barrier`` does not stop that fusion.
+    ``jax.lax.optimization_barrier`` does not stop that fusion. The derivative is the
+    identity (custom JVP), so reverse mode does not pay for transposed products.
     """
     x = jnp.asarray(x)
     if x.shape[0] > 16:
         raise ValueError(f"materialise: a {x.shape[0]}-row identity product is not cheap")
     return jnp.tensordot(jnp.eye(x.shape[0], dtype=x.dtype), x, axes=1)
+
+
+@materialise.defjvp
+def _materialise_jvp(primals, tangents):
+    return materialise(primals[0]), tangents[0]
