@@ -1,4 +1,4 @@
-"""sin(pi x), cos(pi x) and arccos(x) from vectorisable arithmetic (float64, ~1 ulp).
+"""sin(pi x), cos(pi x) and arccos(x) from vectorisable arithmetic (float64, <= 2 ulp).
 
 XLA on CPU computes float64 ``sin``, ``cos`` and ``acos`` (via ``atan2``) one element at a
 time through libm, about 10 ns (cos) to 30 ns (acos) per element inside a fusion, against
