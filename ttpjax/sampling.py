@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics import materialise_rows, safe_div, safe_sqrt
+from ._numerics import materialise, materialise_rows, safe_div, safe_sqrt
 from .eye import observer_mtf
 from .system import System, chain_mtf
 
@@ -90,10 +90,36 @@ def abs_integral(q, weights, step):
     Each interval's cubic (coefficients from the static stencil ``weights``) is integrated
     exactly; where q changes sign between the interval's nodes the cubic is split at its
     root (3 Newton steps from the chord's root) and the two parts enter with their own
-    signs. The integrand vanishes at the root, so the root's derivative drops out (it is
-    not traced: reverse mode does no work for the Newton steps) and gradients keep the
-    rule's order.
+    signs. The integrand vanishes at the root, so the root's derivative drops out and
+    gradients keep the rule's order. The derivative is a custom JVP: the gradient in q
+    (:func:`abs_integral_and_gradient`) is computed with the value, so reverse mode
+    transposes one dot product instead of every stencil slice.
     """
+    return _abs_integral(q, _Weights(weights), float(step))
+
+
+class _Weights:
+    """Static stencil weights, hashable by identity (a nondiff argument of a custom JVP)."""
+
+    def __init__(self, weights):
+        self.weights = np.asarray(weights, dtype=float)
+
+
+@functools.partial(jax.custom_jvp, nondiff_argnums=(1, 2))
+def _abs_integral(q, weights, step):
+    cubics = _interval_cubics(q, weights.weights)
+    return _value(*_whole_and_part(cubics), cubics[1], step)
+
+
+@_abs_integral.defjvp
+def _abs_integral_jvp(weights, step, primals, tangents):
+    value, grad = abs_integral_and_gradient(primals[0], weights.weights, step)
+    return value, jnp.sum(grad * tangents[0])
+
+
+def _interval_cubics(q, weights):
+    """Per interval: the cubic's coefficients (c0..c3), whether q changes sign, and the
+    root s in [0, 1] (3 Newton steps from the chord's root; 1/2 where there is none)."""
     n_int = weights.shape[-1]
     pad = jnp.pad(q, (-_SHIFTS[0], _SHIFTS[-1]))
     cols = [pad[j: j + n_int] for j in range(len(_SHIFTS))]
@@ -101,19 +127,56 @@ def abs_integral(q, weights, step):
     c0, end = q[:-1], q[1:]
     c1, c2, c3 = (sum(w[j] * col for j, col in enumerate(cols) if np.any(w[j]))
                   for w in weights[1:])
-    whole = c0 + c1 / 2.0 + c2 / 3.0 + c3 / 4.0
     change = c0 * end < 0.0
-    # the root is not differentiated: d(part)/ds is the cubic at its root, zero
-    g = [jax.lax.stop_gradient(c) for c in (c0, c1, c2, c3)]
-    s = safe_div(g[0], g[0] - jax.lax.stop_gradient(end), 0.5)
+    s = safe_div(c0, c0 - end, 0.5)
     for _ in range(3):
-        p = g[0] + s * (g[1] + s * (g[2] + s * g[3]))
-        dp = g[1] + s * (2.0 * g[2] + s * 3.0 * g[3])
+        p = c0 + s * (c1 + s * (c2 + s * c3))
+        dp = c1 + s * (2.0 * c2 + s * 3.0 * c3)
         s = jnp.clip(s - safe_div(p, dp, 0.0), 0.0, 1.0)
-    s = jnp.where(change, s, 0.5)
-    part = s * (c0 + s * (c1 / 2.0 + s * (c2 / 3.0 + s * c3 / 4.0)))
-    split = jnp.abs(part) + jnp.abs(whole - part)
-    return step * jnp.sum(jnp.where(change, split, jnp.abs(whole)))
+    return (c0, c1, c2, c3), change, jnp.where(change, s, 0.5)
+
+
+def _whole_and_part(cubics):
+    """Each interval's cubic integrated over [0, 1] and over [0, s] (in the local s)."""
+    (c0, c1, c2, c3), _, s = cubics
+    return (c0 + c1 / 2.0 + c2 / 3.0 + c3 / 4.0,
+            s * (c0 + s * (c1 / 2.0 + s * (c2 / 3.0 + s * c3 / 4.0))))
+
+
+def _value(whole, part, change, step):
+    """h sum_k |whole_k|, or |part_k| + |whole_k - part_k| where interval k changes sign."""
+    return step * jnp.sum(jnp.where(change, jnp.abs(part) + jnp.abs(whole - part),
+                                    jnp.abs(whole)))
+
+
+def abs_integral_and_gradient(q, weights, step):
+    """(:func:`abs_integral` of q, its gradient in q), both as plain (primal) arrays.
+
+    With the roots s_k held (their derivative drops out), interval k contributes
+    |sum_c m_c c_c| with moments m_c = 1/(c+1) (no sign change), or |part| + |whole - part|
+    with the part's moments s^(c+1)/(c+1); d/dc_c is sign x moment, and the stencil carries
+    it back to the nodes: dI/dq_j = h sum_{k, s: k+s=j} sum_c g_c[k] w[c, s, k].
+    """
+    cubics = _interval_cubics(q, weights)
+    _, change, s = cubics
+    whole, part = _whole_and_part(cubics)
+    # the root (3 Newton steps) and the integrals feed all four rows of g: computed once
+    s, whole, part = materialise(jnp.stack([s, whole, part]))
+    sw, sp, sr = jnp.sign(whole), jnp.sign(part), jnp.sign(whole - part)
+    g = []
+    for c in range(4):  # moments of s'^c over [0, 1] and [0, s]
+        m_whole, m_part = 1.0 / (c + 1), s ** (c + 1) / (c + 1)
+        g.append(step * jnp.where(change, sp * m_part + sr * (m_whole - m_part), sw * m_whole))
+    g = materialise(jnp.stack(g))  # read by all six stencil shifts below
+    n_int = weights.shape[-1]
+    grad = jnp.zeros(n_int + len(_SHIFTS) - 1)
+    for j, shift in enumerate(_SHIFTS):
+        terms = [weights[c][j] * g[c] for c in range(1, 4) if np.any(weights[c][j])]
+        if shift == 0:
+            terms.append(g[0])  # c0 is the node itself
+        if terms:
+            grad = grad + jnp.pad(sum(terms), (j, len(_SHIFTS) - 1 - j))
+    return _value(whole, part, change, step), grad[-_SHIFTS[0]: -_SHIFTS[0] + n_int + 1]
 
 
 def _mirrored(a, start, count):
