@@ -50,7 +50,9 @@ class BandPrep(NamedTuple):
 
 
 def _interpolant(lnctf):
-    """Monomial coefficients (4, n-1) of each interval's interpolant (see BandPrep)."""
+    """Monomial coefficients of each interval's interpolant (see BandPrep): a tuple of 4
+    arrays (n-1,), stacked only by the caller (reading rows of a stacked array back would
+    cost reverse mode a full-size padded cotangent per row)."""
     pad = jnp.concatenate([2.0 * lnctf[:1] - lnctf[1:2], lnctf, 2.0 * lnctf[-1:] - lnctf[-2:-1]])
     dm, d0, d1, d2 = pad[:-3], lnctf[:-1], lnctf[1:], pad[3:]
     # elementwise, not a max over a stacked axis (a small reduction is slow on XLA CPU)
@@ -63,8 +65,8 @@ def _interpolant(lnctf):
     zero = jnp.zeros_like(d0)
     # not materialised: each consumer (whole-interval rule, the gathered cut intervals)
     # computes the few flops it needs from the (materialised) curve
-    return jnp.stack([d0, jnp.where(trusted, c1, d1 - d0), jnp.where(trusted, c2, zero),
-                      jnp.where(trusted, c3, zero)])
+    return (d0, jnp.where(trusted, c1, d1 - d0), jnp.where(trusted, c2, zero),
+            jnp.where(trusted, c3, zero))
 
 
 def _poly(coef, t):
@@ -90,7 +92,7 @@ def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
     big_f = jnp.exp(jnp.minimum(s - 0.5 * lnctf, F_LOG_MAX))
     f_mid = _big_f(coef, s[:-1], grid.step, 0.5)
     whole = grid.step / 6.0 * (big_f[:-1] + 4.0 * f_mid + big_f[1:])
-    return BandPrep(lnctf, coef, whole)
+    return BandPrep(lnctf, jnp.stack(coef), whole)
 
 
 def _edge(coef, level, rising):
