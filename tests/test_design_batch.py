@@ -64,6 +64,31 @@ def test_value_batch_matches_value_and_objective_batch(r45):
     assert np.array_equal(ob, v)
 
 
+def test_value_and_grad_batch_matches_single_designs(r45):
+    """The batched gradients (chunks of 2, the second padded; GRADIENT_VMAP_WIDTH designs
+    per reverse pass) equal value_and_grad design by design, and central differences of
+    the objective."""
+    prob = design.Problem(r45, "probability@2.0", [MAG, LUM],
+                          bounds={MAG: (2.0, 40.0), LUM: (1.0, 100.0)})
+    thetas = np.array([[4.0, 10.0], [10.0, 5.0], [20.0, 30.0]])
+    v, g = prob.value_and_grad_batch(thetas, chunk_size=2)
+    assert v.shape == (3,) and g.shape == (3, 2) and g.dtype == np.float64
+    for i, theta in enumerate(thetas):
+        v1, g1 = prob.value_and_grad(theta)
+        assert v[i] == pytest.approx(v1, rel=1e-12)
+        assert g[i] == pytest.approx(g1, rel=1e-10)
+        for j in range(2):
+            h = 1e-5 * theta[j]
+            up, dn = theta.copy(), theta.copy()
+            up[j] += h
+            dn[j] -= h
+            fd = (prob.value(up) - prob.value(dn)) / (2.0 * h)
+            assert g[i, j] == pytest.approx(fd, rel=1e-5, abs=1e-9)
+    assert np.all(g[:, 0] > 0.0)  # more magnification helps at 2 km
+    with pytest.raises(ParameterError, match="designs"):
+        prob.value_and_grad_batch(np.ones((2, 3)))
+
+
 def test_value_batch_input_errors_before_any_compile(r45, monkeypatch):
     """Wrong shapes, unknown or missing parameters, non-numbers and values outside the
     physical limits raise ParameterError naming the design and parameter, before the

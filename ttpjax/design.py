@@ -907,6 +907,20 @@ def _batch_values(thetas, config, spec):
 #: Designs per compiled call of :meth:`Problem.value_batch` / :func:`batch_map`.
 BATCH_CHUNK = 128
 
+#: Designs vectorised together in a reverse-mode pass (:meth:`Problem.value_and_grad_batch`,
+#: ``jax.lax.map`` batch size). Reverse mode keeps tens of grid-sized residuals per design
+#: alive until the backward pass; 32 designs keep them in cache. Measured (exp25-mwir,
+#: P at one range, 5 parameters, 1 core): 118-131 us/design at 16-64, 224 at 128, 262 at
+#: 512 (the forward pass is 53-55 us/design at every width from 32 up).
+GRADIENT_VMAP_WIDTH = 32
+
+
+@eqx.filter_jit
+def _batch_values_and_grads(thetas, config, spec):
+    one = jax.value_and_grad(physical_objective)
+    return jax.lax.map(lambda theta: one(theta, config, spec), thetas,
+                       batch_size=min(GRADIENT_VMAP_WIDTH, thetas.shape[0]))
+
 
 def _check_chunk(chunk_size):
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, numbers.Integral) or \
@@ -1139,6 +1153,20 @@ class Problem:
         cfg, spec = self._cfg, self.spec
         return _chunked(lambda t: _batch_values(t, cfg, spec), [thetas], chunk_size)
 
+    def value_and_grad_batch(self, designs, *, chunk_size=BATCH_CHUNK):
+        """(values (n,), gradients (n, k)) of the objective at many physical designs.
+
+        The exact reverse-mode gradient of :meth:`value_and_grad` at each design (physical
+        units per unit of each parameter, columns in the order of :attr:`paths`), for
+        sensitivity maps over a design grid. ``designs`` and ``chunk_size`` as for
+        :meth:`value_batch`; inside a chunk, :data:`GRADIENT_VMAP_WIDTH` designs are
+        vectorised at a time (cache-sized reverse passes).
+        """
+        chunk_size = _check_chunk(chunk_size)
+        thetas = self.check_designs(designs)
+        cfg, spec = self._cfg, self.spec
+        return _chunked(lambda t: _batch_values_and_grads(t, cfg, spec), [thetas], chunk_size)
+
     def to_unit(self, theta):
         return jnp.stack([p.to_unit(theta[i]) for i, p in enumerate(self.params)])
 
@@ -1307,6 +1335,7 @@ def reference_objective(config, objective, task_override=None):
 
 __all__ = [
     "BATCH_CHUNK",
+    "GRADIENT_VMAP_WIDTH",
     "Constraint",
     "Coupling",
     "FreeParam",
