@@ -1,9 +1,12 @@
 """Gradient cost: value_and_grad of P(ID at R) w.r.t. 5 design parameters vs the forward call.
 
 Per design, P at one range R (the scenario's middle range) as a function of 5 swept keys
-(built inside the traced function with set_path + build, as ttpjax.sweep does); vmapped
-over a batch. Ratio = min time of vmap(value_and_grad) / min time of vmap(forward), same
-batch size, both compiled first.
+(built inside the traced function with set_path + build, as ttpjax.sweep does), over a
+batch. Ratio = min time of value_and_grad / min time of vmap(forward), same batch size,
+both compiled first. The gradient is timed two ways: vmapped over the whole batch
+("vmap"), and as ttpjax.design.Problem.value_and_grad_batch runs it, jax.lax.map over
+passes of design.GRADIENT_VMAP_WIDTH designs ("passes"; reverse mode's residuals then
+stay in cache). The forward pass is vmapped over the whole batch (its fastest form).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ def main():
     import numpy as np
 
     import ttpjax
+    from ttpjax.design import GRADIENT_VMAP_WIDTH
     from ttpjax.scenarios import build, load_config
     from ttpjax.sweep import _set
 
@@ -46,22 +50,35 @@ def main():
             return perf.probability[0]
 
         fwd = jax.jit(jax.vmap(p_at))
-        vag = jax.jit(jax.vmap(jax.value_and_grad(p_at)))
+        one = jax.value_and_grad(p_at)
+        vag = jax.jit(jax.vmap(one))
         for n in sizes:
             x = jnp.asarray(C.design_batch(nominal, n))
+            passes = jax.jit(lambda t, w=min(GRADIENT_VMAP_WIDTH, n): jax.lax.map(
+                one, t, batch_size=w))
             c_f, f_min, f_med, _ = C.timeit(fwd, x, repeats=args.repeats)
             c_g, g_min, g_med, _ = C.timeit(vag, x, repeats=args.repeats)
-            g = vag(x)[1]
+            c_p, p_min, p_med, _ = C.timeit(passes, x, repeats=args.repeats)
+            g, gp = vag(x)[1], passes(x)[1]
             rows.append({"scenario": name, "batch": n, "params": len(paths), "range_km": r_mid,
                          "forward_min_s": f_min, "forward_median_s": f_med,
                          "grad_min_s": g_min, "grad_median_s": g_med,
                          "ratio_min": g_min / f_min, "ratio_median": g_med / f_med,
+                         "grad_passes_min_s": p_min, "grad_passes_median_s": p_med,
+                         "ratio_passes_min": p_min / f_min, "ratio_passes_median": p_med / f_med,
+                         "pass_width": min(GRADIENT_VMAP_WIDTH, n),
                          "first_call_forward_s": c_f, "first_call_grad_s": c_g,
-                         "grad_finite": bool(np.all(np.isfinite(np.asarray(g))))})
-            print(f"{name} batch {n}: grad/forward = {g_min / f_min:.2f} (min), "
-                  f"{g_med / f_med:.2f} (median)", flush=True)
+                         "first_call_grad_passes_s": c_p,
+                         "passes_equal_vmap": float(np.max(np.abs(np.asarray(gp) - np.asarray(g))
+                                                           / (np.abs(np.asarray(g)) + 1e-300))),
+                         "grad_finite": bool(np.all(np.isfinite(np.asarray(g)))
+                                             and np.all(np.isfinite(np.asarray(gp))))})
+            print(f"{name} batch {n}: grad/forward = {g_min / f_min:.2f} vmap, "
+                  f"{p_min / f_min:.2f} in passes of {min(GRADIENT_VMAP_WIDTH, n)} (min); "
+                  f"medians {g_med / f_med:.2f}, {p_med / f_med:.2f}", flush=True)
     C.table(rows, ["scenario", "batch", "params", "forward_min_s", "grad_min_s", "ratio_min",
-                   "ratio_median", "grad_finite"])
+                   "grad_passes_min_s", "ratio_passes_min", "ratio_passes_median",
+                   "grad_finite"])
     C.finish("gradient", args, {"rows": rows, "notes": notes})
 
 
