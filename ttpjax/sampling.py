@@ -99,10 +99,18 @@ def abs_integral(q, weights, step):
 
 
 class _Weights:
-    """Static stencil weights, hashable by identity (a nondiff argument of a custom JVP)."""
+    """Static stencil weights as a nondiff argument of a custom JVP: hashed and compared
+    by value, so that every trace with the same rule hits the same caches."""
 
     def __init__(self, weights):
         self.weights = np.asarray(weights, dtype=float)
+        self._key = (self.weights.shape, self.weights.tobytes())
+
+    def __hash__(self):
+        return hash(self._key)
+
+    def __eq__(self, other):
+        return isinstance(other, _Weights) and self._key == other._key
 
 
 @functools.partial(jax.custom_jvp, nondiff_argnums=(1, 2))
