@@ -24,7 +24,7 @@ def main():
     import numpy as np
 
     import ttpjax
-    from ttpjax.design import GRADIENT_VMAP_WIDTH
+    from ttpjax.design import GRADIENT_VMAP_WIDTH, in_gradient_passes
     from ttpjax.scenarios import build, load_config
     from ttpjax.sweep import _set
 
@@ -54,8 +54,7 @@ def main():
         vag = jax.jit(jax.vmap(one))
         for n in sizes:
             x = jnp.asarray(C.design_batch(nominal, n))
-            passes = jax.jit(lambda t, w=min(GRADIENT_VMAP_WIDTH, n): jax.lax.map(
-                one, t, batch_size=w))
+            passes = jax.jit(in_gradient_passes(one))
             c_f, f_min, f_med, _ = C.timeit(fwd, x, repeats=args.repeats)
             c_g, g_min, g_med, _ = C.timeit(vag, x, repeats=args.repeats)
             c_p, p_min, p_med, _ = C.timeit(passes, x, repeats=args.repeats)

@@ -915,11 +915,15 @@ BATCH_CHUNK = 128
 GRADIENT_VMAP_WIDTH = 32
 
 
+def in_gradient_passes(fn):
+    """``fn`` (one design -> a pytree) mapped over the leading axis of its argument,
+    :data:`GRADIENT_VMAP_WIDTH` designs vectorised at a time (``jax.lax.map``)."""
+    return lambda xs: jax.lax.map(fn, xs, batch_size=min(GRADIENT_VMAP_WIDTH, xs.shape[0]))
+
+
 @eqx.filter_jit
 def _batch_values_and_grads(thetas, config, spec):
-    one = jax.value_and_grad(physical_objective)
-    return jax.lax.map(lambda theta: one(theta, config, spec), thetas,
-                       batch_size=min(GRADIENT_VMAP_WIDTH, thetas.shape[0]))
+    return in_gradient_passes(lambda theta: _value_and_grad(theta, config, spec))(thetas)
 
 
 def _check_chunk(chunk_size):
@@ -1357,6 +1361,7 @@ __all__ = [
     "free_params",
     "get_value",
     "gradient",
+    "in_gradient_passes",
     "max_aperture",
     "max_array_size",
     "min_field_of_view",
