@@ -78,7 +78,7 @@ class System(eqx.Module):
     noise: tuple
     luminance_fL: jnp.ndarray
     magnification: jnp.ndarray
-    observer: Observer = Observer()
+    observer: Observer = eqx.field(default_factory=Observer)
     glare_fL: jnp.ndarray = 0.0
     contrast_gain: jnp.ndarray = 1.0
     sample_pitch_h_mrad: jnp.ndarray | None = None

@@ -110,7 +110,7 @@ class GenericImager(FrontEnd):
     noise_psd: jnp.ndarray = eqx.field(converter=_asfloat)  # fL^2 s mrad^2
     luminance_fL: jnp.ndarray = eqx.field(converter=_asfloat)
     magnification: jnp.ndarray = eqx.field(converter=_asfloat)
-    observer: Observer = Observer()
+    observer: Observer = eqx.field(default_factory=Observer)
     glare_fL: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
     contrast_gain: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
     sample_pitch_h_mrad: jnp.ndarray | None = None

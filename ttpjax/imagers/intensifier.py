@@ -337,7 +337,7 @@ class DirectViewI2(_Cathode):
     magnification: jnp.ndarray = _leaf(default=1.0)
     fov_deg: jnp.ndarray = _leaf(default=40.0)
     brightness_limit_fL: jnp.ndarray = _leaf(default=3.0)
-    observer: Observer = Observer(field_deg=40.0 * 0.886)
+    observer: Observer = eqx.field(default_factory=lambda: Observer(field_deg=40.0 * 0.886))
     viewing: str = eqx.field(static=True, default="binocular")
 
     def __check_init__(self):
@@ -457,8 +457,8 @@ class _CCDReadout(_Cathode):
 
     pitch_h_um: jnp.ndarray = _leaf(default=10.0)
     pitch_v_um: jnp.ndarray = _leaf(default=10.0)
-    display: Display = Display(10.0)
-    observer: Observer = Observer()
+    display: Display = eqx.field(default_factory=lambda: Display(10.0))
+    observer: Observer = eqx.field(default_factory=Observer)
     fill_h: jnp.ndarray = _leaf(default=1.0)
     fill_v: jnp.ndarray = _leaf(default=1.0)
     columns: jnp.ndarray = _leaf(default=640.0)

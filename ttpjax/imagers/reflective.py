@@ -346,7 +346,7 @@ class ReflectiveCamera(FrontEnd):
     pitch_h_um: jnp.ndarray = _leaf()
     pitch_v_um: jnp.ndarray = _leaf()
     display: Display
-    observer: Observer = Observer()
+    observer: Observer = eqx.field(default_factory=Observer)
     illumination_scale: jnp.ndarray = _leaf(default=1.0)
     optics_wavelength_um: jnp.ndarray | None = _opt_leaf(default=None)
     optics_blur_mrad: jnp.ndarray = _leaf(default=0.0)

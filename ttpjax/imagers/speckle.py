@@ -184,7 +184,7 @@ class LaserGatedImager(FrontEnd):
     shots: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
     speckle_contrast: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
     target_eye_mrad: jnp.ndarray = eqx.field(converter=_asfloat, default=31.0)
-    observer: Observer = Observer(field_deg=5.152)
+    observer: Observer = eqx.field(default_factory=lambda: Observer(field_deg=5.152))
 
     def __check_init__(self):
         n = "LaserGatedImager"

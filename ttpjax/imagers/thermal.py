@@ -302,7 +302,7 @@ class ThermalImager(FrontEnd):
     fov_h_mrad: jnp.ndarray = eqx.field(converter=_asfloat)
     fov_v_mrad: jnp.ndarray = eqx.field(converter=_asfloat)
     display: Display
-    observer: Observer = Observer()
+    observer: Observer = eqx.field(default_factory=Observer)
     optics_transmission: jnp.ndarray = eqx.field(converter=_asfloat, default=0.8)
     wavelength_um: jnp.ndarray = eqx.field(converter=_asfloat, default=(3.0, 5.0))
     spectral_response: jnp.ndarray = eqx.field(converter=_asfloat, default=(1.0, 1.0))
