@@ -21,7 +21,15 @@ def main():
     p.add_argument("--chunk", type=int, default=128, help="chunk size for large batches")
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--scenarios", default="")
+    p.add_argument("--cpu-devices", type=int, default=None,
+                   help="JAX CPU devices (default: one per core)")
     args = p.parse_args()
+
+    from ttpjax.sweep import use_cpu_devices
+
+    use_cpu_devices(args.cpu_devices)  # before anything starts JAX
+
+    import jax
 
     from ttpjax.scenarios import load_config
     from ttpjax.sweep import compile_sweep
@@ -35,11 +43,12 @@ def main():
     for name in names:
         cfg = load_config(name)
         paths, nominal = C.design_params(name, cfg)
-        for n in sizes:
+        device_sets = [jax.devices()[:1]] + ([jax.devices()] if len(jax.devices()) > 1 else [])
+        for n, devices in ((n, d) for n in sizes for d in device_sets):
             chunk = min(n, args.chunk)
             t0 = time.perf_counter()
             fn = compile_sweep(cfg, paths, ranges_km=C.ranges_32(name), chunk_size=chunk,
-                               outputs=("probability",))
+                               outputs=("probability",), devices=devices)
             t_compile = time.perf_counter() - t0
             theta = C.design_batch(nominal, n)
             if n <= chunk:
@@ -52,15 +61,17 @@ def main():
                 reps = 1 if n >= 100_000 else args.repeats
                 _, t_min, t_med, runs = C.timeit(lambda: fn.run(theta)["probability"],
                                                  repeats=reps, first=False)
-            rows.append({"scenario": name, "batch": n, "chunk": fn.chunk_size,
+            rows.append({"scenario": name, "batch": n, "devices": len(devices),
+                         "chunk": fn.chunk_size,
                          "ranges": int(fn.range_km.size), "params": len(paths),
                          "grid": fn.grid.size, "compile_s": t_compile, "min_s": t_min,
                          "median_s": t_med, "repeats": len(runs),
                          "designs_per_s": n / t_min})
-            print(f"{name} batch {n}: {n / t_min:,.0f} designs/s (min {t_min:.4g} s, "
-                  f"median {t_med:.4g} s, compile {t_compile:.2f} s)", flush=True)
-    C.table(rows, ["scenario", "batch", "chunk", "ranges", "grid", "compile_s", "min_s",
-                   "median_s", "designs_per_s"])
+            print(f"{name} batch {n}, {len(devices)} device(s): {n / t_min:,.0f} designs/s "
+                  f"(min {t_min:.4g} s, median {t_med:.4g} s, compile {t_compile:.2f} s)",
+                  flush=True)
+    C.table(rows, ["scenario", "batch", "devices", "chunk", "ranges", "grid", "compile_s",
+                   "min_s", "median_s", "designs_per_s"])
     C.finish("throughput", args, {"rows": rows, "notes": notes})
 
 

@@ -17,6 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import jax
 import pytest
 import tomllib
 
@@ -332,6 +333,7 @@ def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     out = strict_json(res.stdout)
     assert set(OUTPUT_KEYS["sweep"]) <= set(out)
     assert out["n_points"] == 6
+    assert out["cpu_devices"] == (os.cpu_count() or 1)  # a fresh process: one per core
     lines = (tmp_path / "s.csv").read_text().splitlines()
     assert len(lines) == 7
     header = lines[0].split(",")
@@ -343,8 +345,13 @@ def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     row = next(ln.split(",") for ln in lines[1:] if ln.startswith("10,4,"))
     ev = _main_json(["evaluate", "report-4.5", "--set", "target.size_m=4.0", "--json"], capsys)
     assert abs(float(row[2]) / ev["range_km_at_probability"]["0.5"] - 1.0) < 1e-5
+    # in-process JAX has started: the default keeps its devices, a different count is an error
     assert main(["sweep", "report-4.5", "--grid", "target.size_m=2:4:3", "--out", "s.npz",
                  "--no-progress"]) == 0
+    n_cpu = len(jax.devices("cpu"))
+    assert main(["sweep", "report-4.5", "--grid", "target.size_m=2:4:3", "--cpu-devices",
+                 str(n_cpu + 1), "--no-progress"]) == 2
+    assert f"--cpu-devices={n_cpu + 1}: use_cpu_devices" in capsys.readouterr().err
     import numpy as np
 
     with np.load(tmp_path / "s.npz") as d:

@@ -95,8 +95,17 @@ SHARDED = textwrap.dedent(
     import numpy as np
     import ttpjax
     from ttpjax import scenarios
-    from ttpjax.sweep import compile_sweep, full_factorial, sweep
+    from ttpjax.sweep import compile_sweep, full_factorial, sweep, use_cpu_devices
+    from jax._src import xla_bridge
+    started_by_import = xla_bridge.backends_are_initialized()
+    assert use_cpu_devices(4) == 4  # after importing ttpjax: the import does not start JAX
     assert len(jax.devices()) == 4, jax.devices()
+    assert use_cpu_devices(4) == 4  # JAX has started, with 4: accepted
+    try:
+        use_cpu_devices(2)
+        refused = False
+    except RuntimeError as err:
+        refused = "already started with 4" in str(err)
     cfg = scenarios.load_config("report-4.5")
     grid = full_factorial({"imager.display.magnification": (6.0, 14.0, 5),
                            "target.contrast": (0.1, 0.3, 3)})
@@ -109,6 +118,8 @@ SHARDED = textwrap.dedent(
     theta = np.stack([grid[p] for p in grid], axis=1)[:fn.chunk_size]
     out = fn(theta)["probability"]
     print(json.dumps({
+        "started_by_import": started_by_import,
+        "refused": refused,
         "info": info,
         "equal_2dev": all(np.array_equal(many[k], two[k]) for k in many),
         "maxrel_1dev": max(float(np.max(np.abs(many[k] - one[k]) / np.maximum(np.abs(one[k]),
@@ -123,13 +134,14 @@ SHARDED = textwrap.dedent(
 
 
 def test_sharded_over_four_cpu_devices():
-    env = dict(os.environ)
-    env["XLA_FLAGS"] = (env.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4")
+    """use_cpu_devices(4) in a fresh process: 4 host devices, the batch split over them."""
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAX_NUM_CPU_DEVICES")}
     env["JAX_PLATFORMS"] = "cpu"
     proc = subprocess.run([sys.executable, "-c", SHARDED], env=env, capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     res = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert not res["started_by_import"] and res["refused"]
     assert res["info"]["devices"] == 4 and res["info"]["chunk_size"] == 8  # 6 -> 8 (4 devices)
     assert res["info"]["chunks"] == 2 and res["info"]["compiles"] == 1
     # Partitioned programs (2 or 4 devices, 2 designs per device) agree bit for bit. The

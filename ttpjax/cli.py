@@ -714,6 +714,25 @@ def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
     _atomic_write(out, {".csv": write_csv, ".npz": write_npz, ".nc": write_nc}[suffix])
 
 
+def _split_cpu(n):
+    """--cpu-devices: one JAX device per core (or ``n``) before JAX starts, so the sweep
+    shards over the cores (:func:`ttpjax.sweep.use_cpu_devices`). The default is kept
+    silently where JAX has already started (the CLI called in-process); an explicit ``n``
+    that cannot be had is an error. Returns the number of CPU devices."""
+    import jax
+
+    from .sweep import use_cpu_devices
+
+    if n is not None and n < 1:
+        raise ParameterError(f"--cpu-devices={n}: must be >= 1")
+    try:
+        return use_cpu_devices(n)
+    except RuntimeError as err:
+        if n is not None:
+            raise ParameterError(f"--cpu-devices={n}: {err}") from None
+        return len(jax.devices("cpu"))
+
+
 def cmd_sweep(args) -> int:
     import numpy as np
 
@@ -728,6 +747,7 @@ def cmd_sweep(args) -> int:
         pass
     out = _check_out_path(args.out, suffixes)
     plot = _check_out_path(args.plot, (".png", ".pdf"))
+    cpu_devices = _split_cpu(args.cpu_devices)
     cfg, grid = _validate_sweep(args)
     if plot is not None and len(grid) > 2:
         raise ParameterError("--plot: only for sweeps of one or two keys")
@@ -751,7 +771,7 @@ def cmd_sweep(args) -> int:
         plots.save(fig, plot)
     obj = {"scenario": cfg["name"], "grid": {k: v for k, v in grid},
            "n_points": int(points.shape[0]), "out": str(out) if out else None,
-           "best": best, "elapsed_s": elapsed}
+           "best": best, "elapsed_s": elapsed, "cpu_devices": cpu_devices}
     if plot is not None:
         obj["plot"] = str(plot)
     shown = np.argsort(-r50)[:10]
@@ -1018,6 +1038,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="FILE",
                    help="range at P = 0.5 over the grid, optimum marked (.png/.pdf; 1-2 keys)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--cpu-devices", type=int, metavar="N",
+                   help="JAX CPU devices to shard the sweep over (default: one per core)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("demo", help="optimise an embedded MWIR design and save figures",

@@ -96,6 +96,8 @@ OUTPUT_KEYS = {
         "best": "object: the grid point with the longest range at P = 0.5 (keys: the swept "
                 "keys, plus range_km_at_0.5)",
         "elapsed_s": "wall time of the sweep, s",
+        "cpu_devices": "JAX CPU devices the sweep was sharded over (--cpu-devices; default one "
+                       "per core, or what JAX already had when called in-process)",
     },
     "demo": {
         "scenario": "the embedded scenario the demo runs",

@@ -21,9 +21,12 @@ How it works:
 * The design axis of each chunk is sharded over ``devices`` (default: all of
   ``jax.devices()``) with a one-axis :class:`jax.sharding.Mesh` and
   ``NamedSharding(mesh, P("batch"))``; the chunk size is rounded up to a multiple of the
-  device count. On a machine with several GPUs the same call uses all of them; on CPU,
-  ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` (set before importing jax) gives
-  N host devices for testing.
+  device count. On a machine with several GPUs the same call uses all of them.
+* On a CPU, JAX makes one device of all the cores by default, and this model's long
+  chain of small operations keeps little more than one core busy. :func:`use_cpu_devices`
+  (called before the first JAX computation; importing ttpjax does not start JAX), or
+  ``JAX_NUM_CPU_DEVICES=N`` in the environment, splits the host into N devices, and each
+  core then runs its own shard of every chunk.
 
 Multi-host use (untested here): start every process with ``jax.distributed.initialize()``
 (coordinator address, process count and id from the environment or arguments) *before*
@@ -36,6 +39,7 @@ with ``jax.experimental.multihost_utils.process_allgather``.
 from __future__ import annotations
 
 import copy
+import os
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -51,7 +55,7 @@ from .performance import evaluate
 from .scenarios import build, get_path, load_config, set_path, validate_config
 
 __all__ = ["DEFAULT_OUTPUTS", "PER_DESIGN", "CompiledSweep", "compile_sweep", "full_factorial",
-           "sweep"]
+           "sweep", "use_cpu_devices"]
 
 #: Performance fields returned by default, each [n_designs, n_ranges].
 DEFAULT_OUTPUTS = ("probability", "probability_measured", "n_resolved", "n_sampled", "ttp_h",
@@ -257,6 +261,32 @@ def compile_sweep(config, paths: Sequence[str], *, ranges_km=None, chunk_size=No
     return CompiledSweep(config, paths, r, chunk_size, devices,
                          grid if grid is not None else default_grid(), outputs,
                          band_limit_h, band_limit_v)
+
+
+def use_cpu_devices(n: int | None = None) -> int:
+    """Split the host CPU into ``n`` JAX devices (default: one per core) for sweeps.
+
+    :func:`sweep` shards every chunk over all devices, so each core then runs one shard as
+    its own program, instead of all cores sharing one program that keeps about one of them
+    busy (see benchmarks/RESULTS.md). Only CPU devices are affected; computations that are
+    not sharded run on the first device, as before. JAX fixes its device count when it
+    starts: call this before the first JAX computation. Returns ``n``; raises RuntimeError
+    if JAX has already started with a different number of CPU devices.
+    """
+    n = (os.cpu_count() or 1) if n is None else n
+    if isinstance(n, bool) or int(n) != n or n < 1:
+        raise ParameterError(f"use_cpu_devices: n={n!r} must be an integer >= 1")
+    n = int(n)
+    try:
+        jax.config.update("jax_num_cpu_devices", n)
+    except RuntimeError:  # JAX has started: fine if it already has n CPU devices
+        have = len(jax.devices("cpu"))
+        if have != n:
+            raise RuntimeError(
+                f"use_cpu_devices({n}): JAX has already started with {have} CPU device(s); "
+                f"call it before the first JAX computation, or set JAX_NUM_CPU_DEVICES={n} "
+                "in the environment") from None
+    return n
 
 
 class _Progress:
