@@ -1,4 +1,5 @@
-"""Vectorisable sin(pi x), cos(pi x), arccos against 80-bit long-double numpy (x86 libm)."""
+"""Vectorisable sin(pi x), cos(pi x), arccos against 80-bit long-double numpy (x86 libm),
+and the vectorisable first argmax against numpy."""
 
 import jax
 
@@ -71,3 +72,17 @@ def test_derivatives_are_exact_and_differentiable_again():
     a = x / 3.5
     np.testing.assert_allclose(jax.vmap(jax.grad(arccos))(a), -1.0 / np.sqrt(1.0 - a**2),
                                rtol=1e-14)
+
+
+def test_first_argmax_is_numpys_argmax_ties_included():
+    """The vectorisable form returns numpy's index: the first of tied maxima."""
+    from ttpjax._numerics import first_argmax
+
+    rng = np.random.default_rng(1)
+    rows = [rng.normal(size=192), np.round(rng.normal(size=192), 1),  # ties
+            np.ones(192), np.r_[np.zeros(100), np.ones(92)], -np.abs(rng.normal(size=7))]
+    for x in rows:
+        assert int(first_argmax(jnp.asarray(x))) == int(np.argmax(x))
+        assert int(first_argmax(jnp.asarray(-x))) == int(np.argmin(x))
+    batch = jnp.asarray(np.round(rng.normal(size=(64, 50)), 1))
+    assert np.array_equal(jax.vmap(first_argmax)(batch), np.argmax(np.asarray(batch), axis=1))

@@ -38,6 +38,16 @@ def safe_pow(x, p):
     return jnp.where(ok, jnp.where(ok, x, 1.0) ** p, 0.0)
 
 
+def first_argmax(x):
+    """Index of the first maximum of a 1-D array (as ``jnp.argmax`` for NaN-free x).
+
+    A max and then a min over the indices that attain it: two plain reductions, which XLA
+    CPU vectorises, where argmax is one variadic (value, index) reduction that it does not.
+    """
+    n = x.shape[-1]
+    return jnp.min(jnp.where(x == jnp.max(x), jnp.arange(n), n))
+
+
 def safe_div(num, den, fallback=0.0):
     """num/den where den != 0, else ``fallback`` (finite gradients either way)."""
     ok = den != 0.0

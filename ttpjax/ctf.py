@@ -20,7 +20,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._numerics import materialise_rows, safe_log
+from ._numerics import first_argmax, materialise_rows, safe_log
 from .eye import observer_ctf, observer_mtf
 from .grids import FrequencyGrid
 from .noise import bandpass_bandwidth, filtered_power, flat_bandwidth
@@ -63,7 +63,7 @@ def _refined_peak(pre, post, magnification, grid: FrequencyGrid, values):
     derivative of a maximum is the partial derivative at the maximiser.
     """
     s = jnp.asarray(grid.s)
-    k = jnp.clip(jnp.argmax(values), 1, values.shape[-1] - 2)
+    k = jnp.clip(first_argmax(values), 1, values.shape[-1] - 2)
     y0, y1, y2 = values[k - 1], values[k], values[k + 1]
     curv = y0 - 2.0 * y1 + y2
     ok = curv < 0.0

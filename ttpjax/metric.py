@@ -22,7 +22,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from ._numerics import materialise, safe_div, safe_log
+from ._numerics import first_argmax, materialise, safe_div, safe_log
 from .grids import FrequencyGrid
 
 #: exp() arguments of the integrand are clipped here: in-band values are far below (f =
@@ -258,7 +258,7 @@ def _one_band(lnctf, levels):
     levels flattened, it falls to its minimum and then rises (no other local minimum)."""
     c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
     k = jnp.arange(c.size)
-    m = jnp.argmin(c)
+    m = first_argmax(-c)
     left, right = jnp.where(k <= m, c, c[m]), jnp.where(k >= m, c, c[m])
     return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
 
