@@ -83,6 +83,24 @@ def timeit(fn, *args, repeats=5, first=True):
     return t_first, min(runs), statistics.median(runs), runs
 
 
+def timeit_interleaved(fns, *args, repeats=5):
+    """[(first_call_seconds, min_seconds, median_seconds, runs)] of each ``fn(*args)``, the
+    repeats taken in turn (f1, f2, ..., f1, f2, ...) so that a drift in the machine's speed
+    affects every function alike (their ratios are what is read)."""
+    firsts = []
+    for fn in fns:
+        t0 = time.perf_counter()
+        block(fn(*args))
+        firsts.append(time.perf_counter() - t0)
+    runs = [[] for _ in fns]
+    for _ in range(max(1, repeats)):
+        for fn, out in zip(fns, runs):
+            t0 = time.perf_counter()
+            block(fn(*args))
+            out.append(time.perf_counter() - t0)
+    return [(f, min(r), statistics.median(r), r) for f, r in zip(firsts, runs)]
+
+
 def peak_rss_mib() -> float:
     """Peak resident set size of this process, MiB (ru_maxrss is KiB on Linux)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0

@@ -3,7 +3,7 @@
 Per design, P at one range R (the scenario's middle range) as a function of 5 swept keys
 (built inside the traced function with set_path + build, as ttpjax.sweep does), over a
 batch. Ratio = min time of value_and_grad / min time of vmap(forward), same batch size,
-both compiled first. The gradient is timed two ways: vmapped over the whole batch
+both compiled first, their repeats taken in turn. The gradient is timed two ways: vmapped over the whole batch
 ("vmap"), and as ttpjax.design.Problem.value_and_grad_batch runs it, jax.lax.map over
 passes of design.GRADIENT_VMAP_WIDTH designs ("passes"; reverse mode's residuals then
 stay in cache). The forward pass is vmapped over the whole batch (its fastest form).
@@ -55,9 +55,8 @@ def main():
         for n in sizes:
             x = jnp.asarray(C.design_batch(nominal, n))
             passes = jax.jit(in_gradient_passes(one))
-            c_f, f_min, f_med, _ = C.timeit(fwd, x, repeats=args.repeats)
-            c_g, g_min, g_med, _ = C.timeit(vag, x, repeats=args.repeats)
-            c_p, p_min, p_med, _ = C.timeit(passes, x, repeats=args.repeats)
+            (c_f, f_min, f_med, _), (c_g, g_min, g_med, _), (c_p, p_min, p_med, _) = (
+                C.timeit_interleaved([fwd, vag, passes], x, repeats=args.repeats))
             g, gp = vag(x)[1], passes(x)[1]
             rows.append({"scenario": name, "batch": n, "params": len(paths), "range_km": r_mid,
                          "forward_min_s": f_min, "forward_median_s": f_med,
