@@ -25,6 +25,7 @@ from ttpjax import scenarios as S
 from ttpjax.cli import main
 from ttpjax.imagers import REGISTRY
 from ttpjax.report import OUTPUT_KEYS, scenarios_markdown
+from ttpjax.sweep import available_cores
 
 ROOT = Path(__file__).resolve().parents[1]
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -333,7 +334,7 @@ def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     out = strict_json(res.stdout)
     assert set(OUTPUT_KEYS["sweep"]) <= set(out)
     assert out["n_points"] == 6
-    assert out["cpu_devices"] == (os.cpu_count() or 1)  # a fresh process: one per core
+    assert out["cpu_devices"] == available_cores()  # a fresh process: one per core
     lines = (tmp_path / "s.csv").read_text().splitlines()
     assert len(lines) == 7
     header = lines[0].split(",")

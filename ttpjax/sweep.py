@@ -54,8 +54,8 @@ from .params import ParameterError
 from .performance import evaluate
 from .scenarios import build, get_path, load_config, set_path, validate_config
 
-__all__ = ["DEFAULT_OUTPUTS", "PER_DESIGN", "CompiledSweep", "compile_sweep", "full_factorial",
-           "sweep", "use_cpu_devices"]
+__all__ = ["DEFAULT_OUTPUTS", "PER_DESIGN", "CompiledSweep", "available_cores", "compile_sweep",
+           "full_factorial", "sweep", "use_cpu_devices"]
 
 #: Performance fields returned by default, each [n_designs, n_ranges].
 DEFAULT_OUTPUTS = ("probability", "probability_measured", "n_resolved", "n_sampled", "ttp_h",
@@ -263,6 +263,13 @@ def compile_sweep(config, paths: Sequence[str], *, ranges_km=None, chunk_size=No
                          band_limit_h, band_limit_v)
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity where the OS has one)."""
+    if hasattr(os, "sched_getaffinity"):
+        return len(os.sched_getaffinity(0))
+    return os.cpu_count() or 1
+
+
 def use_cpu_devices(n: int | None = None) -> int:
     """Split the host CPU into ``n`` JAX devices (default: one per core) for sweeps.
 
@@ -273,7 +280,8 @@ def use_cpu_devices(n: int | None = None) -> int:
     starts: call this before the first JAX computation. Returns ``n``; raises RuntimeError
     if JAX has already started with a different number of CPU devices.
     """
-    n = (os.cpu_count() or 1) if n is None else n
+    if n is None:
+        n = available_cores()
     if isinstance(n, bool) or int(n) != n or n < 1:
         raise ParameterError(f"use_cpu_devices: n={n!r} must be an integer >= 1")
     n = int(n)
