@@ -325,6 +325,19 @@ def test_curves_json_and_plot(tmp_path):
     assert png.startswith(PNG) and len(png) > 5000
 
 
+def test_sweep_called_from_python_leaves_the_device_count_alone(tmp_path):
+    """main([...]) in a fresh interpreter: the sweep runs, and JAX keeps one CPU device
+    (only the program splits the CPU by default; the caller's later work is unaffected)."""
+    code = ("import jax, sys; from ttpjax.cli import main; "
+            "rc = main(['sweep', 'report-4.5', '--grid', 'target.size_m=2:4:2', '--no-progress']); "
+            "print(rc, len(jax.devices('cpu')))")
+    env = {k: v for k, v in _env().items() if k not in ("XLA_FLAGS", "JAX_NUM_CPU_DEVICES")}
+    res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert res.stdout.split()[-2:] == ["0", "1"]
+
+
 def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     grid = ["--grid", "imager.display.magnification=6:14:3", "--grid", "target.size_m=2:4:2"]
     res = run("sweep", "report-4.5", *grid, "--out", "s.csv", "--plot", "s.png", "--json",
@@ -346,7 +359,7 @@ def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     row = next(ln.split(",") for ln in lines[1:] if ln.startswith("10,4,"))
     ev = _main_json(["evaluate", "report-4.5", "--set", "target.size_m=4.0", "--json"], capsys)
     assert abs(float(row[2]) / ev["range_km_at_probability"]["0.5"] - 1.0) < 1e-5
-    # in-process JAX has started: the default keeps its devices, a different count is an error
+    # main() from Python: the default keeps JAX's devices, a count it cannot have is an error
     assert main(["sweep", "report-4.5", "--grid", "target.size_m=2:4:3", "--out", "s.npz",
                  "--no-progress"]) == 0
     n_cpu = len(jax.devices("cpu"))

@@ -714,20 +714,22 @@ def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
     _atomic_write(out, {".csv": write_csv, ".npz": write_npz, ".nc": write_nc}[suffix])
 
 
-def _split_cpu(n):
-    """--cpu-devices: one JAX device per core (or ``n``) before JAX starts, so the sweep
-    shards over the cores (:func:`ttpjax.sweep.use_cpu_devices`). The default is kept
-    silently where JAX has already started (the CLI called in-process); an explicit ``n``
-    that cannot be had is an error. Returns the number of CPU devices."""
+def _split_cpu(n, program):
+    """--cpu-devices: split the host CPU into JAX devices before JAX starts, so the sweep
+    shards over the cores (:func:`ttpjax.sweep.use_cpu_devices`). By default only the
+    program itself (``ttpjax ...``, ``python -m ttpjax``) splits, one device per core, and
+    keeps what JAX has where it has started; ``main([...])`` called from Python leaves the
+    caller's JAX alone. An explicit ``n`` that cannot be had (or is invalid) is an error.
+    Returns the number of CPU devices."""
     import jax
 
     from .sweep import use_cpu_devices
 
-    if n is not None and n < 1:
-        raise ParameterError(f"--cpu-devices={n}: must be >= 1")
+    if n is None and not program:
+        return len(jax.devices("cpu"))
     try:
         return use_cpu_devices(n)
-    except RuntimeError as err:
+    except (ParameterError, RuntimeError) as err:
         if n is not None:
             raise ParameterError(f"--cpu-devices={n}: {err}") from None
         return len(jax.devices("cpu"))
@@ -747,7 +749,7 @@ def cmd_sweep(args) -> int:
         pass
     out = _check_out_path(args.out, suffixes)
     plot = _check_out_path(args.plot, (".png", ".pdf"))
-    cpu_devices = _split_cpu(args.cpu_devices)
+    cpu_devices = _split_cpu(args.cpu_devices, args.program)
     cfg, grid = _validate_sweep(args)
     if plot is not None and len(grid) > 2:
         raise ParameterError("--plot: only for sweeps of one or two keys")
@@ -1060,6 +1062,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.program = argv is None  # run as the program (sys.argv), not called from Python
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return 2

@@ -97,7 +97,7 @@ OUTPUT_KEYS = {
                 "keys, plus range_km_at_0.5)",
         "elapsed_s": "wall time of the sweep, s",
         "cpu_devices": "JAX CPU devices the sweep was sharded over (--cpu-devices; default one "
-                       "per core, or what JAX already had when called in-process)",
+                       "per core, or what JAX has when main() is called from Python)",
     },
     "demo": {
         "scenario": "the embedded scenario the demo runs",
