@@ -3,10 +3,11 @@
 Per design, P at one range R (the scenario's middle range) as a function of 5 swept keys
 (built inside the traced function with set_path + build, as ttpjax.sweep does), over a
 batch. Ratio = min time of value_and_grad / min time of vmap(forward), same batch size,
-both compiled first, their repeats taken in turn. The gradient is timed two ways: vmapped over the whole batch
-("vmap"), and as ttpjax.design.Problem.value_and_grad_batch runs it, jax.lax.map over
-passes of design.GRADIENT_VMAP_WIDTH designs ("passes"; reverse mode's residuals then
-stay in cache). The forward pass is vmapped over the whole batch (its fastest form).
+both compiled first, their repeats taken in turn. The gradient is timed two ways: vmapped
+over the whole batch ("vmap"), and as ttpjax.design.Problem.value_and_grad_batch runs it,
+jax.lax.map over passes of design.GRADIENT_VMAP_WIDTH designs ("passes"; reverse mode's
+residuals then stay in cache). The forward pass is vmapped over the whole batch (its
+fastest form).
 """
 
 from __future__ import annotations
