@@ -73,9 +73,12 @@ def materialise_rows(*rows):
 @jax.custom_jvp
 def _materialise_rows(rows):
     size = max(r.shape[0] for r in rows)
+    # groups of near-equal size (5 rows: 3 + 2, not 4 + 1)
+    n_groups = -(-len(rows) // MATERIALISE_GROUP)
+    bounds = [len(rows) * g // n_groups for g in range(n_groups + 1)]
     out = []
-    for start in range(0, len(rows), MATERIALISE_GROUP):
-        group = rows[start: start + MATERIALISE_GROUP]
+    for start, stop in zip(bounds[:-1], bounds[1:]):
+        group = rows[start:stop]
         block = materialise(jnp.stack([jnp.pad(r, (0, size - r.shape[0])) for r in group]))
         out += [block[i, : r.shape[0]] for i, r in enumerate(group)]
     return tuple(out)
@@ -115,6 +118,8 @@ def materialise(x):
     x = jnp.asarray(x)
     if x.shape[0] > 16:
         raise ValueError(f"materialise: a {x.shape[0]}-row identity product is not cheap")
+    if x.shape[0] == 1:  # XLA removes a 1 x 1 identity product: use two rows
+        return materialise(jnp.concatenate([x, jnp.zeros_like(x)]))[:1]
     return jnp.tensordot(jnp.eye(x.shape[0], dtype=x.dtype), x, axes=1)
 
 
