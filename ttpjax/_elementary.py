@@ -98,11 +98,13 @@ def arccos(x):
     x = jnp.asarray(x, float)
     a = jnp.abs(x)
     small = a <= 0.5
-    inner = _asin_small(jnp.where(small, x, 0.0))
+    # one kernel call per element: asin(x) where |x| <= 1/2, else asin(w) with
+    # acos(|x|) = 2 asin(w), w = sqrt((1 - |x|)/2) <= 1/2
     w = jnp.sqrt(jnp.maximum(0.5 * (1.0 - jnp.where(small, 0.5, a)), 0.0))
-    outer = 2.0 * _asin_small(w)  # acos(|x|) for |x| > 1/2
+    kernel = _asin_small(jnp.where(small, x, w))
+    outer = 2.0 * kernel  # acos(|x|) for |x| > 1/2
     big = jnp.where(x > 0.0, outer, math.pi - outer)
-    return jnp.where(small, 0.5 * math.pi - inner, big)
+    return jnp.where(small, 0.5 * math.pi - kernel, big)
 
 
 @arccos.defjvp
