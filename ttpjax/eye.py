@@ -7,14 +7,19 @@ Sources: Appendix E (Barten CTF, Overington eye MTF, Table E-1 pupil), Eqs 4.18-
 
 from __future__ import annotations
 
+import math
+
 import jax.numpy as jnp
 
-from ._numerics import safe_log, safe_pow
+from ._numerics import safe_log
 from .units import CD_M2_PER_FL, CPD_PER_CPMRAD
 
+#: ln CTF of the eye is clipped here (CTF = e^700: invisible, without overflow).
+LOG_CTF_EYE_MAX = 700.0
 
-def barten_ctf(u_cpd, luminance_cd_m2, field_deg):
-    """Barten's naked-eye contrast threshold (Appendix E), binocular.
+
+def log_barten_ctf(u_cpd, luminance_cd_m2, field_deg):
+    """ln of Barten's naked-eye contrast threshold (Appendix E), binocular, unclipped.
 
     u_cpd: spatial frequency at the eye, cy/deg. luminance_cd_m2: cd/m^2.
     field_deg: square root of the picture area, degrees. Uses the squared (1 + u/3)^2
@@ -25,22 +30,38 @@ def barten_ctf(u_cpd, luminance_cd_m2, field_deg):
     a = 540.0 * (1.0 + 0.7 / lum) ** -0.2 / (1.0 + 12.0 / (field_deg * (1.0 + u / 3.0) ** 2))
     b = 0.3 * (1.0 + 100.0 / lum) ** 0.15
     c = 0.06
-    # 1/(a u e^{-bu} sqrt(1 + c e^{bu})) evaluated in logs so u -> 0 and large u stay finite.
-    log_ctf = -(jnp.log(a) + safe_log(u) - b * u + 0.5 * jnp.logaddexp(0.0, jnp.log(c) + b * u))
-    return jnp.exp(jnp.minimum(log_ctf, 700.0))
+    # ln of 1/(a u e^{-bu} sqrt(1 + c e^{bu})): u -> 0 and large u stay finite
+    return -(jnp.log(a) + safe_log(u) - b * u + 0.5 * jnp.logaddexp(0.0, jnp.log(c) + b * u))
 
 
-def ctf_barten_eye(f_eye, luminance_fL, field_deg, eyes=2):
-    """Barten CTF at eye-space frequency f_eye (cy/mrad), luminance in fL.
+def barten_ctf(u_cpd, luminance_cd_m2, field_deg):
+    """Barten's naked-eye contrast threshold (Appendix E), binocular: exp of
+    :func:`log_barten_ctf`, clipped at e^700 (arguments as there)."""
+    return _exp_clipped(log_barten_ctf(u_cpd, luminance_cd_m2, field_deg))
+
+
+def _exp_clipped(log_ctf):
+    return jnp.exp(jnp.minimum(log_ctf, LOG_CTF_EYE_MAX))
+
+
+def log_ctf_barten_eye(f_eye, luminance_fL, field_deg, eyes=2):
+    """ln of the Barten CTF at eye-space frequency f_eye (cy/mrad), luminance in fL.
 
     A monocular display (eyes == 1) raises the CTF by sqrt(2) (Appendix E).
     """
-    ctf = barten_ctf(CPD_PER_CPMRAD * jnp.asarray(f_eye), CD_M2_PER_FL * luminance_fL, field_deg)
-    return ctf * (jnp.sqrt(2.0) if eyes == 1 else 1.0)
+    log_ctf = log_barten_ctf(CPD_PER_CPMRAD * jnp.asarray(f_eye), CD_M2_PER_FL * luminance_fL,
+                             field_deg)
+    return log_ctf + (0.5 * math.log(2.0) if eyes == 1 else 0.0)
 
 
-def ctf_fit_5fl(xi, magnification):
-    """Eye CTF fit at 5 fL used in Section 4.5 (Eqs 4.19-4.20), xi in object-space cy/mrad.
+def ctf_barten_eye(f_eye, luminance_fL, field_deg, eyes=2):
+    """Barten CTF at eye-space frequency f_eye (cy/mrad), luminance in fL (exp of
+    :func:`log_ctf_barten_eye`, clipped at e^700)."""
+    return _exp_clipped(log_ctf_barten_eye(f_eye, luminance_fL, field_deg, eyes))
+
+
+def log_ctf_fit_5fl(xi, magnification):
+    """ln of the eye CTF fit at 5 fL (Eqs 4.19-4.20), xi in object-space cy/mrad.
 
     CTF = 1/(beta xi exp(-7 xi/SMAG) sqrt(1 + 0.06 exp(7 xi/SMAG))): the bare object-space
     xi in "beta xi" is what reproduces Table 4.1's CTFeye column (MODEL.md section 2).
@@ -48,8 +69,14 @@ def ctf_fit_5fl(xi, magnification):
     x = jnp.abs(jnp.asarray(xi, float))
     r = x / magnification
     beta = (0.06544 + 0.76 * r + 2.216 * r**2) * 1e5 / (19.0 + 81.5 * r + 237.0 * r**2)
-    log_ctf = -(jnp.log(beta) + safe_log(x) - 7.0 * r + 0.5 * jnp.logaddexp(0.0, jnp.log(0.06) + 7.0 * r))
-    return jnp.exp(jnp.minimum(log_ctf, 700.0))
+    return -(jnp.log(beta) + safe_log(x) - 7.0 * r
+             + 0.5 * jnp.logaddexp(0.0, jnp.log(0.06) + 7.0 * r))
+
+
+def ctf_fit_5fl(xi, magnification):
+    """Eye CTF fit at 5 fL used in Section 4.5 (Eqs 4.19-4.20): exp of
+    :func:`log_ctf_fit_5fl`, clipped at e^700."""
+    return _exp_clipped(log_ctf_fit_5fl(xi, magnification))
 
 
 def pupil_diameter_mm(luminance_fL, eyes=2):
@@ -61,17 +88,17 @@ def pupil_diameter_mm(luminance_fL, eyes=2):
 def eye_mtf(f_eye, luminance_fL, eyes=2):
     """Eye MTF (Overington fit, Appendix E; Eqs D.15-D.20) at eye frequency f_eye, cy/mrad.
 
-    Optics (pupil-dependent) x retina x tremor; even in f_eye.
+    Optics (pupil-dependent) x retina x tremor; even in f_eye. The three factors are one
+    exponential, and both powers of f come from one logarithm (f = 0 gives 1).
     """
     fr = jnp.abs(jnp.asarray(f_eye, float))
     d = pupil_diameter_mm(luminance_fL, eyes)
     e0 = (0.7155 + 0.277 / jnp.sqrt(d)) ** 2
-    fi = jnp.exp(3.663 - 0.04974 * d**2 * jnp.log10(d))
-    return (
-        jnp.exp(-safe_pow(43.69 * fr / fi, e0))
-        * jnp.exp(-0.375 * safe_pow(fr, 1.21))
-        * jnp.exp(-0.4441 * fr**2)
-    )
+    log_fi = 3.663 - 0.04974 * d**2 * jnp.log10(d)
+    log_f = safe_log(fr)  # floored: at f = 0 both powers underflow to 0
+    optics = jnp.exp(e0 * (log_f + (math.log(43.69) - log_fi)))  # (43.69 f/fi)^e0
+    retina = jnp.exp(1.21 * log_f)  # f^1.21
+    return jnp.exp(-(optics + 0.375 * retina + 0.4441 * fr**2))
 
 
 def eye_mtf_fit_5fl(f_eye):
@@ -89,14 +116,20 @@ def bandpass(ratio):
     return jnp.exp(-2.2 * safe_log(jnp.abs(ratio)) ** 2)
 
 
-def observer_ctf(observer, f_eye, luminance_fL, magnification):
-    """Naked-eye CTF of an :class:`~ttpjax.system.Observer` at eye frequency f_eye (cy/mrad)."""
+def observer_log_ctf(observer, f_eye, luminance_fL, magnification):
+    """ln of the naked-eye CTF of an :class:`~ttpjax.system.Observer` at eye frequency
+    f_eye (cy/mrad), unclipped."""
     if observer.ctf_model == "barten":
-        return ctf_barten_eye(f_eye, luminance_fL, observer.field_deg, observer.eyes)
+        return log_ctf_barten_eye(f_eye, luminance_fL, observer.field_deg, observer.eyes)
     if observer.ctf_model == "fit-5fl":
         # A fit to one display and viewing condition: used as is, whatever `eyes` says.
-        return ctf_fit_5fl(magnification * jnp.asarray(f_eye), magnification)
+        return log_ctf_fit_5fl(magnification * jnp.asarray(f_eye), magnification)
     raise ValueError(f"observer.ctf_model={observer.ctf_model!r}: use 'barten' or 'fit-5fl'")
+
+
+def observer_ctf(observer, f_eye, luminance_fL, magnification):
+    """Naked-eye CTF of an :class:`~ttpjax.system.Observer` at eye frequency f_eye (cy/mrad)."""
+    return _exp_clipped(observer_log_ctf(observer, f_eye, luminance_fL, magnification))
 
 
 def observer_mtf(observer, f_eye, luminance_fL):
@@ -116,7 +149,11 @@ __all__ = [
     "eye_integration_time_s",
     "eye_mtf",
     "eye_mtf_fit_5fl",
+    "log_barten_ctf",
+    "log_ctf_barten_eye",
+    "log_ctf_fit_5fl",
     "observer_ctf",
+    "observer_log_ctf",
     "observer_mtf",
     "pupil_diameter_mm",
 ]

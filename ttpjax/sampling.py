@@ -206,9 +206,11 @@ def spurious_response_ratio(pre, post, pitch_mrad, observer, luminance_fL, magni
     t, u, extended, weights, weights_low, k = _srr_rule()
     nu = 1.0 / pitch_mrad
 
+    nu_eye = nu / magnification  # the sample frequency at the eye, cy/mrad
+
     def post_eye(tt):
-        xi = nu * jnp.asarray(tt)
-        return chain_mtf(post, xi) * observer_mtf(observer, xi / magnification, luminance_fL)
+        tt = jnp.asarray(tt)
+        return chain_mtf(post, nu * tt) * observer_mtf(observer, nu_eye * tt, luminance_fL)
 
     t_low = 0.5 * u**GRADING
     jac = 0.5 * GRADING * u ** (GRADING - 1)
