@@ -89,6 +89,21 @@ def _materialise_rows_jvp(primals, tangents):
     return _materialise_rows(primals[0]), tangents[0]
 
 
+def as_float(x):
+    """Leaf converter of the model's modules: ``x`` as a float array (float64 under x64).
+
+    A value that is not a JAX tracer stays concrete even while a jit is being traced (it is
+    converted at compile time), so that static checks such as ``MTF.is_identity`` can read
+    it; a tracer (a swept or differentiated value) is converted as usual.
+    """
+    from jax.core import Tracer
+
+    if isinstance(x, Tracer):
+        return jnp.asarray(x, float)
+    with jax.ensure_compile_time_eval():
+        return jnp.asarray(x, float)
+
+
 def concrete(x):
     """numpy float copy of a concrete value, or None for a JAX tracer (or non-numeric).
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from ._numerics import as_float
+
 #: Table 8.1 sky-to-ground ratios.
 SKY_TO_GROUND = {
     "desert-clear": 1.4,
@@ -23,15 +25,11 @@ SKY_TO_GROUND = {
 ENHANCEMENT_MODES = ("none", "display", "thermal-gain")
 
 
-def _asfloat(x):
-    return jnp.asarray(x, float)
-
-
 class Atmosphere(eqx.Module):
     """Extinction beta (1/km) and sky-to-ground ratio SGR (1 = Beer's law only)."""
 
-    extinction_per_km: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
-    sky_to_ground: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
+    extinction_per_km: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    sky_to_ground: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
 
     @classmethod
     def from_transmission(cls, transmission_per_km, sky_to_ground=1.0):
@@ -57,7 +55,7 @@ class ContrastEnhancement(eqx.Module):
     """
 
     mode: str = eqx.field(static=True, default="none")
-    display_contrast: jnp.ndarray = eqx.field(converter=_asfloat, default=0.5)
+    display_contrast: jnp.ndarray = eqx.field(converter=as_float, default=0.5)
 
     def __check_init__(self):
         if self.mode not in ENHANCEMENT_MODES:

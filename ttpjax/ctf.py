@@ -21,10 +21,10 @@ import jax
 import jax.numpy as jnp
 
 from ._numerics import first_argmax, materialise_rows, safe_log
-from .eye import observer_ctf, observer_mtf
+from .eye import LOG_CTF_EYE_MAX, observer_log_ctf, observer_mtf
 from .grids import FrequencyGrid
 from .noise import bandpass_bandwidth, filtered_power, flat_bandwidth
-from .system import System, chain_mtf
+from .system import System, active, chain_mtf
 from .units import ALPHA_SQRT_HZ
 
 LOG_CTF_MAX = 700.0  # CTF_sys is clipped at e^700: "invisible" without overflow
@@ -95,7 +95,7 @@ def peak_gain(system: System, grid: FrequencyGrid, mtf_h, mtf_v):
     smag = system.magnification
     peaks = []
     for pre, post, mtf in ((system.h_pre, system.h_post, mtf_h), (system.v_pre, system.v_post, mtf_v)):
-        if any(c.may_exceed_one for c in pre + post):
+        if any(c.may_exceed_one for c in active(pre + post)):
             peaks.append(jnp.maximum(1.0, _refined_peak(pre, post, smag, grid, jnp.abs(mtf))))
         else:  # every factor is bounded by 1 in magnitude: the chain peak is <= 1
             peaks.append(1.0)
@@ -140,9 +140,15 @@ def system_curves(system: System, grid: FrequencyGrid, frequency=None) -> Curves
         f_eval = xi / smag
         mtf_h = chain_mtf(system.h_pre, xi) * chain_mtf(system.h_post, xi)
         mtf_v = chain_mtf(system.v_pre, xi) * chain_mtf(system.v_post, xi)
-    ctf_eye = observer_ctf(system.observer, xi / smag, lum, smag)
+    # the eye's CTF is read at the eye frequencies themselves (not xi/SMAG): on the grid
+    # they are constants, so the CTF is computed once, not per design, when the luminance
+    # is fixed; it stays in logs (no exp/log round trip)
+    log_ctf_eye = jnp.minimum(
+        observer_log_ctf(system.observer, f_eye if f_eval is None else f_eval, lum, smag),
+        LOG_CTF_EYE_MAX)
+    ctf_eye = jnp.exp(log_ctf_eye)
     m_dsp = display_modulation(lum, jnp.asarray(system.glare_fL, float))
-    log_ctf = jnp.log(ctf_eye) - jnp.log(m_dsp)
+    log_ctf = log_ctf_eye - jnp.log(m_dsp)
     noise_h = jnp.zeros_like(xi)
     noise_v = jnp.zeros_like(xi)
     qh = qh_v = jnp.zeros_like(xi)

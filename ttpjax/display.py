@@ -12,14 +12,11 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from ._numerics import as_float, concrete
 from .mtf import Gaussian, Reconstruction
 from .units import MRAD_PER_RAD
 
 RECONSTRUCTIONS = ("none", "replicate", "bilinear", "bicubic")
-
-
-def _asfloat(x):
-    return jnp.asarray(x, float)
 
 
 class Display(eqx.Module):
@@ -32,12 +29,12 @@ class Display(eqx.Module):
     reconstruction: pixel reconstruction ("replicate", "bilinear", "bicubic" or "none").
     """
 
-    luminance_fL: jnp.ndarray = eqx.field(converter=_asfloat)
-    height_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=15.0)
-    viewing_distance_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=38.1)
-    magnification: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
-    glare_fL: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
-    spot_sigma_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    luminance_fL: jnp.ndarray = eqx.field(converter=as_float)
+    height_cm: jnp.ndarray = eqx.field(converter=as_float, default=15.0)
+    viewing_distance_cm: jnp.ndarray = eqx.field(converter=as_float, default=38.1)
+    magnification: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    glare_fL: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    spot_sigma_cm: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     reconstruction: str = eqx.field(static=True, default="replicate")
 
     def __check_init__(self):
@@ -60,7 +57,10 @@ class Display(eqx.Module):
     def mtfs(self, fov_v_mrad, pixel_pitch_mrad):
         """Display MTFs in object space: Gaussian spot, then pixel reconstruction."""
         mrad_per_cm = fov_v_mrad / self.height_cm
-        out = (Gaussian(self.spot_sigma_cm * mrad_per_cm),)
+        spot = concrete(self.spot_sigma_cm)
+        # a spot of (concretely) zero size stays a concrete 0: an identity the chain skips
+        out = (Gaussian(0.0 if spot is not None and spot == 0.0 else
+                        self.spot_sigma_cm * mrad_per_cm),)
         if self.reconstruction != "none":
             out = out + (Reconstruction(pixel_pitch_mrad, method=self.reconstruction),)
         return out

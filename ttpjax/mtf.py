@@ -41,8 +41,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._elementary import arccos, cos_pi
+from ._numerics import as_float, safe_div, safe_pow, safe_sinc
 from ._numerics import concrete as _concrete
-from ._numerics import safe_div, safe_pow, safe_sinc
 
 LN_003 = float(np.log(0.03))
 
@@ -58,10 +58,8 @@ def _f(x):
 
 
 def _as_float(x):
-    """Leaf converter: a float array (float64 under x64, float32 otherwise)."""
-    if x is None:
-        return None
-    return jnp.asarray(x, dtype=jnp.result_type(float))
+    """Leaf converter: a float array (float64 under x64, float32 otherwise), or None."""
+    return None if x is None else as_float(x)
 
 
 def _leaf(**kwargs):
@@ -84,6 +82,12 @@ def _pos(owner, name, value):
     _check(owner, name, value, lambda a: a > 0.0, "(0, inf)")
 
 
+def _concretely(value, target):
+    """Whether ``value`` is concrete (not a tracer) and equal to ``target`` everywhere."""
+    a = _concrete(value)
+    return a is not None and bool(np.all(a == target))
+
+
 def _absf(f):
     return jnp.abs(jnp.asarray(f, dtype=jnp.result_type(float)))
 
@@ -103,14 +107,21 @@ def _chord(x):
 class MTF(eqx.Module):
     """Base class: an even transfer function of frequency (cy/mrad).
 
-    ``may_exceed_one`` (class attribute) says whether |MTF| can be above 1 anywhere; only
-    chains holding such a component need the Section 4.4 peak normalisation search.
+    ``may_exceed_one`` (class attribute or property) says whether |MTF| can be above 1
+    anywhere; only chains holding such a component need the Section 4.4 peak normalisation
+    search. :meth:`is_identity` says whether it is 1 at every frequency for its (concrete)
+    leaf values; :func:`ttpjax.system.chain_mtf` leaves such components out.
     """
 
     may_exceed_one: ClassVar[bool] = False
 
     def __call__(self, f):
         raise NotImplementedError
+
+    def is_identity(self) -> bool:
+        """True when this MTF is 1 everywhere for its leaf values; False when unknown
+        (a JAX tracer: a swept or differentiated leaf is never dropped)."""
+        return False
 
     def spec(self) -> dict:
         raise NotImplementedError
@@ -132,6 +143,9 @@ class Gaussian(MTF):
 
     def __call__(self, f):
         return jnp.exp(-2.0 * jnp.pi**2 * self.sigma_mrad**2 * jnp.asarray(f) ** 2)
+
+    def is_identity(self):
+        return _concretely(self.sigma_mrad, 0.0)
 
     @classmethod
     def from_coefficient(cls, coef_mrad2):
@@ -460,10 +474,14 @@ class Tabulated(MTF):
     start at 0, the MTF goes linearly to 1 at f = 0; otherwise the first value is held.
     """
 
-    may_exceed_one: ClassVar[bool] = True
     freq_cy_mrad: jnp.ndarray = _leaf()
     mtf: jnp.ndarray = _leaf()
     unity_at_zero: bool = eqx.field(static=True, default=True)
+
+    @property
+    def may_exceed_one(self):  # interpolation and the ramp to 1 stay within the table
+        y = _concrete(self.mtf)
+        return y is None or bool(np.max(np.abs(y)) > 1.0)
 
     def __check_init__(self):
         x, y = _concrete(self.freq_cy_mrad), _concrete(self.mtf)
@@ -485,12 +503,14 @@ class Tabulated(MTF):
             # segment index by counting nodes <= f (small tables; no sort/search primitives)
             above = fa[..., None] >= xp.reshape((1,) * fa.ndim + (n,))
             i = jnp.clip(jnp.sum(above, axis=-1) - 1, 0, n - 2)
-            x0, x1, y0, y1 = xp[i], xp[i + 1], fp[i], fp[i + 1]
-            t = jnp.clip((fa - x0) / (x1 - x0), 0.0, 1.0)  # clip: hold the end values
+            # one division per table segment, not one per frequency
+            inv_dx = 1.0 / (xp[1:] - xp[:-1])
+            x0, y0, y1 = xp[i], fp[i], fp[i + 1]
+            t = jnp.clip((fa - x0) * inv_dx[i], 0.0, 1.0)  # clip: hold the end values
             out = y0 + t * (y1 - y0)
         if self.unity_at_zero:
             below = fa < xp[0]
-            ramp = 1.0 + (fp[0] - 1.0) * safe_div(fa, xp[0], 0.0)
+            ramp = 1.0 + (fp[0] - 1.0) * safe_div(1.0, xp[0], 0.0) * fa
             out = jnp.where(below, ramp, out)
         return out
 
@@ -597,7 +617,7 @@ class Reconstruction(MTF):
         if self.method == "bicubic":
             s = safe_sinc(u)
             return s**3 * (3.0 * s - 2.0 * cos_pi(u))
-        return _fir_response(self.taps, u) / jnp.sum(self.taps)
+        return _fir_response(self.taps, u) * (1.0 / jnp.sum(self.taps))
 
     def spec(self):
         out = {"kind": "reconstruction", "method": self.method, "pitch_mrad": _f(self.pitch_mrad)}
@@ -630,6 +650,9 @@ class Boost(MTF):
     def __call__(self, f):
         c = cos_pi(2.0 * self.pitch_mrad * _absf(f))
         return 1.0 + (self.gain - 1.0) * (1.0 - c) / 2.0
+
+    def is_identity(self):
+        return _concretely(self.gain, 1.0)
 
     def spec(self):
         return {"kind": "boost", "gain": _f(self.gain), "pitch_mrad": _f(self.pitch_mrad)}

@@ -19,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._numerics import materialise, safe_sqrt
+from ._numerics import as_float, materialise, safe_sqrt
 from .atmosphere import Atmosphere, ContrastEnhancement
 from .ctf import log_ctf_sys, system_curves
 from .grids import FrequencyGrid, default_grid
@@ -36,10 +36,6 @@ from .sampling import sampling_factor, system_srr
 from .system import System
 
 
-def _asfloat(x):
-    return jnp.asarray(x, float)
-
-
 class Target(eqx.Module):
     """A target: size (m, square root of the viewed area) and zero-range contrast.
 
@@ -47,8 +43,8 @@ class Target(eqx.Module):
     imagers (Section 9.3; see :meth:`thermal`).
     """
 
-    size_m: jnp.ndarray = eqx.field(converter=_asfloat)
-    contrast: jnp.ndarray = eqx.field(converter=_asfloat)
+    size_m: jnp.ndarray = eqx.field(converter=as_float)
+    contrast: jnp.ndarray = eqx.field(converter=as_float)
 
     @classmethod
     def thermal(cls, size_m, delta_t_K, scene_contrast_temperature_K):
@@ -59,9 +55,9 @@ class Target(eqx.Module):
 class Task(eqx.Module):
     """A task: V50 (cycles, chance removed), TTPF variant, chance and mistake corrections."""
 
-    v50: jnp.ndarray = eqx.field(converter=_asfloat)
+    v50: jnp.ndarray = eqx.field(converter=as_float)
     ttpf: str = eqx.field(static=True, default="default")
-    p_chance: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    p_chance: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     mistakes: bool = eqx.field(static=True, default=False)
 
     def __check_init__(self):

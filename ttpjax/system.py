@@ -20,13 +20,23 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
+from ._numerics import as_float
 from .mtf import MTF
 
 
+def active(components: tuple[MTF, ...]) -> tuple[MTF, ...]:
+    """The components of a chain that are not identically 1 (see ``MTF.is_identity``)."""
+    return tuple(c for c in components if not c.is_identity())
+
+
 def chain_mtf(components: tuple[MTF, ...], f):
-    """Product of component MTFs at frequency f (cy/mrad); 1 for an empty chain."""
+    """Product of component MTFs at frequency f (cy/mrad); 1 for an empty chain.
+
+    Components that are identically 1 for their concrete values (a Gaussian of zero
+    width, a boost of gain 1) are not evaluated.
+    """
     out = jnp.ones_like(jnp.asarray(f, dtype=float))
-    for c in components:
+    for c in active(components):
         out = out * c(f)
     return out
 
@@ -40,7 +50,7 @@ class Observer(eqx.Module):
     mtf_model: "appendix-e" (pupil-based, Eqs D.15-D.21) or "fit-5fl" (Eq 4.18).
     """
 
-    field_deg: jnp.ndarray = eqx.field(converter=lambda x: jnp.asarray(x, float), default=10.0)
+    field_deg: jnp.ndarray = eqx.field(converter=as_float, default=10.0)
     eyes: int = eqx.field(static=True, default=2)
     ctf_model: str = eqx.field(static=True, default="barten")
     mtf_model: str = eqx.field(static=True, default="appendix-e")

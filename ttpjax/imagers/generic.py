@@ -11,6 +11,7 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .. import mtf as _mtf
+from .._numerics import as_float
 from ..display import display_from_config
 from ..mtf import Gaussian
 from ..params import Domain, Param, ParameterError
@@ -38,10 +39,6 @@ def mtf_from_config(table: dict, path: str):
         raise ParameterError(f"{path}: {err}; {kind} takes {', '.join(fields)}") from None
     except ValueError as err:
         raise ParameterError(f"{path}: {err}") from None
-
-
-def _asfloat(x):
-    return jnp.asarray(x, float)
 
 
 class GenericImager(FrontEnd):
@@ -107,12 +104,12 @@ class GenericImager(FrontEnd):
     h_post: tuple
     v_pre: tuple
     v_post: tuple
-    noise_psd: jnp.ndarray = eqx.field(converter=_asfloat)  # fL^2 s mrad^2
-    luminance_fL: jnp.ndarray = eqx.field(converter=_asfloat)
-    magnification: jnp.ndarray = eqx.field(converter=_asfloat)
+    noise_psd: jnp.ndarray = eqx.field(converter=as_float)  # fL^2 s mrad^2
+    luminance_fL: jnp.ndarray = eqx.field(converter=as_float)
+    magnification: jnp.ndarray = eqx.field(converter=as_float)
     observer: Observer = eqx.field(default_factory=Observer)
-    glare_fL: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
-    contrast_gain: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
+    glare_fL: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    contrast_gain: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
     sample_pitch_h_mrad: jnp.ndarray | None = None
     sample_pitch_v_mrad: jnp.ndarray | None = None
 

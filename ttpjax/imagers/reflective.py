@@ -51,6 +51,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import spectra as S
+from .._numerics import as_float
 from .._numerics import concrete as _concrete
 from ..display import Display, display_from_config
 from ..eye import eye_integration_time_s
@@ -73,16 +74,12 @@ TEMPORAL_MODES = ("framing", "snapshot", "framing-integrate")
 
 
 # ------------------------------------------------------------------------------ helpers
-def _asfloat(x):
-    return jnp.asarray(x, float)
-
-
 def _leaf(**kw):
-    return eqx.field(converter=_asfloat, **kw)
+    return eqx.field(converter=as_float, **kw)
 
 
 def _opt_leaf(**kw):
-    return eqx.field(converter=lambda x: None if x is None else jnp.asarray(x, float), **kw)
+    return eqx.field(converter=lambda x: None if x is None else as_float(x), **kw)
 
 
 

@@ -45,7 +45,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from .._numerics import safe_sqrt
+from .._numerics import as_float, safe_sqrt
 from ..mtf import MTF, Detector, ObscuredDiffraction, ProximityFocus, display_spot
 from ..params import Domain, Param, ParameterError
 from ..performance import Target
@@ -54,10 +54,6 @@ from ._base import FrontEnd
 from .thermal import _concrete, _require
 
 GL_SPECKLE = 24  # Gauss-Legendre nodes per piece of int_0^1 MTF_optics(nu) d nu
-
-
-def _asfloat(x):
-    return jnp.asarray(x, float)
 
 
 def _gl01(n):
@@ -168,22 +164,22 @@ class LaserGatedImager(FrontEnd):
     )
     range_dependent = True
 
-    wavelength_um: jnp.ndarray = eqx.field(converter=_asfloat, default=1.57)
-    aperture_mm: jnp.ndarray = eqx.field(converter=_asfloat, default=125.0)
-    obscuration: jnp.ndarray = eqx.field(converter=_asfloat, default=0.3125)
-    focal_length_mm: jnp.ndarray = eqx.field(converter=_asfloat, default=1250.0)
-    detector_um: jnp.ndarray = eqx.field(converter=_asfloat, default=13.0)
-    proximity_beta_cy_mrad: jnp.ndarray = eqx.field(converter=_asfloat, default=25.5)
-    proximity_gamma: jnp.ndarray = eqx.field(converter=_asfloat, default=1.64)
-    display_spot_h_mm: jnp.ndarray = eqx.field(converter=_asfloat, default=0.306)
-    display_spot_v_mm: jnp.ndarray = eqx.field(converter=_asfloat, default=0.237)
-    viewing_distance_cm: jnp.ndarray = eqx.field(converter=_asfloat, default=38.1)
-    luminance_fL: jnp.ndarray = eqx.field(converter=_asfloat, default=5.0)
-    glare_fL: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
-    magnification_per_m: jnp.ndarray = eqx.field(converter=_asfloat, default=0.01028)
-    shots: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
-    speckle_contrast: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
-    target_eye_mrad: jnp.ndarray = eqx.field(converter=_asfloat, default=31.0)
+    wavelength_um: jnp.ndarray = eqx.field(converter=as_float, default=1.57)
+    aperture_mm: jnp.ndarray = eqx.field(converter=as_float, default=125.0)
+    obscuration: jnp.ndarray = eqx.field(converter=as_float, default=0.3125)
+    focal_length_mm: jnp.ndarray = eqx.field(converter=as_float, default=1250.0)
+    detector_um: jnp.ndarray = eqx.field(converter=as_float, default=13.0)
+    proximity_beta_cy_mrad: jnp.ndarray = eqx.field(converter=as_float, default=25.5)
+    proximity_gamma: jnp.ndarray = eqx.field(converter=as_float, default=1.64)
+    display_spot_h_mm: jnp.ndarray = eqx.field(converter=as_float, default=0.306)
+    display_spot_v_mm: jnp.ndarray = eqx.field(converter=as_float, default=0.237)
+    viewing_distance_cm: jnp.ndarray = eqx.field(converter=as_float, default=38.1)
+    luminance_fL: jnp.ndarray = eqx.field(converter=as_float, default=5.0)
+    glare_fL: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    magnification_per_m: jnp.ndarray = eqx.field(converter=as_float, default=0.01028)
+    shots: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    speckle_contrast: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    target_eye_mrad: jnp.ndarray = eqx.field(converter=as_float, default=31.0)
     observer: Observer = eqx.field(default_factory=lambda: Observer(field_deg=5.152))
 
     def __check_init__(self):

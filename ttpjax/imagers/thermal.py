@@ -49,6 +49,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._numerics import as_float
 from .._numerics import concrete as _concrete
 from ..display import Display, display_from_config
 from ..mtf import (
@@ -76,12 +77,8 @@ SCAN_MODES = ("staring", "parallel")
 EZOOM_INTERPOLATIONS = ("replicate", "bilinear", "eq-a1")
 
 
-def _asfloat(x):
-    return jnp.asarray(x, float)
-
-
 def _opt_float(x):
-    return None if x is None else jnp.asarray(x, float)
+    return None if x is None else as_float(x)
 
 
 
@@ -292,35 +289,35 @@ class ThermalImager(FrontEnd):
         ),
     )
 
-    f_number: jnp.ndarray = eqx.field(converter=_asfloat)
-    focal_length_cm: jnp.ndarray = eqx.field(converter=_asfloat)
-    dstar_cm_sqrtHz_per_W: jnp.ndarray = eqx.field(converter=_asfloat)
-    pitch_h_um: jnp.ndarray = eqx.field(converter=_asfloat)
-    pitch_v_um: jnp.ndarray = eqx.field(converter=_asfloat)
-    detector_h_um: jnp.ndarray = eqx.field(converter=_asfloat)
-    detector_v_um: jnp.ndarray = eqx.field(converter=_asfloat)
-    fov_h_mrad: jnp.ndarray = eqx.field(converter=_asfloat)
-    fov_v_mrad: jnp.ndarray = eqx.field(converter=_asfloat)
+    f_number: jnp.ndarray = eqx.field(converter=as_float)
+    focal_length_cm: jnp.ndarray = eqx.field(converter=as_float)
+    dstar_cm_sqrtHz_per_W: jnp.ndarray = eqx.field(converter=as_float)
+    pitch_h_um: jnp.ndarray = eqx.field(converter=as_float)
+    pitch_v_um: jnp.ndarray = eqx.field(converter=as_float)
+    detector_h_um: jnp.ndarray = eqx.field(converter=as_float)
+    detector_v_um: jnp.ndarray = eqx.field(converter=as_float)
+    fov_h_mrad: jnp.ndarray = eqx.field(converter=as_float)
+    fov_v_mrad: jnp.ndarray = eqx.field(converter=as_float)
     display: Display
     observer: Observer = eqx.field(default_factory=Observer)
-    optics_transmission: jnp.ndarray = eqx.field(converter=_asfloat, default=0.8)
-    wavelength_um: jnp.ndarray = eqx.field(converter=_asfloat, default=(3.0, 5.0))
-    spectral_response: jnp.ndarray = eqx.field(converter=_asfloat, default=(1.0, 1.0))
+    optics_transmission: jnp.ndarray = eqx.field(converter=as_float, default=0.8)
+    wavelength_um: jnp.ndarray = eqx.field(converter=as_float, default=(3.0, 5.0))
+    spectral_response: jnp.ndarray = eqx.field(converter=as_float, default=(1.0, 1.0))
     diffraction_wavelength_um: jnp.ndarray | None = eqx.field(converter=_opt_float,
                                                               default=None)
-    frame_rate_hz: jnp.ndarray = eqx.field(converter=_asfloat, default=60.0)
+    frame_rate_hz: jnp.ndarray = eqx.field(converter=as_float, default=60.0)
     integration_time_s: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
-    scn_tmp_K: jnp.ndarray = eqx.field(converter=_asfloat, default=10.0)
-    boost_gain: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
-    scan_efficiency: jnp.ndarray = eqx.field(converter=_asfloat, default=0.75)
+    scn_tmp_K: jnp.ndarray = eqx.field(converter=as_float, default=10.0)
+    boost_gain: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    scan_efficiency: jnp.ndarray = eqx.field(converter=as_float, default=0.75)
     n_detectors: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
-    scan_blur_um: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
-    jitter_rms_mrad: jnp.ndarray = eqx.field(converter=_asfloat, default=0.0)
+    scan_blur_um: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    jitter_rms_mrad: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     sensor_mtf_coef: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
-    sensor_mtf_exponent: jnp.ndarray = eqx.field(converter=_asfloat, default=1.2)
+    sensor_mtf_exponent: jnp.ndarray = eqx.field(converter=as_float, default=1.2)
     electronics_cutoff_fraction: jnp.ndarray | None = eqx.field(converter=_opt_float,
                                                                 default=None)
-    electronics_poles: jnp.ndarray = eqx.field(converter=_asfloat, default=1.0)
+    electronics_poles: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
     display_mtf_freq_eye_cy_mrad: jnp.ndarray | None = eqx.field(converter=_opt_float,
                                                                  default=None)
     display_mtf_h: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
@@ -465,7 +462,11 @@ class ThermalImager(FrontEnd):
         fov_v = cfg["fov_v_deg"] * deg if "fov_v_deg" in cfg else (
             cfg["pixels_v"] * 0.1 * jnp.asarray(pitch["v"], float) / fo)
         display = display_from_config(cfg["display"])
-        aspect = jnp.asarray(fov_h, float) / jnp.asarray(fov_v, float)
+        if "fov_h_deg" in cfg or "fov_v_deg" in cfg:
+            aspect = jnp.asarray(fov_h, float) / jnp.asarray(fov_v, float)
+        else:  # the focal length cancels: the eye's field does not depend on it
+            aspect = (cfg["pixels_h"] * jnp.asarray(pitch["h"], float)
+                      / (cfg["pixels_v"] * jnp.asarray(pitch["v"], float)))
         observer = observer_from_config(cfg.get("observer", {}), display.field_deg(aspect))
         return cls(
             f_number=f_number,
