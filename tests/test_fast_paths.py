@@ -144,3 +144,39 @@ def test_thermal_eye_field_does_not_depend_on_focal_length():
     im = build(cfg).imager
     want = im.display.field_deg(float(im.fov_h_mrad / im.fov_v_mrad))
     assert float(obs[22.0]) == pytest.approx(float(want), rel=1e-15)
+
+
+def test_reconstruction_overshoots_only_with_negative_taps():
+    from ttpjax.mtf import Reconstruction
+
+    assert not Reconstruction(0.1).may_exceed_one
+    assert not Reconstruction(0.1, "fir", [1.0, 1.0]).may_exceed_one
+    eq_a1 = Reconstruction.eq_a1(0.2)
+    assert eq_a1.may_exceed_one  # Eq A-1 has negative taps
+    f = jnp.linspace(0.0, 40.0, 4001)
+    assert float(jnp.max(jnp.abs(Reconstruction(0.1, "fir", [0.3, 1.0, 0.3])(f)))) <= 1.0 + 1e-15
+
+
+def test_traced_evaluate_skips_identities_and_matches_the_compiled_call(monkeypatch):
+    import ttpjax
+    from ttpjax import mtf
+    from ttpjax.scenarios import build, load_config, set_path
+
+    cfg = load_config("exp25-mwir")  # boost gain 1, no jitter, no display spot
+    sc = build(cfg)
+    r = jnp.asarray([0.54, 1.62, 3.24])
+    kw = dict(atmosphere=sc.atmosphere, enhancement=sc.enhancement)
+    calls = []
+    boost = mtf.Boost.__call__
+    monkeypatch.setattr(mtf.Boost, "__call__", lambda self, f: calls.append(1) or boost(self, f))
+    eager = ttpjax.evaluate(sc.imager, sc.target, sc.task, r, **kw).probability
+    assert calls  # its own jit traces every leaf: the boost is evaluated (and is 1)
+    calls.clear()
+
+    def p(f_number):
+        s = build(set_path(cfg, "imager.f_number", f_number))
+        return ttpjax.evaluate(s.imager, s.target, s.task, r, **kw).probability
+
+    traced = jax.jit(p)(2.0)
+    assert not calls  # inside a trace the concrete gain 1 is seen, and the boost skipped
+    np.testing.assert_allclose(np.asarray(traced), np.asarray(eager), rtol=1e-13)

@@ -568,8 +568,13 @@ class Reconstruction(MTF):
     method: str = eqx.field(static=True, default="replicate")
 
     @property
-    def may_exceed_one(self):  # an FIR kernel with negative taps can overshoot 1
-        return self.method == "fir"
+    def may_exceed_one(self):
+        """Only an FIR kernel with negative taps can overshoot 1 (with taps >= 0,
+        |sum t_k cos| <= sum t_k); taps that are traced count as possibly negative."""
+        if self.method != "fir":
+            return False
+        taps = _concrete(self.taps)
+        return taps is None or bool(np.any(taps < 0.0))
 
     taps: jnp.ndarray | None = _leaf(default=None)
 

@@ -184,10 +184,20 @@ def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, gri
 
 
 def arrayify(tree):
-    """Turn Python float leaves into float64 arrays, so jit traces (not specialises) them."""
-    return jax.tree.map(
-        lambda x: jnp.asarray(x, float) if isinstance(x, float) else x, tree
-    )
+    """Turn Python float leaves into float64 arrays, so jit traces (not specialises) them
+    (concrete arrays: see :func:`ttpjax._numerics.as_float`)."""
+    return jax.tree.map(lambda x: as_float(x) if isinstance(x, float) else x, tree)
+
+
+def _inline(*trees) -> bool:
+    """Whether the call is already inside a JAX transformation (a leaf is a tracer).
+
+    The model is then traced in line rather than through its own jit: the jit would turn
+    every array leaf into an argument, while in line the values that are not traced stay
+    concrete, so identity MTFs are skipped (``MTF.is_identity``) and XLA folds what does
+    not depend on the traced values (sweeps close over every unswept number).
+    """
+    return any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(trees))
 
 
 #: Barten's CTF was fitted over 0.001-1000 fL (Section 3.4, Appendix E).
@@ -248,18 +258,21 @@ def _range_independent_terms(imager, grid):
     return _design_terms(imager, None, grid)
 
 
-def _terms(imager, grid):
+def _terms(imager, grid, inline=False):
     """Precomputed design terms, or None for a range-dependent front end."""
     if getattr(imager, "range_dependent", False):
         return None
-    return _range_independent_terms(imager, grid)
+    return _design_terms(imager, None, grid) if inline else _range_independent_terms(imager, grid)
 
 
-@eqx.filter_jit
-def _evaluate(imager, terms, target, task, range_km, atmosphere, enhancement, grid, limits):
+def _evaluate_inline(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
+                     limits):
     range_km = jnp.atleast_1d(jnp.asarray(range_km, float))
     curves, srr = _design_terms(imager, range_km, grid) if terms is None else terms
     return _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits)
+
+
+_evaluate = eqx.filter_jit(_evaluate_inline)
 
 
 def evaluate(
@@ -284,16 +297,20 @@ def evaluate(
     check_validity(imager)
     imager = arrayify(imager)
     grid = grid if grid is not None else default_grid()
-    return _evaluate(
+    atmosphere = atmosphere if atmosphere is not None else Atmosphere()
+    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
+    limits = (band_limit_h, band_limit_v)
+    inline = _inline(imager, target, task, range_km, atmosphere, enhancement, limits)
+    return (_evaluate_inline if inline else _evaluate)(
         imager,
-        _terms(imager, grid),
+        _terms(imager, grid, inline),
         arrayify(target),
         arrayify(task),
-        jnp.asarray(range_km, float),
-        atmosphere if atmosphere is not None else Atmosphere(),
-        enhancement if enhancement is not None else ContrastEnhancement(),
+        as_float(range_km),
+        atmosphere,
+        enhancement,
         grid,
-        (band_limit_h, band_limit_v),
+        limits,
     )
 
 
@@ -368,15 +385,17 @@ def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
     return x, jnp.where(ok, -d_f / jnp.where(ok, f_x, 1.0), 0.0)
 
 
-@eqx.filter_jit
-def _range_at(imager, terms, target, task, p, atmosphere, enhancement, grid, limits, r_min,
-              r_max, measured):
+def _range_at_inline(imager, terms, target, task, p, atmosphere, enhancement, grid, limits,
+                     r_min, r_max, measured):
     # range-independent curves and SRRs (terms) are computed once, not in every round
     bounds = (float(np.log(r_min)), float(np.log(r_max)))
     x = _log_range_root((imager, terms, target, task, atmosphere, enhancement, limits),
                         jnp.asarray(p, float), grid=grid, bounds=bounds, measured=measured)
     bracketed = (x >= bounds[0]) & (x <= bounds[1])
     return jnp.exp(jnp.clip(x, *bounds)), bracketed
+
+
+_range_at = eqx.filter_jit(_range_at_inline)
 
 
 def range_at_probability(
@@ -410,16 +429,20 @@ def range_at_probability(
         raise ValueError(f"range bracket [{r_min_km}, {r_max_km}] km: need 0 < r_min < r_max")
     imager = arrayify(imager)
     grid = grid if grid is not None else default_grid()
-    return _range_at(
+    atmosphere = atmosphere if atmosphere is not None else Atmosphere()
+    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
+    limits = (band_limit_h, band_limit_v)
+    inline = _inline(imager, target, task, p, atmosphere, enhancement, limits)
+    return (_range_at_inline if inline else _range_at)(
         imager,
-        _terms(imager, grid),
+        _terms(imager, grid, inline),
         arrayify(target),
         arrayify(task),
-        jnp.asarray(p, float),
-        atmosphere if atmosphere is not None else Atmosphere(),
-        enhancement if enhancement is not None else ContrastEnhancement(),
+        as_float(p),
+        atmosphere,
+        enhancement,
         grid,
-        (band_limit_h, band_limit_v),
+        limits,
         float(r_min_km),
         float(r_max_km),
         bool(measured),
