@@ -5,8 +5,8 @@ Per design, P at one range R (the scenario's middle range) as a function of 5 sw
 batch. Ratio = min time of value_and_grad / min time of vmap(forward), same batch size,
 both compiled first, their repeats taken in turn. The gradient is timed two ways: vmapped
 over the whole batch ("vmap"), and as ttpjax.design.Problem.value_and_grad_batch runs it,
-jax.lax.map over passes of design.GRADIENT_VMAP_WIDTH designs ("passes"; reverse mode's
-residuals then stay in cache). The forward pass is vmapped over the whole batch (its
+jax.lax.map over equal passes of at most design.GRADIENT_VMAP_WIDTH designs ("passes";
+reverse mode's residuals then stay in cache). The forward pass is vmapped over the whole batch (its
 fastest form).
 """
 
@@ -25,7 +25,7 @@ def main():
     import numpy as np
 
     import ttpjax
-    from ttpjax.design import GRADIENT_VMAP_WIDTH, in_gradient_passes
+    from ttpjax.design import gradient_pass_width, in_gradient_passes
     from ttpjax.scenarios import build, load_config
     from ttpjax.sweep import _set
 
@@ -65,7 +65,7 @@ def main():
                          "ratio_min": g_min / f_min, "ratio_median": g_med / f_med,
                          "grad_passes_min_s": p_min, "grad_passes_median_s": p_med,
                          "ratio_passes_min": p_min / f_min, "ratio_passes_median": p_med / f_med,
-                         "pass_width": min(GRADIENT_VMAP_WIDTH, n),
+                         "pass_width": gradient_pass_width(n),
                          "first_call_forward_s": c_f, "first_call_grad_s": c_g,
                          "first_call_grad_passes_s": c_p,
                          "passes_equal_vmap": float(np.max(np.abs(np.asarray(gp) - np.asarray(g))
@@ -73,7 +73,7 @@ def main():
                          "grad_finite": bool(np.all(np.isfinite(np.asarray(g)))
                                              and np.all(np.isfinite(np.asarray(gp))))})
             print(f"{name} batch {n}: grad/forward = {g_min / f_min:.2f} vmap, "
-                  f"{p_min / f_min:.2f} in passes of {min(GRADIENT_VMAP_WIDTH, n)} (min); "
+                  f"{p_min / f_min:.2f} in passes of {gradient_pass_width(n)} (min); "
                   f"medians {g_med / f_med:.2f}, {p_med / f_med:.2f}", flush=True)
     C.table(rows, ["scenario", "batch", "params", "forward_min_s", "grad_min_s", "ratio_min",
                    "grad_passes_min_s", "ratio_passes_min", "ratio_passes_median",

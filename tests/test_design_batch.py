@@ -335,3 +335,20 @@ def test_thermal_search_with_another_fov_compiles_nothing():
         assert r.converged, r.status
         assert r.optimal["imager.f_number"] == pytest.approx(768.0 / (11.0 * fov), rel=1e-4)
     assert new[0] > 0 and new[1] == 0, new
+
+
+def test_gradient_passes_are_equal_and_padding_is_dropped(monkeypatch):
+    monkeypatch.setattr(design, "GRADIENT_VMAP_WIDTH", 4)
+    assert [design.gradient_pass_width(n) for n in (1, 4, 5, 9, 10, 12)] == [1, 4, 3, 3, 4, 4]
+    seen = []
+
+    def fn(x):
+        seen.append(x.shape)  # traced once per pass shape
+        return {"v": jnp.sum(x**2), "g": 2.0 * x}
+
+    xs = jnp.arange(30.0).reshape(10, 3)
+    out = jax.jit(design.in_gradient_passes(fn))(xs)
+    assert out["v"].shape == (10,) and out["g"].shape == (10, 3)
+    np.testing.assert_array_equal(np.asarray(out["v"]), np.sum(np.asarray(xs) ** 2, axis=1))
+    np.testing.assert_array_equal(np.asarray(out["g"]), 2.0 * np.asarray(xs))
+    assert seen == [(3,)]  # one vmapped body: no separate remainder pass

@@ -915,10 +915,29 @@ BATCH_CHUNK = 128
 GRADIENT_VMAP_WIDTH = 32
 
 
+def gradient_pass_width(n: int) -> int:
+    """Designs per reverse pass for a batch of ``n``: the fewest passes of at most
+    :data:`GRADIENT_VMAP_WIDTH`, all of one width (100 designs: 4 passes of 25, not 3 of
+    32 and a remainder of 4, which would run as a separate, poorly vectorised call)."""
+    passes = -(-n // GRADIENT_VMAP_WIDTH)
+    return -(-n // passes)
+
+
 def in_gradient_passes(fn):
-    """``fn`` (one design -> a pytree) mapped over the leading axis of its argument,
-    :data:`GRADIENT_VMAP_WIDTH` designs vectorised at a time (``jax.lax.map``)."""
-    return lambda xs: jax.lax.map(fn, xs, batch_size=min(GRADIENT_VMAP_WIDTH, xs.shape[0]))
+    """``fn`` (one design -> a pytree) mapped over the leading axis of its argument in
+    passes of :func:`gradient_pass_width` designs (``jax.lax.map``); the last pass is
+    padded with the last design, and the padding is dropped from the result."""
+
+    def run(xs):
+        n = xs.shape[0]
+        width = gradient_pass_width(n)
+        pad = -n % width
+        if pad:
+            xs = jnp.concatenate([xs, jnp.repeat(xs[-1:], pad, axis=0)])
+        out = jax.lax.map(fn, xs, batch_size=width)
+        return jax.tree.map(lambda y: y[:n], out) if pad else out
+
+    return run
 
 
 @eqx.filter_jit
@@ -1340,6 +1359,7 @@ def reference_objective(config, objective, task_override=None):
 __all__ = [
     "BATCH_CHUNK",
     "GRADIENT_VMAP_WIDTH",
+    "gradient_pass_width",
     "Constraint",
     "Coupling",
     "FreeParam",
