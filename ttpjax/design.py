@@ -908,17 +908,19 @@ def _batch_values(thetas, config, spec):
 BATCH_CHUNK = 128
 
 #: Designs vectorised together in a reverse-mode pass (:meth:`Problem.value_and_grad_batch`,
-#: ``jax.lax.map`` batch size). Reverse mode keeps tens of grid-sized residuals per design
-#: alive until the backward pass; 32 designs keep them in cache. Measured (exp25-mwir,
-#: P at one range, 5 parameters, 1 core): 118-131 us/design at 16-64, 224 at 128, 262 at
-#: 512 (the forward pass is 53-55 us/design at every width from 32 up).
-GRADIENT_VMAP_WIDTH = 32
+#: ``jax.lax.map`` batch size, at most). Reverse mode keeps tens of grid-sized residuals per
+#: design alive until the backward pass; up to 64 designs keep them in cache. Measured
+#: (exp25-mwir, P at one range, 5 parameters, 1 core): 118-131 us/design at 16-64, 224 at
+#: 128, 262 at 512 (the forward pass is 53-55 us/design at every width from 32 up). On 2
+#: cores 64 beats 32 (session 8: batch 100 in 2 passes of 50, 2.56-2.76x the forward call
+#: against 2.95-2.96x in 4 of 25; batch 1000 1.75-2.34x against 1.98-2.57x).
+GRADIENT_VMAP_WIDTH = 64
 
 
 def gradient_pass_width(n: int) -> int:
     """Designs per reverse pass for a batch of ``n``: the fewest passes of at most
-    :data:`GRADIENT_VMAP_WIDTH`, all of one width (100 designs: 4 passes of 25, not 3 of
-    32 and a remainder of 4, which would run as a separate, poorly vectorised call)."""
+    :data:`GRADIENT_VMAP_WIDTH`, all of one width (200 designs: 4 passes of 50, not 3 of
+    64 and a remainder of 8, which would run as a separate, poorly vectorised call)."""
     passes = -(-n // GRADIENT_VMAP_WIDTH)
     return -(-n // passes)
 
@@ -1182,8 +1184,9 @@ class Problem:
         The exact reverse-mode gradient of :meth:`value_and_grad` at each design (physical
         units per unit of each parameter, columns in the order of :attr:`paths`), for
         sensitivity maps over a design grid. ``designs`` and ``chunk_size`` as for
-        :meth:`value_batch`; inside a chunk, :data:`GRADIENT_VMAP_WIDTH` designs are
-        vectorised at a time (cache-sized reverse passes).
+        :meth:`value_batch`; inside a chunk, equal passes of at most
+        :data:`GRADIENT_VMAP_WIDTH` designs are vectorised at a time (cache-sized reverse
+        passes, :func:`gradient_pass_width`).
         """
         chunk_size = _check_chunk(chunk_size)
         thetas = self.check_designs(designs)
