@@ -68,36 +68,31 @@ def block(x):
     return jax.block_until_ready(x)
 
 
+def _seconds(fn, args):
+    """Wall seconds of one blocked call ``fn(*args)``."""
+    t0 = time.perf_counter()
+    block(fn(*args))
+    return time.perf_counter() - t0
+
+
 def timeit(fn, *args, repeats=5, first=True):
-    """(first_call_seconds, min_seconds, median_seconds, runs) of ``fn(*args)`` (blocked)."""
-    t_first = None
+    """(first_call_seconds, min_seconds, median_seconds, runs) of ``fn(*args)`` (blocked);
+    first_call_seconds is None with ``first=False`` (no separate first call)."""
     if first:
-        t0 = time.perf_counter()
-        block(fn(*args))
-        t_first = time.perf_counter() - t0
-    runs = []
-    for _ in range(max(1, repeats)):
-        t0 = time.perf_counter()
-        block(fn(*args))
-        runs.append(time.perf_counter() - t0)
-    return t_first, min(runs), statistics.median(runs), runs
+        return timeit_interleaved([fn], *args, repeats=repeats)[0]
+    runs = [_seconds(fn, args) for _ in range(max(1, repeats))]
+    return None, min(runs), statistics.median(runs), runs
 
 
 def timeit_interleaved(fns, *args, repeats=5):
     """[(first_call_seconds, min_seconds, median_seconds, runs)] of each ``fn(*args)``, the
     repeats taken in turn (f1, f2, ..., f1, f2, ...) so that a drift in the machine's speed
     affects every function alike (their ratios are what is read)."""
-    firsts = []
-    for fn in fns:
-        t0 = time.perf_counter()
-        block(fn(*args))
-        firsts.append(time.perf_counter() - t0)
+    firsts = [_seconds(fn, args) for fn in fns]
     runs = [[] for _ in fns]
     for _ in range(max(1, repeats)):
         for fn, out in zip(fns, runs):
-            t0 = time.perf_counter()
-            block(fn(*args))
-            out.append(time.perf_counter() - t0)
+            out.append(_seconds(fn, args))
     return [(f, min(r), statistics.median(r), r) for f, r in zip(firsts, runs)]
 
 

@@ -1,8 +1,9 @@
 """Shortcuts of the hot path: each must equal the plain formula it replaces.
 
 The eye in logs and in one exponential (against the numpy reference path), identity MTFs
-left out of chains only when their values are concrete, the one-kernel arccos, balanced
-materialisation, and the thermal eye field that does not depend on the focal length.
+left out of chains only when their values are concrete (the one-kernel arccos is held to
+2 ulp by tests/test_elementary.py), balanced materialisation, and the thermal eye field
+that does not depend on the focal length.
 """
 
 import jax
@@ -14,7 +15,6 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
 from ttpjax import eye  # noqa: E402
-from ttpjax._elementary import arccos  # noqa: E402
 from ttpjax._numerics import as_float, materialise, materialise_rows  # noqa: E402
 from ttpjax.mtf import Boost, Detector, Gaussian, Tabulated  # noqa: E402
 from ttpjax.reference import eye as ref_eye  # noqa: E402
@@ -114,12 +114,6 @@ def test_tabulated_may_exceed_one_reads_its_table():
 
     traced(jnp.asarray([0.9, 0.5, 0.0]))
     assert flag["v"] is True
-
-
-def test_arccos_one_kernel_matches_numpy():
-    x = np.concatenate([np.linspace(-1.0, 1.0, 2001), [-0.5, 0.5, np.nextafter(0.5, 1.0)]])
-    np.testing.assert_allclose(np.asarray(arccos(jnp.asarray(x))), np.arccos(x), rtol=0,
-                               atol=4.5e-16)
 
 
 def test_materialise_keeps_every_row():

@@ -96,9 +96,7 @@ def as_float(x):
     converted at compile time), so that static checks such as ``MTF.is_identity`` can read
     it; a tracer (a swept or differentiated value) is converted as usual.
     """
-    from jax.core import Tracer
-
-    if isinstance(x, Tracer):
+    if isinstance(x, jax.core.Tracer):
         return jnp.asarray(x, float)
     with jax.ensure_compile_time_eval():
         return jnp.asarray(x, float)
