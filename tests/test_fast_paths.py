@@ -1,9 +1,10 @@
 """Shortcuts of the hot path: each must equal the plain formula it replaces.
 
 The eye in logs and in one exponential (against the numpy reference path), identity MTFs
-left out of chains only when their values are concrete (the one-kernel arccos is held to
-2 ulp by tests/test_elementary.py), balanced materialisation, and the thermal eye field
-that does not depend on the focal length.
+left out of chains only when their values are concrete, and the specialised System of an
+eager call (the one-kernel arccos is held to 2 ulp by tests/test_elementary.py), balanced
+materialisation, the padded ranges of eager calls, and the thermal eye field that does
+not depend on the focal length.
 """
 
 import jax
@@ -151,26 +152,95 @@ def test_reconstruction_overshoots_only_with_negative_taps():
     assert float(jnp.max(jnp.abs(Reconstruction(0.1, "fir", [0.3, 1.0, 0.3])(f)))) <= 1.0 + 1e-15
 
 
-def test_traced_evaluate_skips_identities_and_matches_the_compiled_call(monkeypatch):
+def _small_system(gain_h):
+    from ttpjax.system import NoiseSource, System
+
+    post_h = (Boost(gain_h, 0.05), Gaussian(0.0), Detector(0.05))
+    post_v = (Gaussian(0.0), Tabulated([2.0, 8.0], [0.9, 0.2]))
+    return System(h_pre=(Detector(0.05),), h_post=post_h, v_pre=(Gaussian(0.02),),
+                  v_post=post_v, noise=(NoiseSource(1e-5, post_h, post_v),),
+                  luminance_fL=5.0, magnification=4.0)
+
+
+def test_evaluate_skips_identities_and_matches_the_fully_traced_model(monkeypatch):
+    import equinox as eqx
+
     import ttpjax
     from ttpjax import mtf
-    from ttpjax.scenarios import build, load_config, set_path
 
-    cfg = load_config("exp25-mwir")  # boost gain 1, no jitter, no display spot
-    sc = build(cfg)
-    r = jnp.asarray([0.54, 1.62, 3.24])
-    kw = dict(atmosphere=sc.atmosphere, enhancement=sc.enhancement)
+    system, target, task = _small_system(1.0), ttpjax.Target(2.0, 0.3), ttpjax.Task(10.0)
+    r = jnp.asarray([0.3, 1.0, 3.0])
     calls = []
     boost = mtf.Boost.__call__
     monkeypatch.setattr(mtf.Boost, "__call__", lambda self, f: calls.append(1) or boost(self, f))
-    eager = ttpjax.evaluate(sc.imager, sc.target, sc.task, r, **kw).probability
-    assert calls  # its own jit traces every leaf: the boost is evaluated (and is 1)
+    # every leaf traced: nothing is known, so the boost (gain 1) and the peak search run
+    full = eqx.filter_jit(lambda s: ttpjax.evaluate(s, target, task, r))(system).probability
+    assert calls
     calls.clear()
+    # eager: the System is specialised on its concrete values
+    eager = ttpjax.evaluate(system, target, task, r).probability
+    assert not calls
 
-    def p(f_number):
-        s = build(set_path(cfg, "imager.f_number", f_number))
-        return ttpjax.evaluate(s.imager, s.target, s.task, r, **kw).probability
+    def p(lum):
+        return ttpjax.evaluate(eqx.tree_at(lambda s: s.luminance_fL, system, lum), target, task,
+                               r).probability
 
-    traced = jax.jit(p)(2.0)
+    traced = jax.jit(p)(5.0)
     assert not calls  # inside a trace the concrete gain 1 is seen, and the boost skipped
-    np.testing.assert_allclose(np.asarray(traced), np.asarray(eager), rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(eager), np.asarray(full), rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(traced), np.asarray(full), rtol=1e-13)
+
+
+@pytest.mark.parametrize("gain_h", [1.0, 2.5])
+def test_specialise_prunes_identities_and_decides_the_peak_search(gain_h):
+    import ttpjax
+    from ttpjax.ctf import system_curves
+    from ttpjax.system import specialise
+
+    system = _small_system(gain_h)
+    s = specialise(system)
+    assert [type(c).__name__ for c in s.h_post] == ["Boost"] * (gain_h > 1) + ["Detector"]
+    assert [type(c).__name__ for c in s.v_post] == ["Tabulated"]
+    assert s.noise[0].h_filters == s.h_post and s.noise[0].v_filters == s.v_post
+    assert s.peak_search == (gain_h > 1, False)
+    grid = ttpjax.default_grid()
+    curves = jax.jit(system_curves, static_argnums=1)
+    got, want = curves(s, grid), curves(system, grid)
+    assert (float(got.gain) < 1.0) == (gain_h > 1)  # the boost's peak is normalised
+    for name in ("gain", "mtf_h", "mtf_v", "noise_h", "noise_v", "log_eye_h", "log_eye_v"):
+        np.testing.assert_allclose(np.asarray(getattr(got, name)),
+                                   np.asarray(getattr(want, name)), rtol=1e-13, atol=0.0)
+
+
+def test_eager_evaluate_and_range_search_share_one_executable():
+    import jax.monitoring
+
+    import ttpjax
+
+    imager, target, task = _small_system(2.5), ttpjax.Target(2.0, 0.3), ttpjax.Task(10.0)
+    compiled = []
+
+    def listen(event, _, **kw):
+        if event.endswith("backend_compile_duration"):
+            compiled.append(kw.get("fun_name", ""))
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        perf = ttpjax.evaluate(imager, target, task, jnp.asarray([0.5, 1.0, 2.0]))
+        assert perf.probability.shape == (3,)
+        assert any("_evaluate_inline" in name for name in compiled)
+        compiled.clear()
+        r50, ok = ttpjax.range_at_probability(imager, target, task, 0.5)
+        long = ttpjax.evaluate(imager, target, task, jnp.geomspace(0.1, 10.0, 32))
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert not any("_evaluate_inline" in name for name in compiled)  # 3 ranges ran as 32
+    assert bool(ok)
+    at = ttpjax.evaluate(imager, target, task, jnp.asarray([float(r50)])).probability
+    assert float(at[0]) == pytest.approx(0.5, abs=1e-10)
+    # the padded ranges are cut off, and each range is evaluated on its own
+    np.testing.assert_array_equal(np.asarray(long.probability)[[15]],
+                                  np.asarray(ttpjax.evaluate(imager, target, task,
+                                                             long.range_km[15:16]).probability))
+    p = np.asarray(long.probability)
+    assert np.all(np.diff(p) <= 0.0) and p[-1] < 0.5 < p[0]

@@ -24,7 +24,7 @@ from ._numerics import first_argmax, materialise_rows, safe_log
 from .eye import LOG_CTF_EYE_MAX, observer_log_ctf, observer_mtf
 from .grids import FrequencyGrid
 from .noise import bandpass_bandwidth, filtered_power, flat_bandwidth
-from .system import System, active, chain_mtf
+from .system import System, chain_mtf, may_exceed_one
 from .units import ALPHA_SQRT_HZ
 
 LOG_CTF_MAX = 700.0  # CTF_sys is clipped at e^700: "invisible" without overflow
@@ -90,12 +90,18 @@ def _refined_peak(pre, post, magnification, grid: FrequencyGrid, values):
 def peak_gain(system: System, grid: FrequencyGrid, mtf_h, mtf_v):
     """g = 1/(p_H p_V), p = max(1, peak |Hsys|): the Section 4.4 normalisation.
 
-    mtf_h, mtf_v: the un-normalised signal MTFs on the grid nodes.
+    mtf_h, mtf_v: the un-normalised signal MTFs on the grid nodes. A chain is searched
+    only when it can exceed 1 (``System.peak_search``, or read from its components).
     """
     smag = system.magnification
     peaks = []
-    for pre, post, mtf in ((system.h_pre, system.h_post, mtf_h), (system.v_pre, system.v_post, mtf_v)):
-        if any(c.may_exceed_one for c in active(pre + post)):
+    search = system.peak_search
+    if search is None:
+        search = (may_exceed_one(system.h_pre, system.h_post),
+                  may_exceed_one(system.v_pre, system.v_post))
+    for pre, post, mtf, needed in ((system.h_pre, system.h_post, mtf_h, search[0]),
+                                   (system.v_pre, system.v_post, mtf_v, search[1])):
+        if needed:
             peaks.append(jnp.maximum(1.0, _refined_peak(pre, post, smag, grid, jnp.abs(mtf))))
         else:  # every factor is bounded by 1 in magnitude: the chain peak is <= 1
             peaks.append(1.0)

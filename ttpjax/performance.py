@@ -14,6 +14,8 @@ range-gated imager, worked in eye space) sets ``range_dependent = True`` and pro
 
 from __future__ import annotations
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -33,7 +35,7 @@ from .metric import (
     ttpf,
 )
 from .sampling import sampling_factor, system_srr
-from .system import System
+from .system import System, specialise
 
 
 class Target(eqx.Module):
@@ -258,6 +260,21 @@ def _range_independent_terms(imager, grid):
     return _design_terms(imager, None, grid)
 
 
+#: A front end's System, built in one compiled call (op by op it is ~5x slower).
+_system_of = eqx.filter_jit(as_system)
+
+
+def _eager_imager(imager, inline):
+    """The imager an eager call compiles: a range-independent imager becomes its System,
+    specialised on its concrete values (:func:`ttpjax.system.specialise`), so the compiled
+    model leaves out the identity components and the peak searches that the values rule
+    out, as the in-line trace does. The executable is shared by every design of the same
+    specialised structure."""
+    if inline or getattr(imager, "range_dependent", False):
+        return imager
+    return specialise(imager if isinstance(imager, System) else _system_of(imager))
+
+
 def _terms(imager, grid, inline=False):
     """Precomputed design terms, or None for a range-dependent front end."""
     if getattr(imager, "range_dependent", False):
@@ -301,7 +318,8 @@ def evaluate(
     enhancement = enhancement if enhancement is not None else ContrastEnhancement()
     limits = (band_limit_h, band_limit_v)
     inline = _inline(imager, target, task, range_km, atmosphere, enhancement, limits)
-    return (_evaluate_inline if inline else _evaluate)(
+    imager = _eager_imager(imager, inline)
+    return (_evaluate_inline if inline else _evaluate_eager)(
         imager,
         _terms(imager, grid, inline),
         arrayify(target),
@@ -312,6 +330,28 @@ def evaluate(
         grid,
         limits,
     )
+
+
+def _evaluate_eager(imager, terms, target, task, range_km, *rest):
+    """An eager evaluate: 1-D ranges are padded to a multiple of :data:`RANGE_SCAN` (the
+    last one repeated; every range is evaluated on its own), so that calls of up to 32
+    ranges and the scans of an eager range_at_probability share one executable; the
+    padding is cut off."""
+    r = np.atleast_1d(np.asarray(range_km))
+    if r.ndim != 1:
+        return _evaluate(imager, terms, target, task, range_km, *rest)
+    n = r.size
+    m = -(-n // RANGE_SCAN) * RANGE_SCAN
+    perf = _evaluate(imager, terms, target, task, jnp.asarray(np.pad(r, (0, m - n), "edge")),
+                     *rest)
+    return perf if m == n else _first_ranges(perf, n)
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _first_ranges(perf, n):
+    """The first n ranges of every per-range output (one compiled call, not one per field)."""
+    m = perf.range_km.shape[0]
+    return jax.tree.map(lambda y: y[:n] if y.shape[:1] == (m,) else y, perf)
 
 
 def probability(imager, target, task, range_km, **kwargs):
@@ -342,32 +382,41 @@ def _residual(model, p, x, *, grid, measured):
     return out.reshape(jnp.shape(x)) - p
 
 
+def _scan_round(xp, residual_at, i, carry):
+    """One round of the range search (:data:`RANGE_ROUNDS`): scan [lo, hi] at RANGE_SCAN
+    points and keep the sub-interval holding the first crossing; the first round also keeps
+    the end residuals. ``xp`` is numpy (a host loop) or jax.numpy (a traced loop)."""
+    lo, hi, d_lo, d_hi, first_lo, first_hi = carry
+    xs = xp.linspace(lo, hi, RANGE_SCAN)
+    d = residual_at(xs)
+    k = xp.clip(xp.argmax(d < 0.0), 1, RANGE_SCAN - 1)
+    start = i == 0
+    return (xs[k - 1], xs[k], d[k - 1], d[k], xp.where(start, d[0], first_lo),
+            xp.where(start, d[-1], first_hi))
+
+
+def _scan_root(xp, carry, bounds):
+    """ln R from the last round's bracket by a chord, or outside ``bounds`` by 1 when p is
+    not bracketed there: below when P < p already at r_min, above when P > p at r_max."""
+    lo, hi, d_lo, d_hi, first_lo, first_hi = carry
+    x_lo, x_hi = bounds
+    chord = lo + (hi - lo) * d_lo / xp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
+    bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
+    outside = xp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
+    return xp.where(bracketed, xp.clip(chord, lo, hi), outside)
+
+
 @eqx.filter_custom_jvp
 def _log_range_root(model, p, *, grid, bounds, measured):
-    """ln R where P(R) = p: rounds of scans, then a chord (see :data:`RANGE_ROUNDS`).
-
-    Outside ``bounds`` (ln r_min, ln r_max) by 1 when p is not bracketed there: below when
-    P < p already at r_min, above when P > p still at r_max.
-    """
-    x_lo, x_hi = bounds
-
+    """ln R where P(R) = p: rounds of scans, then a chord (see :data:`RANGE_ROUNDS`)."""
     def one_round(i, carry):
-        lo, hi, d_lo, d_hi, first_lo, first_hi = carry
-        xs = jnp.linspace(lo, hi, RANGE_SCAN)
-        d = _residual(model, p, xs, grid=grid, measured=measured)
-        k = jnp.clip(jnp.argmax(d < 0.0), 1, RANGE_SCAN - 1)
-        start = i == 0
-        return (xs[k - 1], xs[k], d[k - 1], d[k], jnp.where(start, d[0], first_lo),
-                jnp.where(start, d[-1], first_hi))
+        return _scan_round(jnp, lambda xs: _residual(model, p, xs, grid=grid, measured=measured),
+                           i, carry)
 
     zero = jnp.zeros(())
-    lo, hi, d_lo, d_hi, first_lo, first_hi = jax.lax.fori_loop(
-        0, RANGE_ROUNDS, one_round, (jnp.asarray(x_lo, float), jnp.asarray(x_hi, float),
-                                     zero, zero, zero, zero))
-    chord = lo + (hi - lo) * d_lo / jnp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
-    bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
-    outside = jnp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
-    return jnp.where(bracketed, jnp.clip(chord, lo, hi), outside)
+    start = (jnp.asarray(bounds[0], float), jnp.asarray(bounds[1], float), zero, zero, zero,
+             zero)
+    return _scan_root(jnp, jax.lax.fori_loop(0, RANGE_ROUNDS, one_round, start), bounds)
 
 
 @_log_range_root.def_jvp
@@ -395,7 +444,24 @@ def _range_at_inline(imager, terms, target, task, p, atmosphere, enhancement, gr
     return jnp.exp(jnp.clip(x, *bounds)), bracketed
 
 
-_range_at = eqx.filter_jit(_range_at_inline)
+def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, grid, limits,
+                    r_min, r_max, measured):
+    """An eager range_at_probability: the same rounds (:func:`_scan_round`) run on the host,
+    each one call of the compiled evaluation at RANGE_SCAN ranges, the executable that an
+    eager evaluate of up to 32 ranges uses (no second model is compiled)."""
+    bounds = (float(np.log(r_min)), float(np.log(r_max)))
+    p = float(p)
+
+    def residual_at(xs):
+        perf = _evaluate(imager, terms, target, task, jnp.asarray(np.exp(xs)), atmosphere,
+                         enhancement, grid, limits)
+        return np.asarray(perf.probability_measured if measured else perf.probability) - p
+
+    carry = (bounds[0], bounds[1], 0.0, 0.0, 0.0, 0.0)
+    for i in range(RANGE_ROUNDS):
+        carry = _scan_round(np, residual_at, i, carry)
+    x = float(_scan_root(np, carry, bounds))
+    return jnp.asarray(np.exp(np.clip(x, *bounds))), jnp.asarray(bounds[0] <= x <= bounds[1])
 
 
 def range_at_probability(
@@ -433,7 +499,8 @@ def range_at_probability(
     enhancement = enhancement if enhancement is not None else ContrastEnhancement()
     limits = (band_limit_h, band_limit_v)
     inline = _inline(imager, target, task, p, atmosphere, enhancement, limits)
-    return (_range_at_inline if inline else _range_at)(
+    imager = _eager_imager(imager, inline)
+    return (_range_at_inline if inline else _range_at_eager)(
         imager,
         _terms(imager, grid, inline),
         arrayify(target),

@@ -17,6 +17,8 @@ Signal MTF Hsys = prod(pre) * prod(post), peak-normalised (Section 4.4).
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax.numpy as jnp
 
@@ -79,6 +81,9 @@ class System(eqx.Module):
     contrast_gain: kappa, contrast enhancement (Eq 4.9); 1 for none.
     sample_pitch_h_mrad, sample_pitch_v_mrad: sample spacing in mrad (1/nu), or None for an
       unsampled imager (SRR = 0).
+    peak_search: static (H, V) pair saying whether each signal chain needs the Section 4.4
+      peak search, or None (default) to decide from the components (a traced table counts
+      as possibly above 1). :func:`specialise` fixes it from concrete values.
     """
 
     h_pre: tuple
@@ -93,7 +98,39 @@ class System(eqx.Module):
     contrast_gain: jnp.ndarray = 1.0
     sample_pitch_h_mrad: jnp.ndarray | None = None
     sample_pitch_v_mrad: jnp.ndarray | None = None
+    peak_search: tuple[bool, bool] | None = eqx.field(static=True, default=None)
 
+
+def may_exceed_one(pre: tuple[MTF, ...], post: tuple[MTF, ...]) -> bool:
+    """Whether the signal chain pre + post can peak above 1 (Section 4.4): only when one of
+    its remaining components can (``MTF.may_exceed_one``)."""
+    return any(c.may_exceed_one for c in active(pre + post))
+
+
+def specialise(system: System) -> System:
+    """``system`` with its concrete values' structure made static, for a compiled call that
+    traces every leaf: components that are identically 1 are removed and the peak search
+    (:attr:`System.peak_search`) is decided, as the in-line trace decides them.
+
+    The values must be concrete; the result computes the same curves (an identity factor
+    is exactly 1, and a chain bounded by 1 has peak gain 1).
+    """
+    identity = {}  # each component checked once (chains share their components)
+
+    def prune(chain):  # keeps the component objects, so chains that share them still do
+        for c in chain:
+            if id(c) not in identity:  # (unbound: equinox builds a module per bound method)
+                identity[id(c)] = type(c).is_identity(c)
+        return tuple(c for c in chain if not identity[id(c)])
+
+    h_pre, h_post, v_pre, v_post = (prune(c) for c in (system.h_pre, system.h_post,
+                                                       system.v_pre, system.v_post))
+    return dataclasses.replace(
+        system, h_pre=h_pre, h_post=h_post, v_pre=v_pre, v_post=v_post,
+        noise=tuple(NoiseSource(n.density, prune(n.h_filters), prune(n.v_filters))
+                    for n in system.noise),
+        peak_search=tuple(any(c.may_exceed_one for c in pre + post)
+                          for pre, post in ((h_pre, h_post), (v_pre, v_post))))
 
 from .params import Domain, Param  # noqa: E402
 
