@@ -3,8 +3,8 @@
 The eye in logs and in one exponential (against the numpy reference path), identity MTFs
 left out of chains only when their values are concrete, and the specialised System of an
 eager call (the one-kernel arccos is held to 2 ulp by tests/test_elementary.py), balanced
-materialisation, the padded ranges of eager calls, and the thermal eye field that does
-not depend on the focal length.
+materialisation, the padded ranges and cheap dispatch of eager calls, and the thermal eye
+field that does not depend on the focal length.
 """
 
 import jax
@@ -228,13 +228,13 @@ def test_eager_evaluate_and_range_search_share_one_executable():
     try:
         perf = ttpjax.evaluate(imager, target, task, jnp.asarray([0.5, 1.0, 2.0]))
         assert perf.probability.shape == (3,)
-        assert any("_evaluate_inline" in name for name in compiled)
+        assert any("_evaluate_compiled" in name for name in compiled)
         compiled.clear()
         r50, ok = ttpjax.range_at_probability(imager, target, task, 0.5)
         long = ttpjax.evaluate(imager, target, task, jnp.geomspace(0.1, 10.0, 32))
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
-    assert not any("_evaluate_inline" in name for name in compiled)  # 3 ranges ran as 32
+    assert not any("_evaluate_compiled" in name for name in compiled)  # 3 ranges ran as 32
     assert bool(ok)
     at = ttpjax.evaluate(imager, target, task, jnp.asarray([float(r50)])).probability
     assert float(at[0]) == pytest.approx(0.5, abs=1e-10)
@@ -244,3 +244,30 @@ def test_eager_evaluate_and_range_search_share_one_executable():
                                                              long.range_km[15:16]).probability))
     p = np.asarray(long.probability)
     assert np.all(np.diff(p) <= 0.0) and p[-1] < 0.5 < p[0]
+
+
+def test_flat_jit_traces_arrays_and_keeps_the_rest_static():
+    from ttpjax._dispatch import flat_jit, flatten, unflatten
+
+    def tree(a, b):
+        return {"a": a, "b": b}, (None, "x"), np.arange(2.0)
+
+    key, arrays = flatten(tree(jnp.ones(3), 2.0))
+    assert len(arrays) == 2
+    back = unflatten(key, arrays)
+    assert back[0]["b"] == 2.0 and isinstance(back[0]["b"], float) and back[1] == (None, "x")
+    traces = []
+
+    @flat_jit
+    def f(t):
+        traces.append(t[0]["b"])
+        assert isinstance(t[0]["b"], float)  # static: known while tracing
+        return t[0]["a"] * t[0]["b"] + t[2].sum()
+
+    np.testing.assert_array_equal(np.asarray(f(tree(jnp.ones(3), 2.0))), [3.0, 3.0, 3.0])
+    np.testing.assert_array_equal(np.asarray(f(tree(jnp.zeros(3), 2.0))), [1.0, 1.0, 1.0])
+    assert traces == [2.0]  # new array values: no new trace
+    f(tree(jnp.zeros(3), 3.0))
+    assert traces == [2.0, 3.0]  # a new static value: a new trace
+    k, a = flatten((tree(jnp.full(3, 2.0), 3.0),))
+    np.testing.assert_array_equal(np.asarray(f.flat(k, a)), [7.0, 7.0, 7.0])

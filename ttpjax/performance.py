@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._dispatch import flat_jit, flatten
 from ._numerics import as_float, materialise, safe_sqrt
 from .atmosphere import Atmosphere, ContrastEnhancement
 from .ctf import log_ctf_sys, system_curves
@@ -253,7 +254,7 @@ def _check_ranges(range_km):
             raise ValueError(f"range_km={r.tolist()!r}: ranges must be finite and > 0 km")
 
 
-@eqx.filter_jit
+@flat_jit
 def _range_independent_terms(imager, grid):
     """Curves and SRRs of a range-independent imager: one executable that evaluate and
     range_at_probability share (called eagerly, the second finds it compiled)."""
@@ -261,7 +262,7 @@ def _range_independent_terms(imager, grid):
 
 
 #: A front end's System, built in one compiled call (op by op it is ~5x slower).
-_system_of = eqx.filter_jit(as_system)
+_system_of = flat_jit(as_system)
 
 
 def _eager_imager(imager, inline):
@@ -289,7 +290,12 @@ def _evaluate_inline(imager, terms, target, task, range_km, atmosphere, enhancem
     return _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits)
 
 
-_evaluate = eqx.filter_jit(_evaluate_inline)
+@flat_jit
+def _evaluate_compiled(model, range_km):
+    """:func:`_evaluate_inline` of ``model`` (its arguments but the ranges) at ``range_km``:
+    one executable per structure and number of ranges. The ranges are the last array leaf,
+    so that an eager range search flattens the model once and replaces them each round."""
+    return _evaluate_inline(*model[:4], range_km, *model[4:])
 
 
 def evaluate(
@@ -332,18 +338,19 @@ def evaluate(
     )
 
 
-def _evaluate_eager(imager, terms, target, task, range_km, *rest):
+def _evaluate_eager(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
+                    limits):
     """An eager evaluate: 1-D ranges are padded to a multiple of :data:`RANGE_SCAN` (the
     last one repeated; every range is evaluated on its own), so that calls of up to 32
     ranges and the scans of an eager range_at_probability share one executable; the
     padding is cut off."""
+    model = (imager, terms, target, task, atmosphere, enhancement, grid, limits)
     r = np.atleast_1d(np.asarray(range_km))
     if r.ndim != 1:
-        return _evaluate(imager, terms, target, task, range_km, *rest)
+        return _evaluate_compiled(model, range_km)
     n = r.size
     m = -(-n // RANGE_SCAN) * RANGE_SCAN
-    perf = _evaluate(imager, terms, target, task, jnp.asarray(np.pad(r, (0, m - n), "edge")),
-                     *rest)
+    perf = _evaluate_compiled(model, jnp.asarray(np.pad(r, (0, m - n), "edge")))
     return perf if m == n else _first_ranges(perf, n)
 
 
@@ -451,10 +458,11 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
     eager evaluate of up to 32 ranges uses (no second model is compiled)."""
     bounds = (float(np.log(r_min)), float(np.log(r_max)))
     p = float(p)
+    key, arrays = flatten(((imager, terms, target, task, atmosphere, enhancement, grid, limits),
+                           jnp.ones(RANGE_SCAN)))
 
-    def residual_at(xs):
-        perf = _evaluate(imager, terms, target, task, jnp.asarray(np.exp(xs)), atmosphere,
-                         enhancement, grid, limits)
+    def residual_at(xs):  # the ranges are the last array leaf (see _evaluate_compiled)
+        perf = _evaluate_compiled.flat(key, [*arrays[:-1], jnp.asarray(np.exp(xs))])
         return np.asarray(perf.probability_measured if measured else perf.probability) - p
 
     carry = (bounds[0], bounds[1], 0.0, 0.0, 0.0, 0.0)

@@ -1,0 +1,50 @@
+"""A jit with a cheap dispatch, for the eager entry points (``evaluate``, ``range_at_probability``).
+
+``eqx.filter_jit`` partitions, hashes and compares its whole argument tree on every call:
+about 0.2 ms for a thermal imager's model, more than the compiled model itself takes. Here
+the arguments are flattened once into a static key (the tree structure and the non-array
+leaves, which are cheap to hash and compare) and the array leaves, and ``jax.jit``
+dispatches on those. As with ``eqx.filter_jit``, arrays are traced and everything else is
+static; outputs are arrays.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import equinox as eqx
+import jax
+
+
+def flatten(args):
+    """(static key, array leaves) of a tree of arguments."""
+    leaves, treedef = jax.tree.flatten(args)
+    fixed = tuple((i, x) for i, x in enumerate(leaves) if not eqx.is_array(x))
+    return (treedef, fixed), [x for x in leaves if eqx.is_array(x)]
+
+
+def unflatten(key, arrays):
+    """The tree that :func:`flatten` split into ``key`` and ``arrays``."""
+    treedef, fixed = key
+    fixed, arrays = dict(fixed), iter(arrays)
+    return jax.tree.unflatten(
+        treedef, [fixed[i] if i in fixed else next(arrays) for i in range(treedef.num_leaves)])
+
+
+def flat_jit(fn):
+    """``fn`` compiled once per static key and array shapes. ``flat_jit(fn).flat(key,
+    arrays)`` calls it on arguments already flattened by :func:`flatten` (a loop that
+    changes only some arrays flattens once)."""
+
+    def flat(key, arrays):
+        return fn(*unflatten(key, arrays))
+
+    flat.__name__ = flat.__qualname__ = fn.__name__  # the name compile logs show
+    flat = jax.jit(flat, static_argnums=0)
+
+    @functools.wraps(fn)
+    def call(*args):
+        return flat(*flatten(args))
+
+    call.flat = flat
+    return call
