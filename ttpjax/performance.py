@@ -462,7 +462,7 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
                            jnp.ones(RANGE_SCAN)))
 
     def residual_at(xs):  # the ranges are the last array leaf (see _evaluate_compiled)
-        perf = _evaluate_compiled.flat(key, [*arrays[:-1], jnp.asarray(np.exp(xs))])
+        perf = _evaluate_compiled.flat(key, [*arrays[:-1], np.exp(xs)])
         return np.asarray(perf.probability_measured if measured else perf.probability) - p
 
     carry = (bounds[0], bounds[1], 0.0, 0.0, 0.0, 0.0)
