@@ -313,7 +313,9 @@ def evaluate(
     """Everything about task performance at each range (km): contrast, TTP, N, SRR, P.
 
     ``band_limit_h/v`` (cy/mrad) optionally cut the TTP bands (e.g. at the half-sample
-    frequency, Appendix A). jit-compiled once per static configuration; vmap-able over
+    frequency, Appendix A). Called eagerly it is compiled once per structure of the
+    specialised System (:func:`ttpjax.system.specialise`) and number of ranges (padded to
+    a multiple of 32); inside a transformation it is traced in line; vmap-able over
     designs.
     """
     _check_ranges(range_km)
