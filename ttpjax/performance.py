@@ -461,7 +461,7 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
     bounds = (float(np.log(r_min)), float(np.log(r_max)))
     p = float(p)
     key, arrays = flatten(((imager, terms, target, task, atmosphere, enhancement, grid, limits),
-                           jnp.ones(RANGE_SCAN)))
+                           np.ones(RANGE_SCAN)))
 
     def residual_at(xs):  # the ranges are the last array leaf (see _evaluate_compiled)
         perf = _evaluate_compiled.flat(key, [*arrays[:-1], np.exp(xs)])

@@ -132,6 +132,7 @@ def specialise(system: System) -> System:
         peak_search=tuple(any(c.may_exceed_one for c in pre + post)
                           for pre, post in ((h_pre, h_post), (v_pre, v_post))))
 
+
 from .params import Domain, Param  # noqa: E402
 
 OBSERVER_DOMAIN = Domain(
