@@ -276,7 +276,23 @@ def _eager_imager(imager, inline):
     return specialise(imager if isinstance(imager, System) else _system_of(imager))
 
 
-def _terms(imager, grid, inline=False):
+def _model(imager, target, task, x, atmosphere, enhancement, grid, limits):
+    """What evaluate and range_at_probability hand to the model (``x``: the ranges or p,
+    only to tell whether the call is traced): whether it is traced in line, and
+    (imager, terms, target, task, atmosphere, enhancement, grid, limits), with the
+    defaults filled in and, for an eager call, the specialised System
+    (:func:`_eager_imager`) and its precomputed terms."""
+    imager = arrayify(imager)
+    grid = grid if grid is not None else default_grid()
+    atmosphere = atmosphere if atmosphere is not None else Atmosphere()
+    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
+    inline = _inline(imager, target, task, x, atmosphere, enhancement, limits)
+    imager = _eager_imager(imager, inline)
+    return inline, (imager, _terms(imager, grid, inline), arrayify(target), arrayify(task),
+                    atmosphere, enhancement, grid, limits)
+
+
+def _terms(imager, grid, inline):
     """Precomputed design terms, or None for a range-dependent front end."""
     if getattr(imager, "range_dependent", False):
         return None
@@ -320,24 +336,11 @@ def evaluate(
     """
     _check_ranges(range_km)
     check_validity(imager)
-    imager = arrayify(imager)
-    grid = grid if grid is not None else default_grid()
-    atmosphere = atmosphere if atmosphere is not None else Atmosphere()
-    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
-    limits = (band_limit_h, band_limit_v)
-    inline = _inline(imager, target, task, range_km, atmosphere, enhancement, limits)
-    imager = _eager_imager(imager, inline)
+    inline, (imager, terms, target, task, atmosphere, enhancement, grid, limits) = _model(
+        imager, target, task, range_km, atmosphere, enhancement, grid,
+        (band_limit_h, band_limit_v))
     return (_evaluate_inline if inline else _evaluate_eager)(
-        imager,
-        _terms(imager, grid, inline),
-        arrayify(target),
-        arrayify(task),
-        as_float(range_km),
-        atmosphere,
-        enhancement,
-        grid,
-        limits,
-    )
+        imager, terms, target, task, as_float(range_km), atmosphere, enhancement, grid, limits)
 
 
 def _evaluate_eager(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
@@ -503,24 +506,8 @@ def range_at_probability(
         raise ValueError(f"probability p={p!r}: must lie strictly between 0 and 1")
     if not (0.0 < r_min_km < r_max_km):
         raise ValueError(f"range bracket [{r_min_km}, {r_max_km}] km: need 0 < r_min < r_max")
-    imager = arrayify(imager)
-    grid = grid if grid is not None else default_grid()
-    atmosphere = atmosphere if atmosphere is not None else Atmosphere()
-    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
-    limits = (band_limit_h, band_limit_v)
-    inline = _inline(imager, target, task, p, atmosphere, enhancement, limits)
-    imager = _eager_imager(imager, inline)
+    inline, (imager, terms, target, task, atmosphere, enhancement, grid, limits) = _model(
+        imager, target, task, p, atmosphere, enhancement, grid, (band_limit_h, band_limit_v))
     return (_range_at_inline if inline else _range_at_eager)(
-        imager,
-        _terms(imager, grid, inline),
-        arrayify(target),
-        arrayify(task),
-        as_float(p),
-        atmosphere,
-        enhancement,
-        grid,
-        limits,
-        float(r_min_km),
-        float(r_max_km),
-        bool(measured),
-    )
+        imager, terms, target, task, as_float(p), atmosphere, enhancement, grid, limits,
+        float(r_min_km), float(r_max_km), bool(measured))

@@ -28,7 +28,8 @@ from .mtf import MTF
 
 def active(components: tuple[MTF, ...]) -> tuple[MTF, ...]:
     """The components of a chain that are not identically 1 (see ``MTF.is_identity``)."""
-    return tuple(c for c in components if not c.is_identity())
+    # unbound: equinox builds a module for every bound-method lookup
+    return tuple(c for c in components if not type(c).is_identity(c))
 
 
 def chain_mtf(components: tuple[MTF, ...], f):
@@ -115,22 +116,14 @@ def specialise(system: System) -> System:
     The values must be concrete; the result computes the same curves (an identity factor
     is exactly 1, and a chain bounded by 1 has peak gain 1).
     """
-    identity = {}  # each component checked once (chains share their components)
-
-    def prune(chain):  # keeps the component objects, so chains that share them still do
-        for c in chain:
-            if id(c) not in identity:  # (unbound: equinox builds a module per bound method)
-                identity[id(c)] = type(c).is_identity(c)
-        return tuple(c for c in chain if not identity[id(c)])
-
-    h_pre, h_post, v_pre, v_post = (prune(c) for c in (system.h_pre, system.h_post,
-                                                       system.v_pre, system.v_post))
+    prune = active  # keeps the component objects, so chains that share them still do
     return dataclasses.replace(
-        system, h_pre=h_pre, h_post=h_post, v_pre=v_pre, v_post=v_post,
+        system, h_pre=prune(system.h_pre), h_post=prune(system.h_post),
+        v_pre=prune(system.v_pre), v_post=prune(system.v_post),
         noise=tuple(NoiseSource(n.density, prune(n.h_filters), prune(n.v_filters))
                     for n in system.noise),
-        peak_search=tuple(any(c.may_exceed_one for c in pre + post)
-                          for pre, post in ((h_pre, h_post), (v_pre, v_post))))
+        peak_search=(may_exceed_one(system.h_pre, system.h_post),
+                     may_exceed_one(system.v_pre, system.v_post)))
 
 
 from .params import Domain, Param  # noqa: E402
