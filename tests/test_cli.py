@@ -21,6 +21,7 @@ import jax
 import pytest
 import tomllib
 
+import ttpjax
 from ttpjax import scenarios as S
 from ttpjax.cli import main
 from ttpjax.imagers import REGISTRY
@@ -296,17 +297,16 @@ def test_evaluate_table_and_override(capsys, tmp_path, monkeypatch):
 
 def test_range_at_probability_agrees_with_model():
     """The evaluate command's range at P is where the model's P equals p."""
-    import equinox as eqx
-    import jax.numpy as jnp
     import numpy as np
 
-    from ttpjax.cli import evaluate_scenario
-
+    res = run("evaluate", "report-4.5", "--json")
+    assert res.returncode == 0, res.stderr[-3000:]
+    at_p = strict_json(res.stdout)["range_km_at_probability"]
     sc = S.load("report-4.5")
-    _, r, ok = evaluate_scenario(sc)
-    assert np.all(np.asarray(ok))
-    p = S.evaluate(eqx.tree_at(lambda s: s.range_km, sc, jnp.asarray(r))).probability
-    np.testing.assert_allclose(np.asarray(p), [0.5, 0.8, 0.9], atol=2e-6)
+    r = np.array([at_p[k] for k in ("0.5", "0.8", "0.9")])
+    p = ttpjax.probability(sc.imager, sc.target, sc.task, r, atmosphere=sc.atmosphere,
+                           enhancement=sc.enhancement)
+    np.testing.assert_allclose(np.asarray(p), [0.5, 0.8, 0.9], atol=1e-12)
 
 
 def test_curves_json_and_plot(tmp_path):

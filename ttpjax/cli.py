@@ -22,7 +22,6 @@ from . import __version__
 from .params import ParameterError
 
 PROBABILITIES = (0.5, 0.8, 0.9)
-R_MIN_KM, R_MAX_KM = 0.01, 100.0  # bracket for range at probability (as ttpjax.range_at_...)
 
 #: The embedded design the demo runs; it falls back to ``_DEMO_FALLBACK`` while that
 #: scenario (or its front end) is not available.
@@ -148,173 +147,20 @@ def _atomic_write(path: Path, writer) -> None:
 # ----------------------------------------------------------------------------- model glue
 
 
-def scan_ranges(n_scan=96):
-    """The log-spaced bracketing scan of :func:`ranges_at_probability`, km."""
-    import jax.numpy as jnp
-
-    return jnp.exp(jnp.linspace(math.log(R_MIN_KM), math.log(R_MAX_KM), n_scan))
+def _model_kwargs(sc) -> dict:
+    """The scenario's atmosphere and enhancement, as keywords of the model's entry points."""
+    return {"atmosphere": sc.atmosphere, "enhancement": sc.enhancement}
 
 
-def ranges_at_probability(prob_fn, probs, n_scan=96, n_refine=32, p_scan=None):
-    """Range (km) where P(R) falls to each of ``probs``, and whether it is crossed.
-
-    Pure jnp (jit/vmap/grad-able): P on a log scan of [R_MIN_KM, R_MAX_KM]
-    (:func:`scan_ranges`; pass its probabilities as ``p_scan`` if already computed)
-    brackets each crossing, a second, fine log scan of ``n_refine`` points inside each
-    bracket is inverted by linear interpolation in ln R (relative error ~1e-6 for the
-    smooth P(R) of the model). ``prob_fn(range_km_1d) -> P`` must be decreasing in range.
-    """
-    import jax
-    import jax.numpy as jnp
-
-    probs = jnp.asarray(probs, float)
-    x = jnp.log(scan_ranges(n_scan))
-    p = prob_fn(jnp.exp(x)) if p_scan is None else p_scan
-    below = p[None, :] < probs[:, None]  # NaN (e.g. TTPF overflow at tiny R) is not below
-    k = jnp.argmax(below, axis=1)  # first scan node below p
-    crossed = below.any(axis=1) & ~below[:, 0]
-    kc = jnp.clip(k, 1, n_scan - 1)
-    lo, hi = x[kc - 1], x[kc]
-    t = jnp.linspace(0.0, 1.0, n_refine)
-    x2 = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-    p2 = prob_fn(jnp.exp(x2.reshape(-1))).reshape(x2.shape)
-    xr = jax.vmap(lambda q, pr, xs: jnp.interp(q, pr[::-1], xs[::-1]))(probs, p2, x2)
-    return jnp.exp(xr), crossed
-
-
-def _prob_fn(scenario):
-    import equinox as eqx
-
-    from . import scenarios as S
-
-    def prob(r):
-        return S.evaluate(eqx.tree_at(lambda s: s.range_km, scenario, r)).probability
-
-    return prob
-
-
-def _evaluate_impl(scenario, probs):
-    import equinox as eqx
-    import jax
-    import jax.numpy as jnp
-
-    from . import scenarios as S
-
-    n = scenario.range_km.shape[0]
-    both = jnp.concatenate([scenario.range_km, scan_ranges()])
-    perf = S.evaluate(eqx.tree_at(lambda s: s.range_km, scenario, both))
-    r, ok = ranges_at_probability(_prob_fn(scenario), probs, p_scan=perf.probability[n:])
-    return jax.tree.map(lambda a: a[:n], perf), r, ok
-
-
-def _jit(fn):
-    import equinox as eqx
-
-    return eqx.filter_jit(fn)
-
-
-_EVALUATE = None
-
-
-def evaluate_scenario(scenario, probs=PROBABILITIES):
-    """(Performance, ranges at probs, crossed flags) in one compiled call."""
-    global _EVALUATE
-    import jax.numpy as jnp
-
-    from .performance import arrayify
-
-    if _EVALUATE is None:
-        _EVALUATE = _jit(_evaluate_impl)
-    return _EVALUATE(arrayify(scenario), jnp.asarray(probs, float))
-
-
-def _curves_impl(scenario, range_km):
-    import jax.numpy as jnp
-
-    from .ctf import log_ctf_sys, system_curves
-    from .grids import default_grid
-    from .performance import as_system
-
-    imager = scenario.imager
-    system = imager.system_at(range_km) if getattr(imager, "range_dependent", False) \
-        else as_system(imager)
-    curves = system_curves(system, default_grid())
-    c, kappa, scale = scenario.enhancement.apply(
-        scenario.target.contrast, scenario.atmosphere, range_km, curves.contrast_gain)
-    ctf_h = jnp.exp(log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, kappa, scale))
-    ctf_v = jnp.exp(log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, kappa, scale))
-    return curves, ctf_h, ctf_v, c
-
-
-_CURVES = None
-
-
-def curves_at(scenario, range_km):
-    """(Curves, CTF_sys H, CTF_sys V, target contrast) at one range (km), compiled."""
-    global _CURVES
-    import jax.numpy as jnp
-
-    from .performance import arrayify
-
-    if _CURVES is None:
-        _CURVES = _jit(_curves_impl)
-    return _CURVES(arrayify(scenario), jnp.asarray(range_km, float))
-
-
-def _system_impl(imager, range_km):
-    from .performance import as_system
-
-    return imager.system_at(range_km) if getattr(imager, "range_dependent", False) \
-        else as_system(imager)
-
-
-_SYSTEM = None
-
-
-def _system_jit():
-    """The front end's System, compiled (eager front-end physics costs seconds)."""
-    global _SYSTEM
-    if _SYSTEM is None:
-        _SYSTEM = _jit(_system_impl)
-    return _SYSTEM
-
-
-def mtf_budget(scenario, range_km, frequency):
-    """{label: MTF(frequency)} per component (H pre, H post, eye) and the system total."""
-    import jax.numpy as jnp
+def _ranges_at(sc, probs=PROBABILITIES):
+    """Ranges (km) at which P falls to each of ``probs`` (:func:`ttpjax.range_at_probability`)
+    and whether 0.01-100 km brackets each."""
     import numpy as np
 
-    from .eye import observer_mtf
-    from .performance import arrayify
+    from .performance import range_at_probability
 
-    system = _system_jit()(arrayify(scenario.imager), jnp.asarray(range_km, float))
-    f = jnp.asarray(frequency, float)
-    out, total = {}, np.ones(f.shape)
-    for where, chain in (("pre", system.h_pre), ("post", system.h_post)):
-        for comp in chain:
-            label = f"{where}: {_component_name(comp)}"
-            while label in out:
-                label += "'"
-            val = np.asarray(comp(f), float)
-            out[label] = val
-            total = total * val
-    smag = jnp.asarray(system.magnification, float)
-    eye = np.asarray(observer_mtf(system.observer, f / smag,
-                                  jnp.asarray(system.luminance_fL, float)), float)
-    out["eye (at f / SMAG)"] = eye
-    out["system x eye"] = total * eye
-    return out
-
-
-def _component_name(comp) -> str:
-    try:
-        spec = comp.spec()
-        kind = spec.get("kind", type(comp).__name__)
-        params = [f"{k} {v:.3g}" for k, v in spec.items()
-                  if k != "kind" and isinstance(v, (int, float)) and not isinstance(v, bool)]
-        return f"{kind} ({', '.join(params[:2])})" if params else kind
-    except Exception:  # a component without a plain spec: its class name is enough
-        return type(comp).__name__
+    return range_at_probability(sc.imager, sc.target, sc.task, np.asarray(probs, float),
+                                **_model_kwargs(sc))
 
 
 def _task_name(cfg) -> str:
@@ -343,11 +189,13 @@ def cmd_scenarios(args) -> int:
 def cmd_evaluate(args) -> int:
     import numpy as np
 
+    from .performance import evaluate
     from .report import format_pairs, format_table
 
     cfg, sc = _load(args)
-    perf, r, ok = evaluate_scenario(sc)
-    at_p = _range_dict(r, ok)
+    perf = evaluate(sc.imager, sc.target, sc.task, sc.range_km, **_model_kwargs(sc),
+                    probabilities=PROBABILITIES)
+    at_p = _range_dict(perf.range_at_probability, perf.bracketed)
     obj = {
         "scenario": sc.name,
         "description": sc.description,
@@ -385,7 +233,7 @@ def _default_curve_range(sc) -> float:
     """Range at P = 0.5, or the middle scenario range when P = 0.5 is not crossed."""
     import numpy as np
 
-    _, r, ok = evaluate_scenario(sc, (0.5,))
+    r, ok = _ranges_at(sc, (0.5,))
     if bool(np.asarray(ok)[0]):
         return float(np.asarray(r)[0])
     ranges = np.asarray(sc.range_km)
@@ -395,6 +243,7 @@ def _default_curve_range(sc) -> float:
 def cmd_curves(args) -> int:
     import numpy as np
 
+    from .curves import ctf_at_range
     from .report import format_table
 
     if args.range_km is not None and not (math.isfinite(args.range_km) and args.range_km > 0):
@@ -403,7 +252,8 @@ def cmd_curves(args) -> int:
     out = _check_out_path(args.plot, (".png", ".pdf"))
     cfg, sc = _load(args)
     r = args.range_km if args.range_km is not None else _default_curve_range(sc)
-    curves, ctf_h, ctf_v, c = curves_at(sc, r)
+    at_r = ctf_at_range(sc.imager, sc.target, r, **_model_kwargs(sc))
+    curves, ctf_h, ctf_v, c = at_r.curves, at_r.ctf_sys_h, at_r.ctf_sys_v, at_r.contrast
     f = np.asarray(curves.frequency)
     obj = {
         "scenario": sc.name,
@@ -589,75 +439,22 @@ def _validate_sweep(args):
     return cfg, grid
 
 
-SWEEP_SCAN = 256  # log-spaced ranges per design for the range at P of a sweep
-
-
-def invert_scan(r_scan, p_scan, probs=PROBABILITIES):
-    """Range where P falls to each of ``probs``, from P on a log scan (numpy, per row).
-
-    ``p_scan`` [n, m] on the increasing ranges ``r_scan`` [m]. The first scan node below p
-    brackets the crossing; ln R is interpolated as a cubic in P through the four nearest
-    nodes (relative error ~1e-6 on a 256-node scan of 0.01-100 km). Returns
-    (ranges [n, len(probs)], crossed [n, len(probs)]).
-    """
-    import numpy as np
-
-    x = np.log(np.asarray(r_scan, float))
-    p_scan = np.atleast_2d(np.asarray(p_scan, float))
-    n, m = p_scan.shape
-    out = np.full((n, len(probs)), np.nan)
-    crossed = np.zeros((n, len(probs)), bool)
-    rows = np.arange(n)
-    for j, q in enumerate(probs):
-        below = p_scan < q  # NaN is not below
-        k = np.argmax(below, axis=1)
-        ok = below.any(axis=1) & ~below[:, 0]
-        idx = np.clip(k - 2, 0, m - 4)[:, None] + np.arange(4)[None, :]  # 4 nearest nodes
-        pp, xx = p_scan[rows[:, None], idx], x[idx]
-        est = np.zeros(n)
-        for a in range(4):  # Lagrange in P (inverse interpolation)
-            w = np.ones(n)
-            for b in range(4):
-                if b != a:
-                    w *= (q - pp[:, b]) / np.where(pp[:, a] != pp[:, b], pp[:, a] - pp[:, b],
-                                                   np.inf)
-            est += w * xx[:, a]
-        lo, hi = x[np.clip(k - 1, 0, m - 1)], x[np.clip(k, 0, m - 1)]
-        plo = p_scan[rows, np.clip(k - 1, 0, m - 1)]
-        phi = p_scan[rows, np.clip(k, 0, m - 1)]
-        lin = lo + (hi - lo) * (plo - q) / np.where(plo != phi, plo - phi, np.inf)
-        good = np.isfinite(est) & (est >= lo) & (est <= hi)
-        est = np.where(good, est, lin)  # flat or noisy nodes: linear in the bracket
-        out[:, j] = np.where(ok, np.exp(est), np.nan)
-        crossed[:, j] = ok
-    return out, crossed
-
-
 def _run_sweep(cfg, grid, progress=True):
-    """Full-factorial sweep through :func:`ttpjax.sweep.sweep` (vmapped, chunked, sharded).
-
-    The ranges of every design are the scenario's plus a log scan for the range at P.
-    Returns (points [n, k], probability [n, n_ranges], range at P [n, 3], crossed [n, 3]).
-    """
+    """Full-factorial sweep through :func:`ttpjax.sweep.sweep` (vmapped, chunked, sharded):
+    P at the scenario's ranges and the range at each of PROBABILITIES, in one compiled call
+    per chunk. Returns (points [n, k], probability [n, n_ranges], range at P [n, 3],
+    bracketed [n, 3])."""
     import numpy as np
 
-    from .grids import DEFAULT_SIZE
     from .sweep import sweep
 
     keys = [k for k, _ in grid]
     mesh = np.meshgrid(*[np.asarray(v, float) for _, v in grid], indexing="ij")
     points = np.stack([m.reshape(-1) for m in mesh], axis=1)
-    ranges = _sweep_ranges(cfg)
-    scan = np.geomspace(R_MIN_KM, R_MAX_KM, SWEEP_SCAN)
-    n_r = ranges.size + scan.size
-    per_design = n_r * DEFAULT_SIZE * 8 * 24  # bytes, a rough peak of the intermediates
-    chunk = int(max(1, min(4096, points.shape[0], 1_500_000_000 // per_design)))
     out = sweep(cfg, {k: points[:, j] for j, k in enumerate(keys)},
-                ranges_km=np.concatenate([ranges, scan]), chunk_size=chunk,
-                progress=progress, outputs=("probability",))
-    prob = np.asarray(out["probability"])
-    r_at, ok = invert_scan(scan, prob[:, ranges.size:])
-    return points, prob[:, :ranges.size], r_at, ok
+                ranges_km=_sweep_ranges(cfg), progress=progress, outputs=("probability",),
+                probabilities=PROBABILITIES)
+    return points, out["probability"], out["range_at_probability"], out["bracketed"]
 
 
 def _sweep_ranges(cfg):
@@ -816,12 +613,14 @@ def compile_p_and_grad(cfg, params):
     import jax.numpy as jnp
 
     from . import scenarios as S
+    from .performance import probability
 
     def f(v):
         c = cfg
         for i, p in enumerate(params):
             c = S.set_path(c, p, v[i])
-        return _prob_fn(S.build(c))(v[-1:])[0]
+        sc = S.build(c)
+        return probability(sc.imager, sc.target, sc.task, v[-1:], **_model_kwargs(sc))[0]
 
     v0 = jnp.asarray([*(_float_path(cfg, p) for p in params), 1.0])
     return jax.jit(jax.value_and_grad(f)).lower(v0).compile()
@@ -845,17 +644,15 @@ def _demo_warmup(cfg, params):
     (the elasticity gradient, P vs range, the CTF curves, the system for the MTF budget);
     compiled functions depend on the structure only, not on the values. Returns the
     :func:`compile_p_and_grad` executable."""
-    import jax.numpy as jnp
-
     from . import scenarios as S
     from . import solvers
-    from .performance import arrayify
+    from .curves import ctf_at_range, system_at
 
     p_and_grad = compile_p_and_grad(cfg, params)
     solvers._evaluate_config(cfg, [], scan=True)
     sc = S.build(cfg)
-    curves_at(sc, 1.0)
-    _system_jit()(arrayify(sc.imager), jnp.asarray(1.0, float))
+    ctf_at_range(sc.imager, sc.target, 1.0, **_model_kwargs(sc))
+    system_at(sc.imager, 1.0)
     return p_and_grad
 
 
@@ -864,6 +661,7 @@ def cmd_demo(args) -> int:
 
     from . import design, plots, solvers
     from . import scenarios as S
+    from .curves import ctf_at_range, mtf_budget
     from .report import format_table
 
     t0 = time.perf_counter()
@@ -899,9 +697,10 @@ def cmd_demo(args) -> int:
     r_star = res.value_optimal
     ela = range_elasticities(p_and_grad, cfg1, r_star, opt + others)
     log(f"  elasticities at the optimum ({time.perf_counter() - t0:.1f} s)")
-    curves, ctf_h, ctf_v, c = curves_at(sc1, r_star)
+    at_r = ctf_at_range(sc1.imager, sc1.target, r_star, **_model_kwargs(sc1))
+    curves, ctf_h, ctf_v, c = at_r.curves, at_r.ctf_sys_h, at_r.ctf_sys_v, at_r.contrast
     f = np.asarray(curves.frequency)
-    budget = mtf_budget(sc1, r_star, f)
+    budget = mtf_budget(sc1.imager, r_star, f)
     task = f"{_task_name(cfg)}, V50 = {float(sc0.task.v50):g} cycles"
     curve = summary["curve"]
     r = np.asarray(curve["range_km"])

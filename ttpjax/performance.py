@@ -97,6 +97,10 @@ class Performance(eqx.Module):
     srr_v: jnp.ndarray
     probability: jnp.ndarray  # model probability, chance removed
     probability_measured: jnp.ndarray  # with chance (and mistakes) put back, Eqs 6.12-6.13
+    #: With ``evaluate(..., probabilities=p)``: the range (km) at which P falls to each p
+    #: (:func:`range_at_probability`, shaped like p) and whether the bracket holds it.
+    range_at_probability: jnp.ndarray | None = None
+    bracketed: jnp.ndarray | None = None
 
 
 def as_system(imager) -> System:
@@ -108,27 +112,44 @@ def as_system(imager) -> System:
     raise TypeError(f"{type(imager).__name__} is neither a System nor has a system() method")
 
 
-def _design_terms(imager, range_km, grid):
-    """Curves and SRRs: once per design, or per range for range-dependent front ends."""
+def _design_terms(imager, range_km, grid, enhancement):
+    """Curves, SRRs and prepared TTP bands: once per design, or per range for
+    range-dependent front ends (see :func:`_prepared_bands`)."""
     if getattr(imager, "range_dependent", False):
 
         def one(r):
             sys = imager.system_at(r)
-            return system_curves(sys, grid), system_srr(sys)
+            return system_curves(sys, grid), system_srr(sys), None
 
         return jax.vmap(one)(range_km)
     sys = as_system(imager)
-    return system_curves(sys, grid), system_srr(sys)
+    curves = system_curves(sys, grid)
+    return curves, system_srr(sys), _prepared_bands(curves, enhancement, grid)
 
 
-def _bands(lnctf_h, lnctf_v, log_c, smag, grid, limits):
+def _prepared_bands(curves, enhancement, grid):
+    """The band preparation of CTF_sys H and V (:func:`ttpjax.metric.band_prep`), when
+    CTF_sys does not change with range (a range-independent System without contrast
+    enhancement); None otherwise. Prepared once per design, only the contrast-dependent
+    part of the TTP integral then runs per range."""
+    if enhancement.mode != "none":
+        return None
+    lc_h = log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, curves.contrast_gain)
+    lc_v = log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, curves.contrast_gain)
+    return _band_prep(lc_h, lc_v, grid)
+
+
+def _band_prep(lnctf_h, lnctf_v, grid):
+    """Both curves' band preparations as one batch of 2 (one compiled instance)."""
+    # materialised: every interval's stencil reads the curves, which are not recomputed
+    return jax.vmap(lambda lc: band_prep(lc, grid))(materialise(jnp.stack([lnctf_h, lnctf_v])))
+
+
+def _bands(preps, log_c, smag, grid, limits):
     """TTP and Johnson cutoff, H and V, at the levels log_c (scalar or one per range).
 
-    The two curves go through one band evaluation (a batch of 2): one compiled instance
-    instead of two. A missing band limit of one direction is +inf there (no cut).
+    A missing band limit of one direction is +inf there (no cut).
     """
-    # materialised: every interval's stencil reads the curves, which are not recomputed
-    preps = jax.vmap(lambda lc: band_prep(lc, grid))(materialise(jnp.stack([lnctf_h, lnctf_v])))
     if limits[0] is None and limits[1] is None:
         ttp, f_j = jax.vmap(lambda p: band_eval(p, log_c, smag, grid))(preps)
     else:
@@ -137,27 +158,22 @@ def _bands(lnctf_h, lnctf_v, log_c, smag, grid, limits):
     return ttp[0], f_j[0], ttp[1], f_j[1]
 
 
-def _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits):
+def _at_ranges(terms, target, task, range_km, atmosphere, enhancement, grid, limits):
+    curves, srr, preps = terms
     c, kappa, noise_scale = enhancement.apply(
         target.contrast, atmosphere, range_km, curves.contrast_gain
     )
     log_c = jnp.log(c)
-    per_range = curves.log_eye_h.ndim == 2  # range-dependent front ends
-    if not per_range and enhancement.mode == "none":
-        # CTF_sys does not change with range: prepare each curve once, then only the
-        # contrast-dependent part runs per range.
-        lc_h = log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, curves.contrast_gain)
-        lc_v = log_ctf_sys(curves.log_eye_v, curves.noise_v, curves.gain, curves.contrast_gain)
-        # all ranges' levels go to one band evaluation
-        ttp_h, fj_h, ttp_v, fj_v = _bands(lc_h, lc_v, log_c, curves.magnification, grid,
-                                          limits)
+    if preps is not None:
+        # CTF_sys does not change with range: all ranges' levels go to one band evaluation
+        ttp_h, fj_h, ttp_v, fj_v = _bands(preps, log_c, curves.magnification, grid, limits)
     else:
-        axis = 0 if per_range else None
+        axis = 0 if curves.log_eye_h.ndim == 2 else None  # range-dependent front ends
 
         def one(log_eye_h, noise_h, log_eye_v, noise_v, gain, smag, lc, k, ns):
             lh = log_ctf_sys(log_eye_h, noise_h, gain, k, ns)
             lv = log_ctf_sys(log_eye_v, noise_v, gain, k, ns)
-            return _bands(lh, lv, lc, smag, grid, limits)
+            return _bands(_band_prep(lh, lv, grid), lc, smag, grid, limits)
 
         ttp_h, fj_h, ttp_v, fj_v = jax.vmap(one, in_axes=(axis,) * 6 + (0, 0, 0))(
             curves.log_eye_h, curves.noise_h, curves.log_eye_v, curves.noise_v, curves.gain,
@@ -245,6 +261,18 @@ def check_validity(imager):
         )
 
 
+#: The default range bracket of :func:`range_at_probability`, km.
+R_MIN_KM, R_MAX_KM = 0.01, 100.0
+
+
+def _check_probabilities(p):
+    if not isinstance(p, jax.core.Tracer):
+        q = np.asarray(p, float)
+        if q.size == 0 or not np.all((q > 0.0) & (q < 1.0)):
+            raise ValueError(f"probability p={q.tolist()!r}: every p must lie strictly "
+                             "between 0 and 1")
+
+
 def _check_ranges(range_km):
     if not isinstance(range_km, jax.core.Tracer):
         import numpy as np
@@ -255,10 +283,11 @@ def _check_ranges(range_km):
 
 
 @flat_jit
-def _range_independent_terms(imager, grid):
-    """Curves and SRRs of a range-independent imager: one executable that evaluate and
-    range_at_probability share (called eagerly, the second finds it compiled)."""
-    return _design_terms(imager, None, grid)
+def _range_independent_terms(imager, grid, enhancement):
+    """Curves, SRRs and prepared bands of a range-independent imager: one executable that
+    evaluate and range_at_probability share (called eagerly, the second finds it
+    compiled)."""
+    return _design_terms(imager, None, grid, enhancement)
 
 
 #: A front end's System, built in one compiled call (op by op it is ~5x slower).
@@ -288,22 +317,25 @@ def _model(imager, target, task, x, atmosphere, enhancement, grid, limits):
     enhancement = enhancement if enhancement is not None else ContrastEnhancement()
     inline = _inline(imager, target, task, x, atmosphere, enhancement, limits)
     imager = _eager_imager(imager, inline)
-    return inline, (imager, _terms(imager, grid, inline), arrayify(target), arrayify(task),
-                    atmosphere, enhancement, grid, limits)
+    terms = _terms(imager, grid, enhancement, inline)
+    return inline, (imager, terms, arrayify(target), arrayify(task), atmosphere, enhancement,
+                    grid, limits)
 
 
-def _terms(imager, grid, inline):
+def _terms(imager, grid, enhancement, inline):
     """Precomputed design terms, or None for a range-dependent front end."""
     if getattr(imager, "range_dependent", False):
         return None
-    return _design_terms(imager, None, grid) if inline else _range_independent_terms(imager, grid)
+    if inline:
+        return _design_terms(imager, None, grid, enhancement)
+    return _range_independent_terms(imager, grid, enhancement)
 
 
 def _evaluate_inline(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
                      limits):
     range_km = jnp.atleast_1d(jnp.asarray(range_km, float))
-    curves, srr = _design_terms(imager, range_km, grid) if terms is None else terms
-    return _at_ranges(curves, srr, target, task, range_km, atmosphere, enhancement, grid, limits)
+    terms = _design_terms(imager, range_km, grid, enhancement) if terms is None else terms
+    return _at_ranges(terms, target, task, range_km, atmosphere, enhancement, grid, limits)
 
 
 @flat_jit
@@ -325,22 +357,33 @@ def evaluate(
     grid: FrequencyGrid | None = None,
     band_limit_h=None,
     band_limit_v=None,
+    probabilities=None,
 ) -> Performance:
     """Everything about task performance at each range (km): contrast, TTP, N, SRR, P.
 
     ``band_limit_h/v`` (cy/mrad) optionally cut the TTP bands (e.g. at the half-sample
-    frequency, Appendix A). Called eagerly it is compiled once per structure of the
-    specialised System (:func:`ttpjax.system.specialise`) and number of ranges (padded to
-    a multiple of 32); inside a transformation it is traced in line; vmap-able over
-    designs.
+    frequency, Appendix A). ``probabilities`` (a p or an array of them, each in (0, 1)):
+    also the range at which P (chance removed) falls to each, by
+    :func:`range_at_probability` on the same prepared model (its default 0.01-100 km
+    bracket). Called eagerly it is compiled once per structure of the specialised System
+    (:func:`ttpjax.system.specialise`) and number of ranges (padded to a multiple of 32);
+    inside a transformation it is traced in line; vmap-able over designs.
     """
     _check_ranges(range_km)
+    if probabilities is not None:
+        _check_probabilities(probabilities)
     check_validity(imager)
-    inline, (imager, terms, target, task, atmosphere, enhancement, grid, limits) = _model(
-        imager, target, task, range_km, atmosphere, enhancement, grid,
-        (band_limit_h, band_limit_v))
-    return (_evaluate_inline if inline else _evaluate_eager)(
+    inline, model = _model(imager, target, task, (range_km, probabilities), atmosphere,
+                           enhancement, grid, (band_limit_h, band_limit_v))
+    imager, terms, target, task, atmosphere, enhancement, grid, limits = model
+    perf = (_evaluate_inline if inline else _evaluate_eager)(
         imager, terms, target, task, as_float(range_km), atmosphere, enhancement, grid, limits)
+    if probabilities is None:
+        return perf
+    r, ok = (_range_at_inline if inline else _range_at_eager)(
+        *model[:4], as_float(probabilities), *model[4:], R_MIN_KM, R_MAX_KM, False)
+    return eqx.tree_at(lambda q: (q.range_at_probability, q.bracketed), perf, (r, ok),
+                       is_leaf=lambda x: x is None)
 
 
 def _evaluate_eager(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
@@ -371,69 +414,95 @@ def probability(imager, target, task, range_km, **kwargs):
     return evaluate(imager, target, task, range_km, **kwargs).probability
 
 
-#: R(P = p) by rounds of RANGE_SCAN log-spaced ranges: the first spans [r_min, r_max], each
-#: next one the sub-interval holding the first crossing (31x narrower), and after
-#: RANGE_ROUNDS rounds a chord finishes it. ln(r_max/r_min) = ln(1e4) leaves a bracket of
-#: 1e-8 in ln R, so the chord's error is ~1e-17. Every round evaluates P at all its ranges
-#: in one call, so the search compiles one evaluation (the bisection it replaces compiled a
-#: second, one-range one for its steps).
+#: R(P = p): one scan of RANGE_SCAN log-spaced ranges over [r_min, r_max], shared by every p,
+#: brackets each p's first crossing (a bracket 0.3 wide in ln R for the default 1e4 span);
+#: then ROOT_STEPS Anderson-Bjorck steps (regula falsi that scales down the residual of an
+#: end kept twice, so both ends move; superlinear, never leaves the bracket) solve for ln R:
+#: on every embedded scenario 5 steps reach the root to 1 ulp, and on a discontinuous P(R)
+#: (a Johnson TTPF) they close in on the jump. Each step evaluates P at one range per p; all
+#: probabilities share every evaluation.
 RANGE_SCAN = 32
-RANGE_ROUNDS = 6
+ROOT_STEPS = 6
 
 
 def _residual(model, p, x, *, grid, measured):
-    """P(e^x) - p at any shape of x (one evaluation for all of them); model = (imager,
-    terms, target, task, atmosphere, enhancement, band limits), terms None for
-    range-dependent front ends. The band limits may be traced (a free pitch's half-sample
-    frequency), so they are differentiated like the rest of the model."""
+    """P(e^x) - p at any shape of x (one evaluation for all of them; p broadcasts against
+    x); model = (imager, terms, target, task, atmosphere, enhancement, band limits), terms
+    None for range-dependent front ends. The band limits may be traced (a free pitch's
+    half-sample frequency), so they are differentiated like the rest of the model."""
     imager, terms, target, task, atmosphere, enhancement, limits = model
-    r = jnp.exp(jnp.atleast_1d(x))
-    curves, srr = _design_terms(imager, r, grid) if terms is None else terms
-    perf = _at_ranges(curves, srr, target, task, r, atmosphere, enhancement, grid, limits)
+    r = jnp.exp(jnp.reshape(x, (-1,)))
+    terms = _design_terms(imager, r, grid, enhancement) if terms is None else terms
+    perf = _at_ranges(terms, target, task, r, atmosphere, enhancement, grid, limits)
     out = perf.probability_measured if measured else perf.probability
     return out.reshape(jnp.shape(x)) - p
 
 
-def _scan_round(xp, residual_at, i, carry):
-    """One round of the range search (:data:`RANGE_ROUNDS`): scan [lo, hi] at RANGE_SCAN
-    points and keep the sub-interval holding the first crossing; the first round also keeps
-    the end residuals. ``xp`` is numpy (a host loop) or jax.numpy (a traced loop)."""
-    lo, hi, d_lo, d_hi, first_lo, first_hi = carry
-    xs = xp.linspace(lo, hi, RANGE_SCAN)
-    d = residual_at(xs)
-    k = xp.clip(xp.argmax(d < 0.0), 1, RANGE_SCAN - 1)
-    start = i == 0
-    return (xs[k - 1], xs[k], d[k - 1], d[k], xp.where(start, d[0], first_lo),
-            xp.where(start, d[-1], first_hi))
+def _scan_start(xp, p, bounds, residual_at):
+    """The shared scan: for each of the [k] probabilities, the bracket [lo, hi] around its
+    first crossing with the residuals there, and the residuals at r_min and r_max (whether
+    p is bracketed at all); the carry of :func:`_bracket_step`."""
+    xs = xp.linspace(bounds[0], bounds[1], RANGE_SCAN)
+    d = residual_at(xs)[None, :] - p[:, None]
+    k = xp.clip(xp.argmax(d < 0.0, axis=1), 1, RANGE_SCAN - 1)
+    return xs[k - 1], xs[k], xp.take_along_axis(d, k[:, None] - 1, axis=1)[:, 0], \
+        xp.take_along_axis(d, k[:, None], axis=1)[:, 0], xp.zeros_like(d[:, 0]), d[:, 0], d[:, -1]
+
+
+def _chord(xp, lo, hi, d_lo, d_hi):
+    """The root of the chord through (lo, d_lo), (hi, d_hi), clipped to [lo, hi]."""
+    x = lo + (hi - lo) * d_lo / xp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
+    return xp.clip(x, lo, hi)
+
+
+def _bracket_step(xp, p, residual_at, carry):
+    """One Anderson-Bjorck step for every p: evaluate at the chord's root and keep the sign
+    change; when the new point replaces the previous one (the same end moves twice in a
+    row), the residual of the end kept is scaled by m = 1 - d_new/d_replaced (0.5 where
+    m <= 0: the Illinois factor), so both ends converge. ``side`` remembers which end
+    was kept last: -1 lo, +1 hi, 0 neither. A residual of exactly 0 moves lo onto the
+    root."""
+    lo, hi, d_lo, d_hi, side, first_lo, first_hi = carry
+    x = _chord(xp, lo, hi, d_lo, d_hi)
+    d = residual_at(x) - p
+    new_hi = d < 0.0  # the root lies below x
+    replaced = xp.where(new_hi, d_hi, d_lo)
+    m = 1.0 - d / xp.where(replaced != 0.0, replaced, 1.0)
+    m = xp.where(m > 0.0, m, 0.5)
+    d_lo = xp.where(new_hi & (side < 0), m * d_lo, d_lo)  # lo kept twice
+    d_hi = xp.where(~new_hi & (side > 0), m * d_hi, d_hi)  # hi kept twice
+    lo, d_lo = xp.where(new_hi, lo, x), xp.where(new_hi, d_lo, d)
+    hi, d_hi = xp.where(new_hi, x, hi), xp.where(new_hi, d, d_hi)
+    side = xp.where(new_hi, -1.0, 1.0)
+    return lo, hi, d_lo, d_hi, side, first_lo, first_hi
 
 
 def _scan_root(xp, carry, bounds):
-    """ln R from the last round's bracket by a chord, or outside ``bounds`` by 1 when p is
-    not bracketed there: below when P < p already at r_min, above when P > p at r_max."""
-    lo, hi, d_lo, d_hi, first_lo, first_hi = carry
+    """ln R from the last bracket by a chord, or outside ``bounds`` by 1 when p is not
+    bracketed there: below when P < p already at r_min, above when P > p at r_max."""
+    lo, hi, d_lo, d_hi, _, first_lo, first_hi = carry
     x_lo, x_hi = bounds
-    chord = lo + (hi - lo) * d_lo / xp.where(d_lo != d_hi, d_lo - d_hi, 1.0)
     bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
     outside = xp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
-    return xp.where(bracketed, xp.clip(chord, lo, hi), outside)
+    return xp.where(bracketed, _chord(xp, lo, hi, d_lo, d_hi), outside)
 
 
 @eqx.filter_custom_jvp
 def _log_range_root(model, p, *, grid, bounds, measured):
-    """ln R where P(R) = p: rounds of scans, then a chord (see :data:`RANGE_ROUNDS`)."""
-    def one_round(i, carry):
-        return _scan_round(jnp, lambda xs: _residual(model, p, xs, grid=grid, measured=measured),
-                           i, carry)
+    """ln R where P(R) = p for each of the [k] probabilities p: the shared scan, then
+    Anderson-Bjorck steps (see :data:`ROOT_STEPS`)."""
+    def residual_at(xs):
+        return _residual(model, 0.0, xs, grid=grid, measured=measured)
 
-    zero = jnp.zeros(())
-    start = (jnp.asarray(bounds[0], float), jnp.asarray(bounds[1], float), zero, zero, zero,
-             zero)
-    return _scan_root(jnp, jax.lax.fori_loop(0, RANGE_ROUNDS, one_round, start), bounds)
+    start = _scan_start(jnp, p, bounds, residual_at)
+    carry = jax.lax.fori_loop(0, ROOT_STEPS,
+                              lambda i, c: _bracket_step(jnp, p, residual_at, c), start)
+    return _scan_root(jnp, carry, bounds)
 
 
 @_log_range_root.def_jvp
 def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
-    """Implicit function theorem: dx = -(dF/dtheta . dtheta) / (dF/dx) at the root; 0 when
+    """Implicit function theorem: dx = -(dF/dtheta . dtheta) / (dF/dx) at each root; 0 where
     p is not bracketed (the end is returned, whatever the design)."""
     model, p = primals
     x = _log_range_root(model, p, grid=grid, bounds=bounds, measured=measured)
@@ -441,7 +510,7 @@ def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
     xc = jnp.clip(x, *bounds)
     kw = dict(grid=grid, measured=measured)
     _, d_f = eqx.filter_jvp(lambda m, q: _residual(m, q, xc, **kw), primals, tangents)
-    _, f_x = jax.jvp(lambda y: _residual(model, p, y, **kw), (xc,), (jnp.ones(()),))
+    _, f_x = jax.jvp(lambda y: _residual(model, p, y, **kw), (xc,), (jnp.ones_like(xc),))
     ok = inside & (f_x != 0.0)
     return x, jnp.where(ok, -d_f / jnp.where(ok, f_x, 1.0), 0.0)
 
@@ -451,30 +520,40 @@ def _range_at_inline(imager, terms, target, task, p, atmosphere, enhancement, gr
     # range-independent curves and SRRs (terms) are computed once, not in every round
     bounds = (float(np.log(r_min)), float(np.log(r_max)))
     x = _log_range_root((imager, terms, target, task, atmosphere, enhancement, limits),
-                        jnp.asarray(p, float), grid=grid, bounds=bounds, measured=measured)
+                        jnp.reshape(p, (-1,)), grid=grid, bounds=bounds, measured=measured)
     bracketed = (x >= bounds[0]) & (x <= bounds[1])
-    return jnp.exp(jnp.clip(x, *bounds)), bracketed
+    return (jnp.exp(jnp.clip(x, *bounds)).reshape(jnp.shape(p)),
+            bracketed.reshape(jnp.shape(p)))
 
 
 def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, grid, limits,
                     r_min, r_max, measured):
-    """An eager range_at_probability: the same rounds (:func:`_scan_round`) run on the host,
-    each one call of the compiled evaluation at RANGE_SCAN ranges, the executable that an
-    eager evaluate of up to 32 ranges uses (no second model is compiled)."""
+    """An eager range_at_probability: the same scan and steps run on the host, each one call
+    of the compiled evaluation at RANGE_SCAN ranges (the executable that an eager evaluate
+    of up to 32 ranges uses: no second model is compiled)."""
     bounds = (float(np.log(r_min)), float(np.log(r_max)))
-    p = float(p)
+    shape = np.shape(p)
+    p = np.reshape(np.asarray(p, float), (-1,))
     key, arrays = flatten(((imager, terms, target, task, atmosphere, enhancement, grid, limits),
                            np.ones(RANGE_SCAN)))
 
     def residual_at(xs):  # the ranges are the last array leaf (see _evaluate_compiled)
-        perf = _evaluate_compiled.flat(key, [*arrays[:-1], np.exp(xs)])
-        return np.asarray(perf.probability_measured if measured else perf.probability) - p
+        x = np.reshape(xs, (-1,))
+        out = np.empty(x.shape)
+        for i in range(0, x.size, RANGE_SCAN):
+            part = x[i:i + RANGE_SCAN]
+            r = np.exp(np.pad(part, (0, RANGE_SCAN - part.size), "edge"))
+            perf = _evaluate_compiled.flat(key, [*arrays[:-1], r])
+            out[i:i + part.size] = np.asarray(
+                perf.probability_measured if measured else perf.probability)[:part.size]
+        return out.reshape(np.shape(xs))
 
-    carry = (bounds[0], bounds[1], 0.0, 0.0, 0.0, 0.0)
-    for i in range(RANGE_ROUNDS):
-        carry = _scan_round(np, residual_at, i, carry)
-    x = float(_scan_root(np, carry, bounds))
-    return jnp.asarray(np.exp(np.clip(x, *bounds))), jnp.asarray(bounds[0] <= x <= bounds[1])
+    carry = _scan_start(np, p, bounds, residual_at)
+    for _ in range(ROOT_STEPS):
+        carry = _bracket_step(np, p, residual_at, carry)
+    x = _scan_root(np, carry, bounds)
+    return (jnp.asarray(np.exp(np.clip(x, *bounds)).reshape(shape)),
+            jnp.asarray(((bounds[0] <= x) & (x <= bounds[1])).reshape(shape)))
 
 
 def range_at_probability(
@@ -488,22 +567,23 @@ def range_at_probability(
     grid: FrequencyGrid | None = None,
     band_limit_h=None,
     band_limit_v=None,
-    r_min_km=0.01,
-    r_max_km=100.0,
+    r_min_km=R_MIN_KM,
+    r_max_km=R_MAX_KM,
     measured=False,
 ):
     """Range (km) at which the probability equals p, and whether [r_min, r_max] brackets it.
 
-    P(R) falls monotonically with range; the root of P(R) - p is bracketed on a log scan and
-    refined by narrower scans, then a chord (:data:`RANGE_ROUNDS`). Its derivative with
-    respect to any design leaf comes from the implicit function theorem
-    (a custom JVP), not from unrolling.
+    ``p`` is a probability or an array of them (any shape; the ranges and flags have its
+    shape); all are solved together, sharing every evaluation of the model. Over designs,
+    vmap it. P(R) falls monotonically with range; the root of P(R) - p is bracketed on one
+    log scan of [r_min, r_max] and refined by Anderson-Bjorck steps (:data:`ROOT_STEPS`). Its
+    derivative with respect to any design leaf comes from the implicit function theorem (a
+    custom JVP), not from unrolling.
     When p is not reached inside the bracket the nearer end is returned with
     ``bracketed = False``. ``measured=True`` solves for the probability with chance (and
     mistakes) put back.
     """
-    if not isinstance(p, jax.core.Tracer) and not (0.0 < float(p) < 1.0):
-        raise ValueError(f"probability p={p!r}: must lie strictly between 0 and 1")
+    _check_probabilities(p)
     if not (0.0 < r_min_km < r_max_km):
         raise ValueError(f"range bracket [{r_min_km}, {r_max_km}] km: need 0 < r_min < r_max")
     inline, (imager, terms, target, task, atmosphere, enhancement, grid, limits) = _model(

@@ -158,7 +158,7 @@ class CompiledSweep:
     """
 
     def __init__(self, config, paths, range_km, chunk_size, devices, grid, outputs,
-                 band_limit_h=None, band_limit_v=None):
+                 band_limit_h=None, band_limit_v=None, probabilities=()):
         self.config = config
         self.paths = tuple(paths)
         self.range_km = np.atleast_1d(np.asarray(range_km, dtype=np.float64))
@@ -167,6 +167,7 @@ class CompiledSweep:
         self.chunk_size = int(-(-int(chunk_size) // n_dev) * n_dev)
         self.grid = grid
         self.outputs = tuple(outputs)
+        self.probabilities = np.asarray(probabilities, dtype=np.float64).reshape(-1)
         self.mesh = Mesh(np.asarray(self.devices, dtype=object), ("batch",))
         self.sharding = NamedSharding(self.mesh, PartitionSpec("batch"))
         self.traces = 0
@@ -178,11 +179,17 @@ class CompiledSweep:
             for i, path in enumerate(self.paths):
                 cfg = _set(cfg, path, theta[i])
             sc = build(cfg)
-            perf = evaluate(sc.imager, sc.target, sc.task, ranges, atmosphere=sc.atmosphere,
-                            enhancement=sc.enhancement, grid=grid, band_limit_h=band_limit_h,
-                            band_limit_v=band_limit_v)
-            return {k: (getattr(perf, k)[0] if k in PER_DESIGN else getattr(perf, k))
-                    for k in self.outputs}
+            kw = dict(atmosphere=sc.atmosphere, enhancement=sc.enhancement, grid=grid,
+                      band_limit_h=band_limit_h, band_limit_v=band_limit_v)
+            perf = evaluate(sc.imager, sc.target, sc.task, ranges, **kw,
+                            probabilities=(jnp.asarray(self.probabilities)
+                                           if self.probabilities.size else None))
+            out = {k: (getattr(perf, k)[0] if k in PER_DESIGN else getattr(perf, k))
+                   for k in self.outputs}
+            if self.probabilities.size:
+                out.update(range_at_probability=perf.range_at_probability,
+                           bracketed=perf.bracketed)
+            return out
 
         # shard_map: every device runs the same per-device program on its block of the
         # chunk (so a run on one device with chunk_size/n_devices designs per call does
@@ -216,6 +223,10 @@ class CompiledSweep:
         n = theta.shape[0]
         size, n_r = self.chunk_size, self.range_km.size
         result = {k: np.empty((n,) if k in PER_DESIGN else (n, n_r)) for k in self.outputs}
+        if self.probabilities.size:
+            k = self.probabilities.size
+            result.update(range_at_probability=np.empty((n, k)),
+                          bracketed=np.empty((n, k), bool))
         bar = _Progress(n, progress)
 
         def chunk(start):
@@ -240,13 +251,22 @@ class CompiledSweep:
 
 def compile_sweep(config, paths: Sequence[str], *, ranges_km=None, chunk_size=None,
                   devices=None, grid: FrequencyGrid | None = None, outputs=DEFAULT_OUTPUTS,
-                  band_limit_h=None, band_limit_v=None) -> CompiledSweep:
-    """Compile the vmapped, sharded model of ``config`` over the swept ``paths`` once."""
+                  band_limit_h=None, band_limit_v=None, probabilities=()) -> CompiledSweep:
+    """Compile the vmapped, sharded model of ``config`` over the swept ``paths`` once.
+
+    ``probabilities``: the ranges (km) at which P falls to each of them are returned too,
+    as ``range_at_probability`` [n, k] with ``bracketed`` [n, k] (from
+    :func:`ttpjax.range_at_probability`, solved inside the same compiled call).
+    """
     if isinstance(config, str):
         config = load_config(config)
     unknown = [k for k in outputs if k not in ALL_OUTPUTS]
     if unknown:
         raise ParameterError(f"sweep outputs {unknown}: choose from {', '.join(ALL_OUTPUTS)}")
+    q = np.asarray(probabilities, dtype=np.float64).reshape(-1)
+    if not np.all((q > 0.0) & (q < 1.0)):
+        raise ParameterError(f"sweep: probabilities={q.tolist()!r}: each must lie strictly "
+                             "between 0 and 1")
     if ranges_km is None:
         ranges_km = np.asarray(build(config).range_km)
     r = np.atleast_1d(np.asarray(ranges_km, dtype=np.float64))
@@ -260,7 +280,7 @@ def compile_sweep(config, paths: Sequence[str], *, ranges_km=None, chunk_size=No
         raise ParameterError("sweep: no devices")
     return CompiledSweep(config, paths, r, chunk_size, devices,
                          grid if grid is not None else default_grid(), outputs,
-                         band_limit_h, band_limit_v)
+                         band_limit_h, band_limit_v, q)
 
 
 def available_cores() -> int:
@@ -331,7 +351,7 @@ def _fetch(arrays) -> dict[str, np.ndarray]:
 
 def sweep(config, grid, *, ranges_km=None, chunk_size=None, progress=True, devices=None,
           frequency_grid: FrequencyGrid | None = None, outputs=DEFAULT_OUTPUTS,
-          band_limit_h=None, band_limit_v=None) -> dict[str, np.ndarray]:
+          band_limit_h=None, band_limit_v=None, probabilities=()) -> dict[str, np.ndarray]:
     """Evaluate a scenario for many designs, in bounded memory, on every device.
 
     config: a validated scenario config (:func:`ttpjax.scenarios.load_config`) or a
@@ -340,13 +360,19 @@ def sweep(config, grid, *, ranges_km=None, chunk_size=None, progress=True, devic
       Paths are the scenario's dotted keys; list entries by number
       (``imager.h_pre.0.coef_mrad2``). The sweep range of each key is validated first.
     ranges_km: ranges (default: the scenario's). chunk_size: designs per compiled call
-      (default DEFAULT_CHUNK; rounded up to a multiple of the device count; the last chunk is padded).
+      (default DEFAULT_CHUNK; rounded up to a multiple of the device count; the last chunk
+      is padded).
     progress: a stderr progress bar. devices: default ``jax.devices()``.
     frequency_grid: the model's frequency grid (default :func:`ttpjax.default_grid`).
     outputs: Performance fields to return (see ``ALL_OUTPUTS``).
+    probabilities: also solve for the range (km) at which P (chance removed) falls to each
+      of them (:func:`ttpjax.range_at_probability` on the same prepared model, in the same
+      compiled call).
 
     Returns a dict of numpy arrays: each output [n_designs, n_ranges] (``srr_h``/``srr_v``:
-    [n_designs]), ``range_km`` [n_ranges], and each swept column [n_designs].
+    [n_designs]), ``range_km`` [n_ranges], and each swept column [n_designs]; with
+    ``probabilities``, ``range_at_probability`` and ``bracketed`` [n_designs, k] (a range
+    outside 0.01-100 km is reported at the nearer end with ``bracketed`` False).
     """
     if isinstance(config, str):
         config = load_config(config)
@@ -358,7 +384,8 @@ def sweep(config, grid, *, ranges_km=None, chunk_size=None, progress=True, devic
     chunk_size = DEFAULT_CHUNK if chunk_size is None else chunk_size
     fn = compile_sweep(config, paths, ranges_km=ranges_km, chunk_size=min(int(chunk_size), n),
                        devices=devices, grid=frequency_grid, outputs=outputs,
-                       band_limit_h=band_limit_h, band_limit_v=band_limit_v)
+                       band_limit_h=band_limit_h, band_limit_v=band_limit_v,
+                       probabilities=probabilities)
     result = fn.run(theta, progress=progress)
     result["range_km"] = fn.range_km.copy()
     for p in paths:
