@@ -1,62 +1,67 @@
 """ttpjax: the NVESD Targeting Task Performance model (TR-230), differentiable in JAX.
 
-Importing ttpjax turns on float64 in JAX (``jax_enable_x64``): the model needs it.
+The public names below load on first use (PEP 562), so ``import ttpjax`` and the
+``ttpjax --help`` command start without JAX. Whichever module is imported first, every
+JAX-using module of ttpjax turns on float64 in JAX (``jax_enable_x64``, see
+:mod:`ttpjax._jax`): the model needs it.
 """
 
-import jax
-
-jax.config.update("jax_enable_x64", True)
-
-from . import atmosphere, ctf, eye, grids, metric, mtf, noise, sampling, units  # noqa: E402
-from .atmosphere import Atmosphere, ContrastEnhancement  # noqa: E402
-from .ctf import ctf_sys, system_curves  # noqa: E402
-from .grids import FrequencyGrid, default_grid, make_grid  # noqa: E402
-from .imagers import GenericImager, report_4_5_imager  # noqa: E402
-from .metric import TASK_PRESETS, ttpf  # noqa: E402
-from .performance import (  # noqa: E402
-    Performance,
-    Target,
-    Task,
-    evaluate,
-    probability,
-    range_at_probability,
-)
-from .solvers import OptimizeResult, objective_batch, optimize  # noqa: E402
-from .system import NoiseSource, Observer, System  # noqa: E402
+import importlib
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "Atmosphere",
-    "ContrastEnhancement",
-    "FrequencyGrid",
-    "GenericImager",
-    "NoiseSource",
-    "Observer",
-    "OptimizeResult",
-    "Performance",
-    "System",
-    "TASK_PRESETS",
-    "Target",
-    "Task",
-    "atmosphere",
-    "ctf",
-    "ctf_sys",
-    "default_grid",
-    "evaluate",
-    "eye",
-    "grids",
-    "make_grid",
-    "metric",
-    "mtf",
-    "noise",
-    "objective_batch",
-    "optimize",
-    "probability",
-    "range_at_probability",
-    "report_4_5_imager",
-    "sampling",
-    "system_curves",
-    "ttpf",
-    "units",
-]
+#: Public name -> the module that defines it (relative to ``ttpjax``); a name that maps to
+#: itself is a submodule.
+_PUBLIC = {
+    # submodules
+    "atmosphere": "atmosphere",
+    "ctf": "ctf",
+    "eye": "eye",
+    "grids": "grids",
+    "metric": "metric",
+    "mtf": "mtf",
+    "noise": "noise",
+    "sampling": "sampling",
+    "units": "units",
+    # classes and functions
+    "Atmosphere": "atmosphere",
+    "ContrastEnhancement": "atmosphere",
+    "ctf_sys": "ctf",
+    "system_curves": "ctf",
+    "FrequencyGrid": "grids",
+    "default_grid": "grids",
+    "make_grid": "grids",
+    "GenericImager": "imagers",
+    "report_4_5_imager": "imagers",
+    "TASK_PRESETS": "metric",
+    "ttpf": "metric",
+    "Performance": "performance",
+    "Target": "performance",
+    "Task": "performance",
+    "evaluate": "performance",
+    "probability": "performance",
+    "range_at_probability": "performance",
+    "OptimizeResult": "solvers",
+    "objective_batch": "solvers",
+    "optimize": "solvers",
+    "NoiseSource": "system",
+    "Observer": "system",
+    "System": "system",
+}
+
+__all__ = sorted(_PUBLIC)
+
+
+def __getattr__(name):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ttpjax' has no attribute {name!r}")
+    value = importlib.import_module(f".{module}", __name__)
+    if module != name:
+        value = getattr(value, name)
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PUBLIC))

@@ -15,6 +15,8 @@ import functools
 import equinox as eqx
 import jax
 
+from . import _jax  # noqa: F401  (float64 on)
+
 
 def flatten(args):
     """(static key, array leaves) of a tree of arguments."""

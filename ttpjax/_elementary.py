@@ -26,6 +26,8 @@ import math
 import jax
 import jax.numpy as jnp
 
+from . import _jax  # noqa: F401  (float64 on)
+
 #: pi^(2k+1)/(2k+1)! (-1)^k, k = 0..8: sin(pi r) = r * poly(r^2).
 _SIN_PI = tuple((-1) ** k * math.pi ** (2 * k + 1) / math.factorial(2 * k + 1) for k in range(9))
 #: pi^(2k)/(2k)! (-1)^k, k = 0..8: cos(pi r) = poly(r^2).

@@ -7,6 +7,7 @@ Each returns finite values *and* finite gradients over the whole real line, so t
 import jax
 import jax.numpy as jnp
 
+from . import _jax  # noqa: F401  (float64 on)
 from ._elementary import sin_pi
 
 TINY = 1e-300

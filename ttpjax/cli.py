@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from . import __version__
+from ._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir, use_compile_cache
 from .params import ParameterError
 
 PROBABILITIES = (0.5, 0.8, 0.9)
@@ -978,7 +979,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ttpjax",
         description="Differentiable NVESD Targeting Task Performance (TTP) model (TR-230).",
-        epilog="Scenario keys, units and JSON output keys: docs/scenarios.md.",
+        epilog="Scenario keys, units and JSON output keys: docs/scenarios.md. Compiled "
+               "programs are kept in a cache ($XDG_CACHE_HOME/ttpjax/jax, by default "
+               "~/.cache/ttpjax/jax), so a command runs faster the second time; "
+               f"{COMPILE_CACHE_ENV}=DIR moves it, {COMPILE_CACHE_ENV}=off turns it off.",
     )
     parser.add_argument("--version", action="version", version=f"ttpjax {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -1066,6 +1070,9 @@ def main(argv=None) -> int:
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return 2
+    cache = compile_cache_dir() if args.program else None
+    if cache is not None:  # before any JAX work; only the program, not a call from Python
+        use_compile_cache(cache)
     try:
         return int(args.func(args) or 0)
     except (ParameterError, ValueError) as err:

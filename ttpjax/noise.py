@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
+from . import _jax  # noqa: F401  (float64 on)
 from .grids import FrequencyGrid
 
 

@@ -1,0 +1,48 @@
+"""JAX's persistent compilation cache for the command line: where it lives, turning it on.
+
+The ``ttpjax`` program keeps what JAX compiles in a user cache directory, so the second
+run of a command reads its programs instead of compiling them again. Python callers are
+left alone: ``jax.config.update("jax_compilation_cache_dir", ...)`` is theirs to set.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+#: Environment variable: the compile cache's directory, or ``0``/``off`` for no cache.
+COMPILE_CACHE_ENV = "TTPJAX_COMPILE_CACHE"
+
+
+def compile_cache_dir(environ=None) -> Path | None:
+    """The directory of the command line's persistent compilation cache, or None when off.
+
+    Args:
+        environ: the environment to read (default ``os.environ``).
+
+    Returns:
+        ``$TTPJAX_COMPILE_CACHE`` when it names a directory; None when it is ``0``, ``off``,
+        ``false`` or ``no`` (any case); otherwise ``$XDG_CACHE_HOME/ttpjax/jax``, or
+        ``~/.cache/ttpjax/jax`` when ``XDG_CACHE_HOME`` is unset or empty.
+    """
+    environ = os.environ if environ is None else environ
+    value = environ.get(COMPILE_CACHE_ENV, "").strip()
+    if value.lower() in ("0", "off", "false", "no"):
+        return None
+    if value:
+        return Path(value).expanduser()
+    base = environ.get("XDG_CACHE_HOME", "").strip()
+    return (Path(base) if base else Path.home() / ".cache") / "ttpjax" / "jax"
+
+
+def use_compile_cache(path: Path) -> None:
+    """Keep every program JAX compiles in ``path`` and reuse it in later runs.
+
+    The thresholds are lowered so that the many small CPU executables of a command are
+    kept too (by default JAX keeps only programs that took over a second to compile).
+    """
+    import jax
+
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)  # no size minimum
