@@ -31,6 +31,7 @@ bench: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check ttpjax tests benchmarks studies
+	$(BIN)/lint-imports
 
 clean:
 	rm -rf $(VENV) ttpjax-demo .pytest_cache

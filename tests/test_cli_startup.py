@@ -95,11 +95,12 @@ def test_program_sets_the_cache_and_off_leaves_it_unset(tmp_path):
 
 
 def test_cache_keeps_small_cpu_programs(tmp_path):
-    """With use_compile_cache, even a tiny CPU program is written to the cache directory."""
+    """With the cache settings, even a tiny CPU program is written to the cache directory."""
     out = _python(
         "import sys, jax, jax.numpy as jnp\n"
-        "from ttpjax._compile_cache import use_compile_cache\n"
-        f"use_compile_cache({str(tmp_path)!r})\n"
+        "from ttpjax._compile_cache import compile_cache_settings\n"
+        f"for k, v in compile_cache_settings({str(tmp_path)!r}).items():\n"
+        "    jax.config.update(k, v)\n"
         "print(jax.jit(lambda x: jnp.sin(x) * 2.0)(jnp.arange(3.0)))\n")
     assert out.returncode == 0, out.stderr
     assert any(tmp_path.iterdir()), "nothing written to the compile cache"

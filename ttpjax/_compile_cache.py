@@ -35,14 +35,14 @@ def compile_cache_dir(environ=None) -> Path | None:
     return (Path(base) if base else Path.home() / ".cache") / "ttpjax" / "jax"
 
 
-def use_compile_cache(path: Path) -> None:
-    """Keep every program JAX compiles in ``path`` and reuse it in later runs.
+def compile_cache_settings(path: Path) -> dict:
+    """The ``jax.config`` settings that keep every compiled program in ``path``.
 
     The thresholds are lowered so that the many small CPU executables of a command are
     kept too (by default JAX keeps only programs that took over a second to compile).
     """
-    import jax
-
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)  # no size minimum
+    return {
+        "jax_compilation_cache_dir": str(path),
+        "jax_persistent_cache_min_compile_time_secs": 0.0,
+        "jax_persistent_cache_min_entry_size_bytes": -1,  # no size minimum
+    }

@@ -6,6 +6,7 @@ Each returns finite values *and* finite gradients over the whole real line, so t
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import _jax  # noqa: F401  (float64 on)
 from ._elementary import sin_pi
@@ -108,10 +109,7 @@ def concrete(x):
 
     Validators use it to check user-given numbers while letting jit/grad/vmap through.
     """
-    import numpy as np
-    from jax.core import Tracer
-
-    if x is None or isinstance(x, Tracer):
+    if x is None or isinstance(x, jax.core.Tracer):
         return None
     try:
         return np.asarray(x, dtype=float)

@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 
 from . import __version__
-from ._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir, use_compile_cache
+from ._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir, compile_cache_settings
 from .params import ParameterError
 
 PROBABILITIES = (0.5, 0.8, 0.9)
@@ -1072,7 +1072,10 @@ def main(argv=None) -> int:
         return 2
     cache = compile_cache_dir() if args.program else None
     if cache is not None:  # before any JAX work; only the program, not a call from Python
-        use_compile_cache(cache)
+        import jax
+
+        for key, value in compile_cache_settings(cache).items():
+            jax.config.update(key, value)
     try:
         return int(args.func(args) or 0)
     except (ParameterError, ValueError) as err:

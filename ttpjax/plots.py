@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -42,8 +43,6 @@ FIGSIZE = (6.4, 4.2)
 
 
 def _style():
-    import matplotlib
-
     return matplotlib.rc_context(STYLE)
 
 
@@ -132,8 +131,6 @@ def mtf_budget_figure(frequency, budget: dict, title: str = "") -> Figure:
 
     Components that are 1 at every frequency are left out; the legend sits beside the axes.
     """
-    import matplotlib
-
     f = np.asarray(frequency)
     items = list(budget.items())
     total_label, total = items[-1] if items else ("", np.zeros_like(f))

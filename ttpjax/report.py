@@ -18,6 +18,23 @@ from pathlib import Path
 
 import numpy as np
 
+from .atmosphere import SKY_TO_GROUND
+from .display import DISPLAY_DOMAIN
+from .imagers import REGISTRY
+from .metric import TASK_PRESETS
+from .mtf import KINDS as MTF_KINDS
+from .scenarios import (
+    ATMOSPHERE,
+    ENHANCEMENT,
+    RANGES,
+    SCENARIO_DIR,
+    TARGET,
+    TASK,
+    TOP,
+    available,
+)
+from .system import OBSERVER_DOMAIN
+
 #: JSON keys of each command's ``--json`` object, with their meaning (documented in
 #: docs/scenarios.md). Commands may add keys; these never change meaning.
 OUTPUT_KEYS = {
@@ -292,8 +309,6 @@ def param_table(params, title: str = "") -> str:
 
 
 def _mtf_kinds_markdown() -> str:
-    from .mtf import KINDS as MTF_KINDS
-
     lines = ["### MTF components (`[[imager.h_pre]]`, `h_post`, `v_pre`, `v_post`)", "",
              "Each entry is a table with `kind` and that component's fields (object-space "
              "cy/mrad, mrad). `gaussian` also accepts `coef_mrad2` (MTF = exp(-coef f^2), "
@@ -306,21 +321,13 @@ def _mtf_kinds_markdown() -> str:
 
 
 def _example() -> str:
-    from .scenarios import SCENARIO_DIR
-
     text = (SCENARIO_DIR / "report-4.5.toml").read_text().rstrip("\n")
     return ("## Example: `report-4.5` (embedded)\n\n```toml\n" + text + "\n```\n")
 
 
 def scenarios_markdown() -> str:
     """The full text of docs/scenarios.md, from the parameter tables of the code."""
-    from .atmosphere import SKY_TO_GROUND
-    from .display import DISPLAY_DOMAIN
-    from .imagers import REGISTRY
-    from .metric import TASK_PRESETS
     markdown_table = param_table
-    from .scenarios import ATMOSPHERE, ENHANCEMENT, RANGES, TARGET, TASK, TOP, available
-    from .system import OBSERVER_DOMAIN
 
     parts = [_PROSE_HEAD, _STRUCTURE, "## Keys\n", markdown_table(TOP, "Top level")]
     parts.append("## `[imager]`\n\n`type` selects the front end: one of "

@@ -31,6 +31,7 @@ from scipy.optimize import brentq, minimize_scalar
 from scipy.special import expit
 
 from .eye import ctf_eye, make_eye_mtf
+from .mtf import from_spec
 
 __all__ = [
     "ALPHA",
@@ -67,8 +68,6 @@ _MTF_FACTORY = None
 def _mtf_factory():
     if _MTF_FACTORY is not None:
         return _MTF_FACTORY
-    from .mtf import from_spec  # sibling module, numpy only
-
     return from_spec
 
 

@@ -18,9 +18,11 @@ import numpy as np
 import tomllib
 
 from ..atmosphere import ENHANCEMENT_MODES, SKY_TO_GROUND, Atmosphere, ContrastEnhancement
+from ..imagers import REGISTRY
 from ..metric import TASK_PRESETS, TTPF_VARIANTS
 from ..params import Param, ParameterError, check_value, validate
 from ..performance import Target, Task
+from ..performance import evaluate as _evaluate
 
 SCENARIO_DIR = Path(__file__).parent
 MAX_FILE_BYTES = 1_000_000
@@ -94,12 +96,6 @@ class Scenario(eqx.Module):
     range_km: jnp.ndarray
     name: str = eqx.field(static=True)
     description: str = eqx.field(static=True, default="")
-
-
-def _registry():
-    from ..imagers import REGISTRY
-
-    return REGISTRY
 
 
 def available() -> dict[str, str]:
@@ -202,7 +198,7 @@ def validate_config(raw: dict) -> dict:
     for name, params in SECTIONS.items():
         cfg[name] = validate(cfg.get(name, {}), params, name)
     imager = cfg["imager"]
-    kinds = _registry()
+    kinds = REGISTRY
     kind = check_value("imager.type", imager.get("type"),
                        Param("type", "str", choices=tuple(kinds)))
     body = {k: v for k, v in imager.items() if k != "type"}
@@ -247,7 +243,7 @@ def validate_config(raw: dict) -> dict:
 
 def build(cfg: dict) -> Scenario:
     """Build the model objects from a validated config (numeric values may be tracers)."""
-    imager = _registry()[cfg["imager"]["type"]].from_config(
+    imager = REGISTRY[cfg["imager"]["type"]].from_config(
         {k: v for k, v in cfg["imager"].items() if k != "type"}
     )
     t = cfg["target"]
@@ -294,7 +290,5 @@ def load(name_or_path, overrides=None) -> Scenario:
 
 def evaluate(scenario: Scenario, **kwargs):
     """:func:`ttpjax.evaluate` on a scenario's own target, task, atmosphere and ranges."""
-    from ..performance import evaluate as _evaluate
-
     return _evaluate(scenario.imager, scenario.target, scenario.task, scenario.range_km,
                      atmosphere=scenario.atmosphere, enhancement=scenario.enhancement, **kwargs)
