@@ -422,7 +422,7 @@ def markdown(data, i_n):
     return f"""# High-frequency boost: optimum gain, and TTP versus Johnson
 
 Boost: `ttpjax.mtf.Boost` (3-tap FIR, gain g at the half-sample frequency; the report gives
-no formula, MODEL.md section 8), after detection in both directions, signal and noise
+no formula, docs/model.md section 8), after detection in both directions, signal and noise
 alike, Section 4.4 peak normalisation (the display modulation cannot exceed 1, so once the
 boosted chain peaks above 1 the eye-contrast term pays). R50 = range at P = 0.5, chance
 removed. Johnson: TTPF A-5 (N_J - 1.6, N50 = {N50_JOHNSON}), from the same CTF_sys as TTP;

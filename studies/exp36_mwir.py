@@ -3,7 +3,7 @@
 Loads ``exp36-mwir`` and overrides the detector fill factor (1.0: 25 um active; 0.04: 1 um)
 and the display reconstruction (bicubic / replicate e-zoom by 11), then reports SRR_H,
 SRR_V and the sampling factor of Eq 7.5 next to Table A3's printed factor, plus P(ID)
-versus range. MODEL.md section 9 says the printed recipe does not reproduce the small
+versus range. docs/model.md section 9 says the printed recipe does not reproduce the small
 fill-factor factors; this study reports what the implementation gives, untuned.
 Writes studies/results/exp36_mwir.{png,md,json}.
 

@@ -1,5 +1,5 @@
 """Checks of the numpy/scipy reference path (ttpjax/reference) against the report's public
-numbers (MODEL.md section 9) and against brute-force integration; plus jax isolation."""
+numbers (docs/model.md section 9) and against brute-force integration; plus jax isolation."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The report's published numbers, reproduced through the public JAX API.
 
-Table 4.1 (Section 4.5), Table E-1 (pupil), Section 8.5.1 SGR check values (MODEL.md
-section 6), TTPF values (MODEL.md section 9), Section 9.3.2 thermal contrast example.
+Table 4.1 (Section 4.5), Table E-1 (pupil), Section 8.5.1 SGR check values (docs/model.md
+section 6), TTPF values (docs/model.md section 9), Section 9.3.2 thermal contrast example.
 """
 
 import jax.numpy as jnp
@@ -152,7 +152,8 @@ def test_table_6_1_example_v50():
 
 
 def test_section_9_3_2_thermal_contrast():
-    # 0.7/km transmission, 2 K at 4 km... MODEL.md: 2 K zero-range, tau^4, SCN_TMP 10 K -> 0.024
+    # 0.7/km transmission, 2 K at 4 km (docs/model.md section 6): 2 K zero-range, tau^4,
+    # SCN_TMP 10 K -> 0.024
     atm = ttpjax.Atmosphere.from_transmission(0.7)
     dt = 2.0 * float(atm.transmission(4.0))
     assert dt / (2 * 10.0) == pytest.approx(0.024, abs=0.0005)

@@ -32,7 +32,7 @@ RANGES = jnp.array([0.5, 1.0, 2.0, 3.0, 5.0])
 
 
 def _sanity(**kw):
-    """MODEL.md section 7 sanity design: F/2, 22 cm, 30 um, 100 % fill, D* 1e11, 3-5 um."""
+    """docs/model.md section 7 sanity design: F/2, 22 cm, 30 um, 100 % fill, D* 1e11, 3-5 um."""
     args = dict(f_number=2.0, focal_length_cm=22.0, pitch_um=30.0,
                 dstar_cm_sqrtHz_per_W=1e11, optics_transmission=0.8,
                 display=Display(5.0, height_cm=15.0, viewing_distance_cm=38.1,

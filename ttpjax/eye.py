@@ -2,7 +2,7 @@
 
 Sources: Appendix E (Barten CTF, Overington eye MTF, Table E-1 pupil), Eqs 4.18-4.21
 (Section 4.5 fits at 5 fL), Section 8.1.2 (eye integration time), Eqs 3.8/4.21/D.22
-(Barten's bandpass filter, natural logarithm: MODEL.md section 2).
+(Barten's bandpass filter, natural logarithm: docs/model.md section 2).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def log_barten_ctf(u_cpd, luminance_cd_m2, field_deg):
 
     u_cpd: spatial frequency at the eye, cy/deg. luminance_cd_m2: cd/m^2.
     field_deg: square root of the picture area, degrees. Uses the squared (1 + u/3)^2
-    form of Barten's field term (MODEL.md section 2). Finite (very large) at u = 0.
+    form of Barten's field term (docs/model.md section 2). Finite (very large) at u = 0.
     """
     u = jnp.abs(jnp.asarray(u_cpd, float))
     lum = jnp.asarray(luminance_cd_m2, float)
@@ -64,7 +64,7 @@ def log_ctf_fit_5fl(xi, magnification):
     """ln of the eye CTF fit at 5 fL (Eqs 4.19-4.20), xi in object-space cy/mrad.
 
     CTF = 1/(beta xi exp(-7 xi/SMAG) sqrt(1 + 0.06 exp(7 xi/SMAG))): the bare object-space
-    xi in "beta xi" is what reproduces Table 4.1's CTFeye column (MODEL.md section 2).
+    xi in "beta xi" is what reproduces Table 4.1's CTFeye column (docs/model.md section 2).
     """
     x = jnp.abs(jnp.asarray(xi, float))
     r = x / magnification

@@ -1,4 +1,4 @@
-"""Fixed, static-shaped frequency grids with quadrature weights (MODEL.md section 1).
+"""Fixed, static-shaped frequency grids with quadrature weights (docs/model.md section 1).
 
 The model grid is logarithmic in *eye-space* frequency, f_eye = exp(s), s uniform on
 [ln f_min, ln f_max]; object-space nodes are xi = SMAG f_eye. Two things follow:

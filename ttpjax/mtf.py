@@ -1,4 +1,4 @@
-"""Component MTFs as callables of object-space spatial frequency (MODEL.md section 8).
+"""Component MTFs as callables of object-space spatial frequency (docs/model.md section 8).
 
 Every component is an ``equinox.Module`` whose physical numbers are differentiable
 leaves. ``component(f)`` takes frequency ``f`` in cy/mrad (object space, any shape, any
@@ -154,7 +154,7 @@ class Gaussian(MTF):
 
     @classmethod
     def from_equivalent_width(cls, width_mrad):
-        """exp(-pi w^2 f^2): w = width of the rectangle of equal area (MODEL.md section 7)."""
+        """exp(-pi w^2 f^2): w = width of the rectangle of equal area (docs/model.md section 7)."""
         return cls(jnp.asarray(width_mrad, float) / jnp.sqrt(2.0 * jnp.pi))
 
     @classmethod

@@ -4,7 +4,7 @@ Every imager front end (:mod:`ttpjax.imagers`) reduces to a :class:`System`; the
 (:mod:`ttpjax.ctf`, :mod:`ttpjax.performance`) knows nothing else. Physical numbers are
 pytree leaves (differentiable); formula choices are static fields.
 
-Chains (MODEL.md sections 1, 3, 5):
+Chains (docs/model.md sections 1, 3, 5):
 
 * ``h_pre``/``v_pre``: components *before* the point where noise enters (optics,
   detector aperture, jitter). They blur the signal only.

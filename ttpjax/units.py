@@ -1,11 +1,11 @@
-"""Units, constants and conversions used across ttpjax (MODEL.md section 1).
+"""Units, constants and conversions used across ttpjax (docs/model.md section 1).
 
 All model arrays use object-space spatial frequency in cy/mrad, luminance in fL,
 range in km and target size in m, so that size/range is an angle in mrad.
 """
 
 CPD_PER_CPMRAD = 17.453292519943295  # 1 cy/mrad = 1000*pi/180 cy/deg
-CD_M2_PER_FL = 3.426  # 1 foot-lambert in cd/m^2 (MODEL.md section 1)
+CD_M2_PER_FL = 3.426  # 1 foot-lambert in cd/m^2 (docs/model.md section 1)
 ALPHA_SQRT_HZ = 169.6  # noise-to-eye calibration alpha, sqrt(Hz) (Section 4.6)
 MRAD_PER_RAD = 1000.0
 MM_PER_CM = 10.0

@@ -1,6 +1,6 @@
 """Reflected-light staring FPA camera (TR-230 Section 8.1, Eqs 8.1-8.16; Appendix E 3, E 6).
 
-Physics (MODEL.md section 7), everything per second per square milliradian of object space:
+Physics (docs/model.md section 7), everything per second per square milliradian of object space:
 
 * Photocurrent per detector (Eq 8.1), A:
   i = Vdet Hdet / (4 F#^2) * int I(l) T(l) R(l) Rsp(l) C(l) dl, with I the scene

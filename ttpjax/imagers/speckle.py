@@ -9,7 +9,7 @@ magnification grows with range: f_t = M f_e (Eq D.4) with M = 0.01028 R, R in me
 MTF_sys = optics (centrally obscured, Eq D.8a-f) * proximity focus exp(-(f/25.5)^1.64)
 (Eq D.2) * detector sinc(f w) (Eq D.9) * Gaussian display (Eq D.10). The display spots are
 given as *equivalent widths* rho (0.306 mm H, 0.237 mm V at 38.1 cm): a Gaussian of
-equivalent width rho has MTF exp(-pi (rho f)^2) (MODEL.md section 7; the print of Eq D.10
+equivalent width rho has MTF exp(-pi (rho f)^2) (docs/model.md section 7; the print of Eq D.10
 drops the pi).
 
 Speckle noise (Eqs D.11-D.14): sigma^2 = sigma_h^2 sigma_v^2 / N for N averaged shots, with

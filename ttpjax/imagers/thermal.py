@@ -1,4 +1,4 @@
-"""Thermal imagers, staring and parallel-scan (TR-230 Part 9, Eqs 9.1-9.18; MODEL.md section 7).
+"""Thermal imagers, staring and parallel-scan (TR-230 Part 9, Eqs 9.1-9.18; docs/model.md).
 
 Signal and noise (Section 9.1). The thermal signal of a temperature difference near 300 K is
 the Planck derivative weighted by the relative spectral response S(lambda) (Eq 9.9):
@@ -6,7 +6,7 @@ the Planck derivative weighted by the relative spectral response S(lambda) (Eq 9
     delta = int dL(lambda, T)/dT |_{300 K} S(lambda) dlambda        [W cm^-2 sr^-1 K^-1]
 
 The signal-to-noise for Delta T = 1 K in one second and one square milliradian (Eq 9.10,
-read as MODEL.md section 7 resolves it: the print shows 1e-6 and loses the squares):
+read as docs/model.md section 7 resolves it: the print shows 1e-6 and loses the squares):
 
     SN_det = 1e-3 delta Fo eta D*_peak pi tau / (4 sqrt(2) F#^2)     [K^-1 s^-1/2 mrad^-1]
     Gamma_det = 1 / SN_det^2                                          [K^2 s mrad^2]
@@ -26,8 +26,9 @@ root restored: "square root of the fill factor ratio", Section 9.1), T_CCD = fra
 rate; parallel scan eta_eff = sqrt(eta_scan N_det Hdet Vdet / (FOV_H FOV_V Fo^2)) (Eq 9.18,
 FOV in rad, sizes and Fo in cm).
 
-MODEL.md sanity check (tested): F/2, Fo 22 cm, 30 um pitch, 100 % fill, D* 1e11, tau 0.8,
-flat 3-5 um -> delta 6.8e-6, SN_det 1.66e3, per-pixel per-frame NETD at 60 Hz 0.034 K
+Sanity check (docs/model.md section 7, tested): F/2, Fo 22 cm, 30 um pitch, 100 % fill,
+D* 1e11, tau 0.8, flat 3-5 um -> delta 6.8e-6, SN_det 1.66e3, per-pixel per-frame NETD at
+60 Hz 0.034 K
 (NETD = 1/(SN_det sqrt(Omega_pix / frame rate)), Omega_pix = Hpit Vpit / Fo^2 in mrad^2).
 
 MTFs (Section 9.2, App E): pre-noise = diffraction at the response-weighted mean wavelength
@@ -131,7 +132,7 @@ def spectral_quadrature(wavelength_um, response):
 def delta_planck(wavelength_um, response, temperature_K=BACKGROUND_K):
     """delta = int dL/dT S(lambda) dlambda (Eq 9.9), W cm^-2 sr^-1 K^-1.
 
-    MODEL.md: flat 3-5 um gives ~6.8e-6, flat 8-12 um ~6.3e-5.
+    Flat 3-5 um gives ~6.8e-6, flat 8-12 um ~6.3e-5.
     """
     lam, s, w = spectral_quadrature(wavelength_um, response)
     return jnp.sum(w * s * planck_derivative(lam, temperature_K))
@@ -535,7 +536,7 @@ class ThermalImager(FrontEnd):
                         / (fov_rad2 * self.focal_length_cm**2))
 
     def sn_det(self):
-        """SN_det (Eq 9.10 as MODEL.md reads it): 1 K, 1 s, 1 mrad^2; K^-1 s^-1/2 mrad^-1."""
+        """SN_det (Eq 9.10, docs/model.md section 7): 1 K, 1 s, 1 mrad^2; K^-1 s^-1/2 mrad^-1."""
         return (1e-3 * self.delta() * self.focal_length_cm * self.efficiency()
                 * self.dstar_cm_sqrtHz_per_W * jnp.pi * self.optics_transmission
                 / (4.0 * jnp.sqrt(2.0) * self.f_number**2))
@@ -553,7 +554,8 @@ class ThermalImager(FrontEnd):
         """Per-pixel, per-frame NETD, K: 1/(SN_det sqrt(Omega_pix t_frame)).
 
         Omega_pix = Hpit Vpit / Fo^2 (mrad^2) is the sample cell, t_frame = 1/frame_rate
-        (default: the imager's own frame rate). MODEL.md: 0.034 K for its sanity design.
+        (default: the imager's own frame rate). About 0.034 K for the sanity design of
+        docs/model.md section 7.
         """
         rate = self.frame_rate_hz if frame_rate_hz is None else jnp.asarray(frame_rate_hz, float)
         ph, pv = self.sample_pitch_mrad()

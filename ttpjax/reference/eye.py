@@ -1,4 +1,4 @@
-"""Human-vision pieces of the reference path, in plain numpy (no jax; MODEL.md section 2).
+"""Human-vision pieces of the reference path, in plain numpy (no jax; docs/model.md section 2).
 
 Units: eye-space spatial frequency ``f_eye`` in cy/mrad (object-space frequency divided by
 the angular magnification SMAG, Eq 4.2); Barten's frequency ``u`` in cy/deg; luminance
@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 CPD_PER_CPMRAD = 17.453292519943295  # 1 cy/mrad = 1000 pi / 180 cy/deg
-CD_M2_PER_FL = 3.426  # cd/m^2 per fL (MODEL.md section 1)
+CD_M2_PER_FL = 3.426  # cd/m^2 per fL (docs/model.md section 1)
 
 __all__ = [
     "CPD_PER_CPMRAD",

@@ -11,7 +11,7 @@ Rebuilds the system spec dict of docs/architecture.md from the plain ``spec()`` 
   annular-pupil autocorrelation of :mod:`ttpjax.reference.mtf` (the JAX path uses
   Gauss-Legendre on Eq D.8).
 
-Physics (TR-230 Part 9 and Appendix D, MODEL.md section 7):
+Physics (TR-230 Part 9 and Appendix D, docs/model.md section 7):
 
     SN_det = 1e-3 delta Fo eta D* pi tau / (4 sqrt(2) F#^2),  Gamma_det = 1/SN_det^2
     eta_stare = sqrt(t_int T_CCD Hdet Vdet / (Hpit Vpit))                     (Eq 9.17)
@@ -99,7 +99,7 @@ def thermal_efficiency(spec):
 
 
 def thermal_sn_det(spec):
-    """SN_det (Eq 9.10 as MODEL.md section 7 reads it), K^-1 s^-1/2 mrad^-1."""
+    """SN_det (Eq 9.10 as docs/model.md section 7 reads it), K^-1 s^-1/2 mrad^-1."""
     delta = delta_planck(spec["wavelength_um"], spec["spectral_response"])
     return (1e-3 * delta * spec["focal_length_cm"] * thermal_efficiency(spec)
             * spec["dstar_cm_sqrtHz_per_W"] * math.pi * spec["optics_transmission"]

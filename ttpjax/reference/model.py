@@ -12,7 +12,7 @@ dicts, and shares no discretisation with the JAX path:
 * the peak of the MTF chain (Section 4.4 normalisation) is a scan refined by a bounded
   ``scipy.optimize.minimize_scalar``.
 
-Units (MODEL.md section 1): object-space spatial frequency xi, eta in cy/mrad; eye-space
+Units (docs/model.md section 1): object-space spatial frequency xi, eta in cy/mrad; eye-space
 frequency xi / SMAG; luminance in fL; range in km; target size in m (size/range in mrad);
 noise densities in s mrad^2 (noise power spectral density over signal squared, two-sided).
 
@@ -603,7 +603,7 @@ class ReferenceSystem:
 
 # --------------------------------------------------------------------- TTPF, chance, range
 def ttpf(x, variant="default", v50=1.0):
-    """Target transfer probability function (MODEL.md section 4).
+    """Target transfer probability function (docs/model.md section 4).
 
     x is the metric N (N_sampled, or N_J for "johnson"), v50 the task's V50 / N50; with the
     default v50 = 1, x is N/V50 itself (fine for "default" and "appendix-d"). Variants:
