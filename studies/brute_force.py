@@ -1,4 +1,4 @@
-"""Brute force vs gradient search (issue 4): on a 2-parameter problem, LBFGSB must find the
+"""Brute force vs gradient search: on a 2-parameter problem, LBFGSB must find the
 optimum of a dense vmap grid search (to grid resolution) with >= 100x fewer evaluations.
 
 Problem: report-4.5 with a boost filter in both post-noise chains (gain shared, a

@@ -1,4 +1,4 @@
-"""Differentiable sensor design (issue 4): objectives, paths, constraints, exact gradients
+"""Differentiable sensor design: objectives, paths, constraints, exact gradients
 against central finite differences of the numpy reference path, and the solvers.
 
 Compile time dominates (each new problem compiles the model once, 20-60 s), so the fast

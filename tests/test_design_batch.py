@@ -1,4 +1,4 @@
-"""Issue 4 loose ends: batched objective evaluation (``Problem.value_batch``,
+"""Batched objective evaluation (``Problem.value_batch``,
 ``ttpjax.objective_batch``, ``design.batch_map``), band-limited objective terms, and
 constraint numbers as traced arguments (a constraint with other numbers reuses the compiled
 model and search).
@@ -319,9 +319,7 @@ def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch):
 @pytest.mark.slow
 def test_thermal_search_with_another_fov_compiles_nothing():
     """The real model: R50 of exp25-mwir over F# at a fixed 11 cm aperture, minimum FOV 30
-    then 33 mrad (active: F# = 768 / (11 FOV)). Measured on the shared 2-core machine:
-    first search 28.5 s with 29 XLA compiles (15.9 s), second 0.5 s with none (before
-    constraint numbers were traced: 17.1 s, 3 compiles, 14.7 s)."""
+    then 33 mrad (active: F# = 768 / (11 FOV)): the second search compiles nothing."""
     compiles = _backend_compiles()
     cfg = load_config("exp25-mwir")
     new = []

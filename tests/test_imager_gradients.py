@@ -523,8 +523,8 @@ def test_sensitivity_and_multi_task_objective(tight_reference):  # noqa: F811
 def test_design_layer_traces_every_imager_type(kind):
     """design.Problem's traced config builds every front end (eval_shape: no compile).
 
-    (It used to fail for reflective, i2-direct, i2-ccd and ebccd: design._arrayify traced
-    the spectral grid imager.wavelength_um, which those front ends read with numpy.)"""
+    The reflective and intensifier front ends read the spectral grid imager.wavelength_um
+    with numpy, so the design layer must leave it concrete."""
     cfg = config_for(kind)
     path = CASES[kind]["params"][0]
     prob = design.Problem(cfg, "probability@1.0", [path], check=False)

@@ -1,8 +1,8 @@
 """sin(pi x), cos(pi x) and arccos(x) from vectorisable arithmetic (float64, <= 2 ulp).
 
 XLA on CPU computes float64 ``sin``, ``cos`` and ``acos`` (via ``atan2``) one element at a
-time through libm, about 10 ns (cos) to 30 ns (acos) per element inside a fusion, against
-~1 ns for a polynomial that the loop emitter vectorises. The MTF chains evaluate sincs,
+time through libm, an order of magnitude slower per element inside a fusion than a
+polynomial, which the loop emitter vectorises. The MTF chains evaluate sincs,
 cosines and the diffraction chord on every grid node of every design, so these are on the
 hot path of every sweep.
 

@@ -40,7 +40,7 @@ _PANEL_ENDS = (0.5, 1.0, 2.0, 2.5)
 #: SRR_PER_NU intervals (so no step in t exceeds the uniform one): the eye MTF goes as
 #: exp(-c |f|^0.75) at f = 0 (Eq D.16's exponent e0 < 1), which would leave the uniform rule
 #: O(h^1.75). Against 1280 nodes per nu this panel is then within 6e-7 (Exp 25, parity
-#: design 0); with t = u^3/2 on half as many intervals it was 2e-5 to 4e-5 off.
+#: design 0); t = u^3/2 on half as many intervals is 2e-5 to 4e-5 off.
 GRADING = 2
 
 #: Stencil shifts of the per-interval cubic: interval k reads nodes k + s, s in _SHIFTS.
