@@ -37,8 +37,6 @@ KNOWN_LOCAL = {
     ("ttpjax.design", "ttpjax.reference"),
     ("ttpjax.design", "matplotlib"),
     ("ttpjax.design", "importlib"),
-    ("ttpjax.performance", "warnings"),
-    ("ttpjax.performance", "numpy"),
     ("ttpjax.solvers", "ttpjax.scenarios"),
     ("ttpjax.solvers", "ttpjax.design"),
     ("ttpjax.solvers", "ttpjax.performance"),

@@ -1,7 +1,7 @@
-"""A jit with a cheap dispatch, for the eager entry points (``evaluate``, ``range_at_probability``).
+"""A jit with a cheap dispatch, for the eager ``evaluate`` and ``range_at_probability``.
 
-``eqx.filter_jit`` partitions, hashes and compares its whole argument tree on every call:
-about 0.2 ms for a thermal imager's model, more than the compiled model itself takes. Here
+``eqx.filter_jit`` partitions, hashes and compares its whole argument tree on every call,
+which for a front end's model costs more than the compiled model itself. Here
 the arguments are flattened once into a static key (the tree structure and the non-array
 leaves, which are cheap to hash and compare) and the array leaves, and ``jax.jit``
 dispatches on those. As with ``eqx.filter_jit``, arrays are traced and everything else is

@@ -15,6 +15,7 @@ range-gated imager, worked in eye space) sets ``range_dependent = True`` and pro
 from __future__ import annotations
 
 import functools
+import warnings
 
 import equinox as eqx
 import jax
@@ -241,10 +242,6 @@ def check_validity(imager):
     Outside that range the eye model is extrapolated: results stay finite but are not
     supported by the report. Negative or zero luminance is an error.
     """
-    import warnings
-
-    import numpy as np
-
     lum = _display_luminance(imager)
     if lum is None or isinstance(lum, jax.core.Tracer):
         return
@@ -275,8 +272,6 @@ def _check_probabilities(p):
 
 def _check_ranges(range_km):
     if not isinstance(range_km, jax.core.Tracer):
-        import numpy as np
-
         r = np.asarray(range_km, float)
         if r.size == 0 or not np.all(np.isfinite(r)) or np.any(r <= 0.0):
             raise ValueError(f"range_km={r.tolist()!r}: ranges must be finite and > 0 km")
