@@ -1,7 +1,7 @@
 """Gradient cost: value_and_grad of P(ID at R) w.r.t. 5 design parameters vs the forward call.
 
 Per design, P at one range R (the scenario's middle range) as a function of 5 swept keys
-(built inside the traced function with set_path + build, as ttpjax.sweep does), over a
+(built inside the traced function with config_paths.set_value + build, as ttpjax.sweep does), over a
 batch. Ratio = min time of value_and_grad / min time of vmap(forward), same batch size,
 both compiled first, their repeats taken in turn. The gradient is timed two ways: vmapped
 over the whole batch ("vmap"), and as ttpjax.design.Problem.value_and_grad_batch runs it,
@@ -25,9 +25,9 @@ def main():
     import numpy as np
 
     import ttpjax
+    from ttpjax.config_paths import set_value
     from ttpjax.design import gradient_pass_width, in_gradient_passes
     from ttpjax.scenarios import build, load_config
-    from ttpjax.sweep import _set
 
     sizes = [int(s) for s in args.sizes.split(",")]
     if args.quick:
@@ -44,7 +44,7 @@ def main():
         def p_at(theta, cfg=cfg, paths=paths, r_mid=r_mid):
             c = cfg
             for i, path in enumerate(paths):
-                c = _set(c, path, theta[i])
+                c = set_value(c, path, theta[i])
             sc = build(c)
             perf = ttpjax.evaluate(sc.imager, sc.target, sc.task, jnp.asarray([r_mid]),
                                    atmosphere=sc.atmosphere, enhancement=sc.enhancement)

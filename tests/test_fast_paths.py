@@ -130,10 +130,11 @@ def test_materialise_keeps_every_row():
 
 
 def test_thermal_eye_field_does_not_depend_on_focal_length():
-    from ttpjax.scenarios import build, load_config, set_path
+    from ttpjax.config_paths import set_value
+    from ttpjax.scenarios import build, load_config
 
     cfg = load_config("exp25-mwir")
-    obs = {fo: build(set_path(cfg, "imager.focal_length_cm", fo)).imager.observer.field_deg
+    obs = {fo: build(set_value(cfg, "imager.focal_length_cm", fo)).imager.observer.field_deg
            for fo in (11.0, 22.0, 44.0)}
     assert len({float(v) for v in obs.values()}) == 1
     im = build(cfg).imager

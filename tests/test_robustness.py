@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 
 import ttpjax
 from ttpjax import scenarios
+from ttpjax.config_paths import set_value
 from ttpjax.mtf import Boost, Detector, Diffraction, Gaussian
 from ttpjax.params import ParameterError
 from ttpjax.performance import ModelValidityWarning
@@ -222,7 +223,7 @@ def test_fuzzed_scenarios_fail_cleanly(edits):
     raw = BASE
     try:
         for path, value in edits:
-            raw = scenarios.set_path(raw, path, value)
+            raw = set_value(raw, path, value, create=True)
         cfg = scenarios.validate_config(raw)
     except ParameterError as err:
         assert str(err) and "\n" not in str(err).strip()

@@ -11,6 +11,7 @@ import pytest
 
 import ttpjax
 from ttpjax import scenarios
+from ttpjax.config_paths import set_value
 from ttpjax.params import ParameterError
 from ttpjax.sweep import full_factorial, sweep
 
@@ -45,9 +46,9 @@ def test_chunked_sweep_equals_direct_evaluation(config, swept):
             if path == "imager.h_pre.0.coef_mrad2":
                 tables = [dict(t) for t in cfg["imager"]["h_pre"]]
                 tables[0]["coef_mrad2"] = float(col[i])
-                cfg = scenarios.set_path(cfg, "imager.h_pre", tables)
+                cfg = set_value(cfg, "imager.h_pre", tables)
             else:
-                cfg = scenarios.set_path(cfg, path, float(col[i]))
+                cfg = set_value(cfg, path, float(col[i]))
         perf = scenarios.evaluate(scenarios.build(cfg), grid=GRID)
         for key in ("probability", "probability_measured", "n_resolved", "ttp_h", "ttp_v"):
             np.testing.assert_allclose(out[key][i], np.asarray(getattr(perf, key)), rtol=1e-12,

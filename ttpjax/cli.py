@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 from . import __version__
+from .config_paths import get_value, set_value
 from .params import ParameterError
 
 PROBABILITIES = (0.5, 0.8, 0.9)
@@ -79,13 +80,12 @@ def _load(args):
 
 def _float_path(cfg: dict, path: str, what="parameter") -> float:
     """The float at a dotted path of a validated config (ParameterError otherwise)."""
-    from . import scenarios as S
 
     if path.startswith("ranges.") or path in ("name", "description"):
         raise ParameterError(f"{path}: not a model parameter ({what}s must be numeric keys of "
                              "imager, target, task, atmosphere or enhancement)")
     try:
-        value = S.get_path(cfg, path)
+        value = get_value(cfg, path)
     except ParameterError:
         raise ParameterError(f"{path}: no such key in the scenario (a {what} must be a numeric "
                              "key that the scenario sets or fills by default, e.g. "
@@ -566,7 +566,7 @@ def _validate_sweep(args):
     raw = S.read(args.scenario)
     for item in args.set or ():
         key, value = S.parse_override(item)
-        raw = S.set_path(raw, key, value)
+        raw = set_value(raw, key, value, create=True)
     cfg = S.validate_config(raw)
     grid = [parse_grid(g) for g in args.grid]
     keys = [k for k, _ in grid]
@@ -577,14 +577,14 @@ def _validate_sweep(args):
         raise ParameterError(f"--grid: {n} points; allowed: at most {MAX_SWEEP_POINTS}")
     for key, values in grid:
         for v in sorted(set(values)):
-            S.validate_config(S.set_path(raw, key, v))
-        checked = S.validate_config(S.set_path(raw, key, values[0]))
+            S.validate_config(set_value(raw, key, v, create=True))
+        checked = S.validate_config(set_value(raw, key, values[0], create=True))
         _float_path(checked, key, "swept key")
     if len(grid) <= 8:  # cross-key checks at the corners of the grid
         for corner in itertools.product(*[(v[0], v[-1]) for _, v in grid]):
             c = raw
             for key, v in zip(keys, corner):
-                c = S.set_path(c, key, v)
+                c = set_value(c, key, v, create=True)
             S.validate_config(c)
     return cfg, grid
 
@@ -820,7 +820,7 @@ def compile_p_and_grad(cfg, params):
     def f(v):
         c = cfg
         for i, p in enumerate(params):
-            c = S.set_path(c, p, v[i])
+            c = set_value(c, p, v[i])
         return _prob_fn(S.build(c))(v[-1:])[0]
 
     v0 = jnp.asarray([*(_float_path(cfg, p) for p in params), 1.0])

@@ -81,6 +81,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .config_paths import format_path, get_value, numeric_paths, parse_path, set_value
 from .grids import FrequencyGrid
 from .metric import TASK_PRESETS
 from .params import ParameterError
@@ -90,86 +91,13 @@ from .performance import range_at_probability as _range_at_probability
 
 # --------------------------------------------------------------------------- paths
 
-_TOKEN = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
-
-
-def parse_path(path: str) -> tuple:
-    """'imager.h_pre[0].sigma_mrad' -> ('imager', 'h_pre', 0, 'sigma_mrad')."""
-    if not isinstance(path, str) or not path:
-        raise ParameterError(f"parameter path {path!r}: expected a dotted key such as "
-                             "'imager.display.luminance_fL'")
-    out, pos = [], 0
-    for m in _TOKEN.finditer(path):
-        gap = path[pos:m.start()]
-        if gap not in ("", "."):
-            raise ParameterError(f"parameter path {path!r}: cannot parse near {gap!r}")
-        out.append(m.group(1) if m.group(1) is not None else int(m.group(2)))
-        pos = m.end()
-    if pos != len(path) or not out or not isinstance(out[0], str):
-        raise ParameterError(f"parameter path {path!r}: cannot parse")
-    return tuple(out)
-
-
-def get_value(config, path: str):
-    """The value at a path (dict keys and list indices); ParameterError naming it if absent."""
-    node = config
-    for tok in parse_path(path):
-        ok = (isinstance(node, dict) and isinstance(tok, str) and tok in node) or (
-            isinstance(node, list) and isinstance(tok, int) and tok < len(node))
-        if not ok:
-            raise ParameterError(f"{path}: no such key in the scenario (at {tok!r})")
-        node = node[tok]
-    return node
-
-
-def set_value(config, path: str, value):
-    """A copy of ``config`` with ``path`` set (containers along the path copied, not deep)."""
-    toks = parse_path(path)
-
-    def put(node, i):
-        tok = toks[i]
-        if isinstance(node, dict):
-            if not isinstance(tok, str) or (i < len(toks) - 1 and tok not in node):
-                raise ParameterError(f"{path}: no such key in the scenario (at {tok!r})")
-            out = dict(node)
-        elif isinstance(node, list):
-            if not isinstance(tok, int) or tok >= len(node):
-                raise ParameterError(f"{path}: index {tok!r} out of range")
-            out = list(node)
-        else:
-            raise ParameterError(f"{path}: {toks[i - 1]!r} is a value, not a table")
-        out[tok] = value if i == len(toks) - 1 else put(node[tok], i + 1)
-        return out
-
-    return put(config, 0)
-
-
-def numeric_paths(config, section="imager") -> list[str]:
-    """Every scalar float leaf of a config section (ints, strings, lists of numbers skipped)."""
-    out = []
-
-    def walk(node, prefix):
-        if isinstance(node, dict):
-            for k, v in node.items():
-                walk(v, f"{prefix}.{k}" if prefix else k)
-        elif isinstance(node, list):
-            if all(isinstance(v, dict) for v in node):
-                for i, v in enumerate(node):
-                    walk(v, f"{prefix}[{i}]")
-        elif isinstance(node, float) and not isinstance(node, bool):
-            out.append(prefix)
-
-    walk(get_value(config, section) if section else config, section or "")
-    return out
-
-
 def _normalise_for(config, paths):
     """Rewrite Gaussian coef_mrad2 tables whose sigma_mrad is requested as a free parameter."""
     for p in paths:
         toks = parse_path(p)
         if toks[-1] != "sigma_mrad":
             continue
-        parent = ".".join(_fmt(toks[:-1]))
+        parent = format_path(toks[:-1])
         try:
             table = get_value(config, parent)
         except ParameterError:
@@ -179,16 +107,6 @@ def _normalise_for(config, paths):
             new["sigma_mrad"] = math.sqrt(float(table["coef_mrad2"]) / (2.0 * math.pi**2))
             config = set_value(config, parent, new)
     return config
-
-
-def _fmt(toks):
-    out = []
-    for t in toks:
-        if isinstance(t, int):
-            out[-1] = f"{out[-1]}[{t}]"
-        else:
-            out.append(t)
-    return out
 
 
 # --------------------------------------------------------------------------- bounds

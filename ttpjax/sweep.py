@@ -9,8 +9,8 @@
 How it works:
 
 * The model of one design is built *inside* the traced function: every swept key of the
-  validated scenario config is replaced by a tracer with :func:`ttpjax.scenarios.set_path`
-  (list entries such as ``imager.h_pre.0.coef_mrad2`` are indexed by number), then
+  validated scenario config is replaced by a tracer with :func:`ttpjax.config_paths.set_value`
+  (list entries as ``imager.h_pre[0].coef_mrad2`` or ``imager.h_pre.0.coef_mrad2``), then
   :func:`ttpjax.scenarios.build` and :func:`ttpjax.evaluate` run on it. That function is
   vmapped over the design axis and compiled ahead of time *once* for a fixed chunk shape;
   every chunk (the last one padded to the chunk size) reuses the same executable.
@@ -38,7 +38,6 @@ with ``jax.experimental.multihost_utils.process_allgather``.
 
 from __future__ import annotations
 
-import copy
 import os
 import sys
 import time
@@ -49,10 +48,11 @@ import jax.numpy as jnp
 import numpy as np
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from .config_paths import get_value, set_value
 from .grids import FrequencyGrid, default_grid
 from .params import ParameterError
 from .performance import evaluate
-from .scenarios import build, get_path, load_config, set_path, validate_config
+from .scenarios import build, load_config, validate_config
 
 __all__ = ["DEFAULT_OUTPUTS", "PER_DESIGN", "CompiledSweep", "available_cores", "compile_sweep",
            "full_factorial", "sweep", "use_cpu_devices"]
@@ -95,44 +95,16 @@ def _is_factorial(grid: Mapping) -> bool:
     )
 
 
-def _parts(path: str) -> list:
-    return [int(p) if p.isdigit() else p for p in path.split(".")]
-
-
-def _get(config, path):
-    node = config
-    for part in _parts(path):
-        try:
-            node = node[part]
-        except (KeyError, IndexError, TypeError):
-            raise ParameterError(f"sweep: {path}: no such key in the scenario") from None
-    return node
-
-
-def _set(config: dict, path: str, value) -> dict:
-    """set_path, extended to numbered list entries (``imager.h_pre.0.coef_mrad2``)."""
-    parts = _parts(path)
-    idx = next((i for i, p in enumerate(parts) if isinstance(p, int)), None)
-    if idx is None:
-        return set_path(config, path, value)
-    head = ".".join(str(p) for p in parts[:idx])
-    items = list(get_path(config, head))
-    rest = ".".join(str(p) for p in parts[idx + 1:])
-    entry = items[parts[idx]]
-    items[parts[idx]] = _set(entry, rest, value) if rest else value
-    return set_path(config, head, items)
-
-
 def _check_paths(config: dict, columns: dict[str, np.ndarray]):
     """Every swept key exists, holds a float, and its sweep range passes validation."""
     for path, col in columns.items():
-        current = _get(config, path)
+        current = get_value(config, path)
         if isinstance(current, bool) or not isinstance(current, (float, int)):
             raise ParameterError(f"sweep: {path} = {current!r} is not a numeric key")
         if not np.all(np.isfinite(col)):
             raise ParameterError(f"sweep: {path}: values must be finite")
         for value in (float(np.min(col)), float(np.max(col))):
-            validate_config(_set(copy.deepcopy(config), path, value))
+            validate_config(set_value(config, path, value))
 
 
 def _columns(grid) -> dict[str, np.ndarray]:
@@ -176,7 +148,7 @@ class CompiledSweep:
             self.traces += 1
             cfg = config
             for i, path in enumerate(self.paths):
-                cfg = _set(cfg, path, theta[i])
+                cfg = set_value(cfg, path, theta[i])
             sc = build(cfg)
             perf = evaluate(sc.imager, sc.target, sc.task, ranges, atmosphere=sc.atmosphere,
                             enhancement=sc.enhancement, grid=grid, band_limit_h=band_limit_h,

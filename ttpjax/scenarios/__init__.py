@@ -9,7 +9,6 @@ design layer can put JAX tracers at any numeric key (``imager.f_number``) and di
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import equinox as eqx
@@ -18,6 +17,7 @@ import numpy as np
 import tomllib
 
 from ..atmosphere import ENHANCEMENT_MODES, SKY_TO_GROUND, Atmosphere, ContrastEnhancement
+from ..config_paths import parse_path, set_value
 from ..metric import TASK_PRESETS, TTPF_VARIANTS
 from ..params import Param, ParameterError, check_value, validate
 from ..performance import Target, Task
@@ -139,49 +139,17 @@ def parse_override(text: str) -> tuple[str, object]:
         raise ParameterError(f"--set {text!r}: expected KEY.PATH=VALUE")
     key, value = text.split("=", 1)
     key = key.strip()
-    if not key or any(not part for part in key.split(".")):
+    if not key:
         raise ParameterError(f"--set {text!r}: empty key path")
+    try:
+        parse_path(key)
+    except ParameterError as err:
+        raise ParameterError(f"--set {text!r}: {err}") from None
     try:
         parsed = tomllib.loads(f"v = {value.strip()}")["v"]
     except tomllib.TOMLDecodeError:
         parsed = value.strip()
     return key, parsed
-
-
-def set_path(config: dict, path: str, value) -> dict:
-    """A copy of ``config`` with the dotted ``path`` set to ``value`` (tables created)."""
-    out = copy.deepcopy(config) if not _has_tracer(config) else _copy_tables(config)
-    node = out
-    parts = path.split(".")
-    for part in parts[:-1]:
-        child = node.get(part)
-        if child is None:
-            child = node[part] = {}
-        if not isinstance(child, dict):
-            raise ParameterError(f"{path}: {part!r} is a value, not a table")
-        node = child
-    node[parts[-1]] = value
-    return out
-
-
-def get_path(config: dict, path: str):
-    """The value at a dotted path (ParameterError if absent)."""
-    node = config
-    for part in path.split("."):
-        if not isinstance(node, dict) or part not in node:
-            raise ParameterError(f"{path}: no such key in the scenario")
-        node = node[part]
-    return node
-
-
-def _has_tracer(tree) -> bool:
-    if isinstance(tree, dict):
-        return any(_has_tracer(v) for v in tree.values())
-    return not isinstance(tree, (str, int, float, bool, list, tuple, type(None)))
-
-
-def _copy_tables(tree):
-    return {k: _copy_tables(v) for k, v in tree.items()} if isinstance(tree, dict) else tree
 
 
 def _depth(tree, level=0):
@@ -283,7 +251,7 @@ def load_config(name_or_path, overrides=None) -> dict:
     raw = read(name_or_path)
     for item in overrides or ():
         key, value = parse_override(item) if isinstance(item, str) else item
-        raw = set_path(raw, key, value)
+        raw = set_value(raw, key, value, create=True)
     return validate_config(raw)
 
 
