@@ -13,7 +13,7 @@ frequency) after detection in both directions, signal and noise alike, with the 
 
 * ``generic`` (the issue's "blurred, moderately noisy imager"): the report-4.5 chain with
   twice the pre-sample blur (exp(-0.07 xi^2)), V50 20; noise PSD = NOISE x report-4.5
-  (argv[1], default 4). ``ttpjax.solvers.optimize`` (L-BFGS-B, 3 extra starts) finds the
+  (argv[1], default 4). ``ttpjax.optimize`` (L-BFGS-B, 3 extra starts) finds the
   TTP-optimal gain; a scan over gain x noise factor (0 ... 256) maps where the two metrics
   agree and disagree.
 * ``exp25`` (the report's own sampled MWIR imager, ``exp25-mwir``, ``imager.boost_gain``):
@@ -34,7 +34,6 @@ import jax.numpy as jnp
 import numpy as np
 
 import ttpjax
-import ttpjax.solvers as opt
 from ttpjax import design
 from ttpjax.performance import Task, range_at_probability
 from ttpjax.scenarios import build, load_config
@@ -200,10 +199,10 @@ def main():
     # ---- generic: optimisation at the chosen noise level
     cfg = generic_config(NOISE)
     t0 = time.perf_counter()
-    r = opt.optimize(cfg, "range@0.5", [GAIN], solver="lbfgsb", bounds={GAIN: (1.0, 8.0)},
+    r = design.optimize(cfg, "range@0.5", [GAIN], solver="lbfgsb", bounds={GAIN: (1.0, 8.0)},
                      constraints=[SAME], multistart=3)
     t_opt = time.perf_counter() - t0
-    opt.report(r, OUT, "boost", ranges_km=np.linspace(0.5, 6, 40), start_config=cfg)
+    r.report(OUT, "boost", ranges_km=np.linspace(0.5, 6, 40), start_config=cfg)
     psd0 = design.get_value(generic_config(1.0), PSD)
     hs_generic = 0.5 / cfg["imager"]["sample_pitch_h_mrad"]
     t0 = time.perf_counter()
@@ -433,7 +432,7 @@ absolute R50s of the two metrics differ (different calibrations), so compare cha
 report-4.5 chain with pre-sample blur exp(-0.07 xi^2) (twice the report's), noise PSD
 {o['noise_factor']:g} x report-4.5, V50 20, sample pitch 1/15 mrad (half-sample
 {g['half_sample_cy_mrad']:.2f} cy/mrad). Free: the boost gain g in [1, 8] (H and V coupled).
-Objective: maximise TTP R50. Solver: `ttpjax.solvers.optimize`, L-BFGS-B, start g = 1 plus
+Objective: maximise TTP R50. Solver: `ttpjax.optimize`, L-BFGS-B, start g = 1 plus
 3 random starts.
 
 | quantity | value |

@@ -14,7 +14,6 @@ from pathlib import Path
 import numpy as np
 
 import ttpjax  # noqa: F401
-import ttpjax.solvers as opt
 from ttpjax import design
 from ttpjax.scenarios import load_config
 
@@ -38,12 +37,12 @@ def main():
     OUT.mkdir(parents=True, exist_ok=True)
     cfg, params, bounds, cons = problem()
     t = time.time()
-    r = opt.optimize(cfg, "range@0.5", params, solver="lbfgsb", bounds=bounds,
+    r = design.optimize(cfg, "range@0.5", params, solver="lbfgsb", bounds=bounds,
                      constraints=cons)
     t_opt = time.time() - t
     print(r.table())
     t = time.time()
-    gs = opt.grid_search(cfg, "range@0.5", params, points=POINTS, bounds=bounds,
+    gs = design.grid_search(cfg, "range@0.5", params, points=POINTS, bounds=bounds,
                          constraints=cons, batch=POINTS)
     t_grid = time.time() - t
     vals = gs["values"].ravel()
@@ -82,7 +81,7 @@ def main():
     axp.legend()
     fig.tight_layout()
     fig.savefig(OUT / "brute_force.png", dpi=120)
-    opt.plot_convergence(r, OUT / "brute_force-convergence.png", "R50, LBFGSB")
+    r.plot_convergence(OUT / "brute_force-convergence.png", "R50, LBFGSB")
 
 
 if __name__ == "__main__":

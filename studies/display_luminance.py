@@ -12,7 +12,7 @@ Model: the report-4.5 imager with the Barten eye (Appendix E: CTF with luminance
 and eye MTF; binocular, 10 deg field), starting at 0.1 fL. The sensor SNR is held fixed
 while the luminance changes (display noise PSD ~ L^2, a coupling), so only the eye sees
 the change. Two sensor-noise levels: the report's (SNR 8 per pixel at 5 fL: eye-limited)
-and 16 x that PSD (SNR 2). For each, ``ttpjax.solvers.optimize`` (L-BFGS-B, 2 extra
+and 16 x that PSD (SNR 2). For each, ``ttpjax.optimize`` (L-BFGS-B, 2 extra
 starts) maximises R50 over L in [0.001, 1000] fL, the eye model's validity range
 (ttpjax.performance.LUMINANCE_VALID_FL); a 61-point scan gives R50(L), its elasticity, and
 the luminance at which 90 / 95 / 99 % of the best R50 is reached. Writes
@@ -27,7 +27,6 @@ import jax.numpy as jnp
 import numpy as np
 
 import ttpjax  # noqa: F401
-import ttpjax.solvers as opt
 from ttpjax import design
 from ttpjax.eye import pupil_diameter_mm
 from ttpjax.performance import LUMINANCE_VALID_FL
@@ -108,11 +107,11 @@ def main():
         cpl = fixed_snr(cfg)
         row = {"noise_factor": noise}
         t0 = time.perf_counter()
-        r = opt.optimize(cfg, "range@0.5", [LUM], bounds=BOUNDS, constraints=[cpl],
+        r = design.optimize(cfg, "range@0.5", [LUM], bounds=BOUNDS, constraints=[cpl],
                          multistart=2)
         row["search_seconds"] = time.perf_counter() - t0
         if i == 0:
-            opt.report(r, OUT, "display_luminance", ranges_km=np.linspace(0.2, 5, 40),
+            r.report(OUT, "display_luminance", ranges_km=np.linspace(0.2, 5, 40),
                        start_config=cfg)
         g = design.gradient(cfg, "range@0.5", [LUM], constraints=[cpl])
         row.update({"optimal_fL": r.optimal[LUM], "r50_start_km": r.value_initial,
@@ -228,7 +227,7 @@ report-4.5 imager with the Barten eye (Appendix E CTF, pupil and eye MTF; binocu
 field), V50 20, 3 m target at contrast 0.2 through the scenario atmosphere. The sensor SNR
 is held fixed as L changes (display noise PSD ~ L^2, a coupling): only the eye sees the
 change. Optimised: L in [{BOUNDS[LUM][0]:g}, {BOUNDS[LUM][1]:g}] fL (the eye model's
-validity range), objective R50 (km, chance removed), `ttpjax.solvers.optimize` L-BFGS-B
+validity range), objective R50 (km, chance removed), `ttpjax.optimize` L-BFGS-B
 from {L0:g} fL plus 2 random starts; a 61-point log scan of the same range.
 
 {opt_rows}

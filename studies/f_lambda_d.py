@@ -9,7 +9,7 @@ implied: the smallest array covering the Exp 25 field, N = FOV x focal length / 
 with FOV = 34.9 mrad (a coupling: the minimum-FOV constraint holds with equality), and
 N <= N_MAX = 1280 (``design.max_array_size``). ``--free-pixels`` frees N instead, with
 ``design.min_field_of_view`` (same optima; slower). Objective: R50 (range at P = 0.5,
-chance removed) for the 12-target ID task, maximised by ``ttpjax.solvers.optimize``
+chance removed) for the 12-target ID task, maximised by ``ttpjax.optimize``
 (L-BFGS-B on the log-scaled unit box, augmented Lagrangian for the inequality constraints,
 one extra random start). Two detector cases:
 
@@ -35,7 +35,6 @@ from pathlib import Path
 import numpy as np
 
 import ttpjax  # noqa: F401
-import ttpjax.solvers as opt
 from ttpjax import design
 from ttpjax.scenarios import build, load_config
 
@@ -120,10 +119,10 @@ def netd_mK(cfg):
 def run_case(name, dstar):
     cfg = config(dstar)
     t0 = time.perf_counter()
-    r = opt.optimize(cfg, "range@0.5", PARAMS, solver="lbfgsb", bounds=BOUNDS,
+    r = design.optimize(cfg, "range@0.5", PARAMS, solver="lbfgsb", bounds=BOUNDS,
                      constraints=CONSTRAINTS, multistart=1)
     t_opt = time.perf_counter() - t0
-    opt.report(r, OUT, f"f_lambda_d-{name}", ranges_km=np.linspace(0.3, 8, 40),
+    r.report(OUT, f"f_lambda_d-{name}", ranges_km=np.linspace(0.3, 8, 40),
                start_config=cfg)
     fn, d = r.optimal[F], r.optimal[PITCH]
     fo, n = r.config["imager"]["focal_length_cm"], r.config["imager"]["pixels_h"]
@@ -302,7 +301,7 @@ representing a change from detector-limited to optics-limited performance".
 `exp25-mwir` (256 x 256, F/2, 22 cm, 30 um, lambda = {LAMBDA_UM:g} um). Held: aperture
 D = {D_CM:g} cm (focal length = F# x D), linear fill 28/30, SMAG 9 and the e-zoom/display
 chain, 60 Hz. {formulation} N_max = {N_MAX}. Objective: maximise R50 (km; 12-target ID,
-V50 = 23.3, chance removed). Solver: `ttpjax.solvers.optimize`, L-BFGS-B on the log-scaled
+V50 = 23.3, chance removed). Solver: `ttpjax.optimize`, L-BFGS-B on the log-scaled
 unit box, augmented Lagrangian for the inequality constraint(s), the Exp 25 design as the
 start plus random starts. Cases: noise-limited D* = {CASES['noise-limited']:.0e}, blur-limited
 D* = {CASES['blur-limited']:.0e} cm sqrt(Hz)/W (NETDs in the table).

@@ -377,7 +377,7 @@ def _fake_result():
     """A real OptimizeResult with its summary filled in (nothing to compute)."""
     import numpy as np
 
-    from ttpjax.solvers import STATUS, OptimizeResult
+    from ttpjax.design import STATUS, OptimizeResult
 
     r = np.linspace(0.2, 6.0, 8)
     return OptimizeResult(
@@ -400,8 +400,7 @@ def test_gradient_optimize_plumbing(tmp_path, capsys, monkeypatch):
     replaced by fakes): arguments passed through, the table printed, the files written to
     --out, the documented JSON keys."""
     import ttpjax.design
-    import ttpjax.solvers
-    from ttpjax.solvers import STATUS
+    from ttpjax.design import STATUS
 
     calls = []
 
@@ -423,7 +422,7 @@ def test_gradient_optimize_plumbing(tmp_path, capsys, monkeypatch):
         return res
 
     monkeypatch.setattr(ttpjax.design, "gradient", gradient)
-    monkeypatch.setattr(ttpjax.solvers, "optimize", optimize)
+    monkeypatch.setattr(ttpjax.design, "optimize", optimize)
     monkeypatch.chdir(tmp_path)
     out = _main_json(["gradient", "report-4.5", "--objective", "range@0.5", "--params",
                       "target.size_m", "--json"], capsys)

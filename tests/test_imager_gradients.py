@@ -15,7 +15,7 @@ How the two sides are computed
     free parameters, on a 2048-node grid (the default 384 nodes leave ~1e-5 in derivatives).
     Reference: :func:`reference_performance` maps the built scenario's ``imager.spec()``
     (plain floats: the physical inputs) through the numpy front end and evaluates with the
-    reference quadrature tightened as in tests/test_design.py (``tight_reference``).
+    reference quadrature tightened (the ``tight_reference`` fixture of tests/conftest.py).
     Central differences with a relative step of 1e-4: truncation ~h^2 = 1e-8, quadrature
     noise ~1e-13 / 1e-4 = 1e-9, both far below the asserted tolerances.
 
@@ -46,7 +46,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_design import tight_reference  # noqa: F401  (fixture: reference quad at 1e-13)
 
 import ttpjax  # noqa: F401  (x64)
 import ttpjax.reference.model as rm
@@ -124,10 +123,10 @@ def ranges_for(kind):
 
 
 def traced_config(config):
-    """The design layer's conversion (``design._arrayify``): scalar floats -> float64 arrays,
+    """The design layer's conversion (``design.array_config``): scalar floats -> float64 arrays,
     dynamic under ``eqx.filter_jit`` (one compile per config structure); lists of numbers
     (wavelength grids, tables) -> Python floats, static; ``ranges`` stays Python."""
-    return design._arrayify(config)
+    return design.array_config(config)
 
 
 def design_system(scenario, range_km):
@@ -226,7 +225,7 @@ def reference_conditions(scenario):
 
 def reference_performance(config, ranges, v50=None):
     """Reference performance dict (arrays over ``ranges``) of a plain config."""
-    sc = scenarios.build(design._plain_config(config))
+    sc = scenarios.build(design.plain_config(config))
     target, atm, enh, task = reference_conditions(sc)
     if v50 is not None:
         task = dict(task, v50=float(v50))
@@ -241,12 +240,12 @@ def reference_objective(config, objective):
     """A probability objective (``probability@R`` terms, weighted, per-term tasks) on the
     reference path."""
     obj = design.parse_objective(objective)
-    sc = scenarios.build(design._plain_config(config))
+    sc = scenarios.build(design.plain_config(config))
     total = 0.0
     for t in obj.terms:
         if t.kind != "probability":
             raise NotImplementedError(t.kind)
-        v50 = float(design._task(t, sc.task).v50)
+        v50 = float(design.term_task(t, sc.task).v50)
         total += t.weight * reference_performance(config, [t.a], v50)["probability"][0]
     return total
 
@@ -343,7 +342,7 @@ QUAD = pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.Integra
 
 
 @QUAD
-def test_gradient_thermal_matches_reference_fd(tight_reference):  # noqa: F811
+def test_gradient_thermal_matches_reference_fd(tight_reference):
     """Default run: lwir-staring, d P(3 km) / d(F#, pitch) vs reference FD to 1e-5
     (measured 2.8e-7, 2.3e-7; value 2e-7). The jacfwd compile is shared with the other
     thermal parameters and tests/test_imager_properties.py."""
@@ -354,7 +353,7 @@ def test_gradient_thermal_matches_reference_fd(tight_reference):  # noqa: F811
 @pytest.mark.slow
 @QUAD
 @pytest.mark.parametrize("kind", sorted(CASES))
-def test_gradient_every_imager_type(kind, tight_reference):  # noqa: F811
+def test_gradient_every_imager_type(kind, tight_reference):
     """Every REGISTRY type, its CASES parameters, at a seeded interior point."""
     paths = CASES[kind]["params"]
     fd = [p for p in paths if p not in CASES[kind].get("skip_fd", ())]
@@ -478,8 +477,8 @@ def exp25_without_display_table():
 
 @pytest.mark.slow
 @QUAD
-def test_gradient_thermal_exp25_parameters(tight_reference):  # noqa: F811
-    """The parameters of the former test_design thermal check (F#, pitch, fill factor, boost
+def test_gradient_thermal_exp25_parameters(tight_reference):
+    """The Exp 25 design parameters (F#, pitch, fill factor, boost
     gain, luminance, integration time) at P(3.5 km) of the Exp 25 sensor: Jacobian in all
     six, differenced in the four that lwir-staring does not cover (pitch and luminance:
     measured 1.8e-6, 2.1e-6 here). Measured: F# 9.8e-7, fill 9.2e-7, boost 1.4e-6, t_int
@@ -495,7 +494,7 @@ def test_gradient_thermal_exp25_parameters(tight_reference):  # noqa: F811
 
 @pytest.mark.slow
 @QUAD
-def test_sensitivity_and_multi_task_objective(tight_reference):  # noqa: F811
+def test_sensitivity_and_multi_task_objective(tight_reference):
     """design.sensitivity of a weighted two-task objective (lwir-staring): the elasticities
     d ln(obj) / d ln(theta) equal theta / obj x central differences of the same objective
     on the reference path, to 1e-5 relative."""
@@ -523,7 +522,7 @@ def test_sensitivity_and_multi_task_objective(tight_reference):  # noqa: F811
 def test_design_layer_traces_every_imager_type(kind):
     """design.Problem's traced config builds every front end (eval_shape: no compile).
 
-    (It used to fail for reflective, i2-direct, i2-ccd and ebccd: design._arrayify traced
+    (It used to fail for reflective, i2-direct, i2-ccd and ebccd: design.array_config traced
     the spectral grid imager.wavelength_um, which those front ends read with numpy.)"""
     cfg = config_for(kind)
     path = CASES[kind]["params"][0]

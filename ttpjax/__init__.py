@@ -10,6 +10,7 @@ jax.config.update("jax_enable_x64", True)
 from . import atmosphere, ctf, eye, grids, metric, mtf, noise, sampling, units  # noqa: E402
 from .atmosphere import Atmosphere, ContrastEnhancement  # noqa: E402
 from .ctf import ctf_sys, system_curves  # noqa: E402
+from .design import OptimizeResult, objective_batch, optimize  # noqa: E402
 from .grids import FrequencyGrid, default_grid, make_grid  # noqa: E402
 from .imagers import GenericImager, report_4_5_imager  # noqa: E402
 from .metric import TASK_PRESETS, ttpf  # noqa: E402
@@ -21,7 +22,6 @@ from .performance import (  # noqa: E402
     probability,
     range_at_probability,
 )
-from .solvers import OptimizeResult, objective_batch, optimize  # noqa: E402
 from .system import NoiseSource, Observer, System  # noqa: E402
 
 __version__ = "0.1.0"

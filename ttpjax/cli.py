@@ -103,7 +103,7 @@ def _design_inputs(args, cfg) -> list:
     :func:`ttpjax.design.parse_objective` (``range@0.5``, ``probability@2``,
     ``mean-probability@1:3``, weighted multi-task sums).
     """
-    from . import design, solvers
+    from . import design
 
     try:
         design.parse_objective(args.objective)
@@ -113,7 +113,7 @@ def _design_inputs(args, cfg) -> list:
         raise ParameterError(f"--params = {args.params!r}: give one or more KEY.PATHs, "
                              "comma-separated")
     try:
-        return solvers.check_params(cfg, args.params)
+        return design.check_params(cfg, args.params)
     except ParameterError as err:
         msg = str(err).removeprefix("params: ")
         raise ParameterError(f"--params = {args.params!r}: {msg}") from None
@@ -492,12 +492,12 @@ def _check_out_dir(path: str | None) -> Path | None:
 
 def cmd_optimize(args) -> int:
     """``ttpjax optimize``: :func:`ttpjax.optimize` on a scenario, table and files."""
-    from . import solvers
+    from . import design
 
     plot = _check_out_path(args.plot, (".png", ".pdf"))
     outdir = None if args.no_save else _check_out_dir(args.out)
     try:
-        solvers.check_solver(args.solver)
+        design.check_solver(args.solver)
     except ParameterError as err:
         raise ParameterError(f"--solver = {args.solver!r}: {err}") from None
     if args.max_steps < 1:
@@ -507,13 +507,13 @@ def cmd_optimize(args) -> int:
     cfg, _ = _load(args)
     params = _design_inputs(args, cfg)
     bounds = _parse_bounds(cfg, args.bound, params)
-    res = solvers.optimize(cfg, args.objective, params, solver=args.solver, bounds=bounds,
-                           multistart=args.multistart, max_steps=args.max_steps,
-                           out=outdir, stem=cfg["name"])
+    res = design.optimize(cfg, args.objective, params, solver=args.solver, bounds=bounds,
+                          multistart=args.multistart, max_steps=args.max_steps,
+                          out=outdir, stem=cfg["name"])
     summary = res.summarize()
     files = [Path(f) for f in res.files]
     if plot is not None:
-        solvers.plot_convergence(res, plot)
+        res.plot_convergence(plot)
         files.append(plot)
     obj = {"scenario": cfg["name"], "objective": args.objective,
            "initial": {p: float(res.initial[p]) for p in params},
@@ -847,12 +847,12 @@ def _demo_warmup(cfg, params):
     :func:`compile_p_and_grad` executable."""
     import jax.numpy as jnp
 
+    from . import design
     from . import scenarios as S
-    from . import solvers
     from .performance import arrayify
 
     p_and_grad = compile_p_and_grad(cfg, params)
-    solvers._evaluate_config(cfg, [], scan=True)
+    design.ranges_at(cfg)
     sc = S.build(cfg)
     curves_at(sc, 1.0)
     _system_jit()(arrayify(sc.imager), jnp.asarray(1.0, float))
@@ -862,7 +862,7 @@ def _demo_warmup(cfg, params):
 def cmd_demo(args) -> int:
     import numpy as np
 
-    from . import design, plots, solvers
+    from . import design, plots
     from . import scenarios as S
     from .report import format_table
 
@@ -889,7 +889,7 @@ def cmd_demo(args) -> int:
     # what the figures need compiles on a second core while the optimiser runs
     with concurrent.futures.ThreadPoolExecutor(1) as pool:
         warm = pool.submit(_demo_warmup, cfg, opt + others)
-        res = solvers.optimize(cfg, setup["objective"], opt, solver="lbfgsb", bounds=bounds)
+        res = design.optimize(cfg, setup["objective"], opt, solver="lbfgsb", bounds=bounds)
         p_and_grad = warm.result()
     log(f"  optimised: {res.iterations} iterations, {res.evaluations} model evaluations "
         f"({time.perf_counter() - t0:.1f} s)")

@@ -68,19 +68,28 @@ def save(fig: Figure, path, formats=None) -> list[Path]:
 
 
 def probability_figure(curves: dict, task: str = "", title: str = "",
-                       measured: dict | None = None) -> Figure:
-    """P vs range: ``curves = {label: (range_km, probability)}``; the task named in the title."""
+                       measured: dict | None = None,
+                       ylabel: str = "probability of task performance",
+                       marks: dict | None = None) -> Figure:
+    """P vs range: ``curves = {label: (range_km, probability)}``; the task named in the title.
+
+    ``measured``: curves with chance put back, dashed; ``marks``: {label: range km or None},
+    a dotted vertical line in that curve's colour (e.g. its R50).
+    """
     fig = _figure()
     with _style():
         ax = fig.add_subplot()
         for i, (label, (r, p)) in enumerate(curves.items()):
             ax.plot(r, p, color=COLORS[i % len(COLORS)], label=label)
+            mark = (marks or {}).get(label)
+            if mark is not None:
+                ax.axvline(mark, color=COLORS[i % len(COLORS)], lw=0.8, ls=":")
         for i, (label, (r, p)) in enumerate((measured or {}).items()):
             ax.plot(r, p, color=COLORS[i % len(COLORS)], ls="--", lw=1.2,
                     label=f"{label} (with chance)")
         ax.axhline(0.5, color="0.5", lw=0.8, ls=":")
         ax.set_xlabel("range (km)")
-        ax.set_ylabel("probability of task performance")
+        ax.set_ylabel(ylabel)
         ax.set_ylim(0.0, 1.02)
         ax.set_xlim(left=0.0)
         ax.set_title(" - ".join(t for t in (title, task) if t))
@@ -196,19 +205,29 @@ def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
     return fig
 
 
-def convergence_figure(history, title: str = "", ylabel: str = "objective") -> Figure:
-    """Objective value at each evaluation of the optimiser."""
-    h = np.asarray(list(history), float)
+def convergence_figure(history, title: str = "", ylabel: str = "objective",
+                       xlabel: str = "objective evaluation") -> Figure:
+    """Objective value at each step of the optimiser; ``history`` one sequence (with its
+    best so far), or {label: sequence} for several searches."""
     fig = _figure()
     with _style():
         ax = fig.add_subplot()
-        if h.size:
-            ax.plot(np.arange(h.size), h, color=COLORS[0], marker="o", ms=3)
-            best = np.maximum.accumulate(np.where(np.isfinite(h), h, -np.inf))
-            ax.plot(np.arange(h.size), best, color=COLORS[1], lw=1.0, ls="--",
-                    label="best so far")
-            ax.legend(loc="lower right")
-        ax.set_xlabel("objective evaluation")
+        if isinstance(history, dict):
+            for i, (label, h) in enumerate(history.items()):
+                h = np.asarray(list(h), float)
+                ax.plot(np.arange(h.size), h, marker=".", color=COLORS[i % len(COLORS)],
+                        label=label)
+            if history:
+                ax.legend()
+        else:
+            h = np.asarray(list(history), float)
+            if h.size:
+                ax.plot(np.arange(h.size), h, color=COLORS[0], marker="o", ms=3)
+                best = np.maximum.accumulate(np.where(np.isfinite(h), h, -np.inf))
+                ax.plot(np.arange(h.size), best, color=COLORS[1], lw=1.0, ls="--",
+                        label="best so far")
+                ax.legend(loc="lower right")
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
         ax.set_title(f"{title}: convergence" if title else "convergence")
     return fig

@@ -1,8 +1,10 @@
-"""Output formatting for the command line: JSON conversion, text tables, generated docs.
+"""Output formatting: JSON conversion, text tables, generated docs (no model evaluations).
 
 * :func:`to_jsonable` / :func:`dumps`: arrays -> lists, non-finite numbers -> ``null``
   (strict JSON, no NaN).
 * :func:`format_table`: a plain fixed-width text table.
+* :func:`optimize_table`, :func:`sensitivity_table`: the design search's before/after table
+  and a sensitivity table, from numbers computed by :mod:`ttpjax.design`.
 * :data:`OUTPUT_KEYS`: the stable, documented JSON keys of each ``ttpjax`` command (the CLI
   builds its objects against it and the tests check it).
 * :func:`scenarios_markdown`: the text of ``docs/scenarios.md``, generated from the same
@@ -72,7 +74,7 @@ OUTPUT_KEYS = {
         "iterations": "solver iterations",
         "converged": "whether the solver reports convergence",
         "status": "why the search stopped: a convergence test passed (which one) or "
-                  "\"max_steps reached (not converged)\" (ttpjax.solvers.STATUS)",
+                  "\"max_steps reached (not converged)\" (ttpjax.design.STATUS)",
         "solver": "solver name",
         "grad_norm": "norm of the projected gradient of the normalised objective on the "
                      "unit box at the optimum",
@@ -141,9 +143,9 @@ def to_jsonable(obj):
     raise TypeError(f"cannot convert {type(obj).__name__} to JSON")
 
 
-def dumps(obj) -> str:
-    """Strict JSON text (no NaN/Infinity)."""
-    return json.dumps(to_jsonable(obj), allow_nan=False)
+def dumps(obj, indent=None) -> str:
+    """Strict JSON text (no NaN/Infinity); ``indent`` as for :func:`json.dumps`."""
+    return json.dumps(to_jsonable(obj), allow_nan=False, indent=indent)
 
 
 def fmt(value, digits=4) -> str:
@@ -185,6 +187,60 @@ def format_pairs(pairs) -> str:
 
 
 # ----------------------------------------------------------------------------- docs
+
+def optimize_table(result) -> str:
+    """The before/after table of a design search (a :class:`ttpjax.design.OptimizeResult`):
+    parameters (units, bounds), objective, task performance (its ``summary``, when made),
+    constraints and the multistart spread."""
+    status = result.status or ("converged" if result.converged else "NOT converged")
+    head = f"{result.scenario}: " if result.scenario else ""
+    lines = [f"{head}solver {result.solver}: {result.iterations} iterations, "
+             f"{result.evaluations} evaluations, |projected grad| = {result.grad_norm:.3g}",
+             status,
+             "", f"{'':48s} {'unit':>8s} {'initial':>12s} {'optimal':>12s} "
+             f"{'bounds':>20s}"]
+    for p in result.initial:
+        lo, hi = result.bounds.get(p, (math.nan, math.nan))
+        lines.append(f"{p:48s} {result.units.get(p, '') or '-':>8s} "
+                     f"{result.initial[p]:12.6g} {result.optimal[p]:12.6g} "
+                     f"{f'[{lo:.4g}, {hi:.4g}]':>20s}")
+    lines.append(f"{'objective ' + result.objective:48s} {result.unit or '-':>8s} "
+                 f"{result.value_initial:12.6g} {result.value_optimal:12.6g}")
+    s = result.summary
+    if s:
+        lines.append(f"task {s['task']}:")
+
+        def fmt(v, spec="12.6g"):
+            return f"{v:{spec}}" if v is not None else f"{'not crossed':>12s}"
+
+        for k in s["range_km_initial"]:
+            lines.append(f"{'  range at P = ' + k:48s} {'km':>8s} "
+                         f"{fmt(s['range_km_initial'][k])} {fmt(s['range_km_optimal'][k])}")
+        if s.get("r_star_km") is not None:
+            p0, p1 = s["p_at_r_star"]
+            label = f"  P at R* = {s['r_star_km']:.4g} km ({s['r_star']})"
+            lines.append(f"{label:48s} {'-':>8s} {p0:12.6g} {p1:12.6g}")
+    for name, g in result.constraints.items():
+        lines.append(f"constraint {name}: g = {g:.4g} ({'ok' if g >= -1e-6 else 'VIOLATED'})")
+    if result.spread:
+        sp = result.spread
+        lines.append(f"multistart ({sp['n']} starts): best {sp['max']:.6g}, worst "
+                     f"{sp['min']:.6g}, std {sp['std']:.3g}; {sp['converged']} converged")
+    return "\n".join(lines)
+
+
+def sensitivity_table(rows, objective_text: str, unit: str = "") -> str:
+    """A text table of :func:`ttpjax.design.sensitivity` rows (path, value, unit, gradient
+    in objective units per parameter unit, elasticity), for the objective ``objective_text``
+    in ``unit``."""
+    lines = [f"objective {objective_text} = {rows[0]['objective']:.6g} {unit}".rstrip(), "",
+             f"{'parameter':44s} {'value':>12s} {'unit':>14s} {'d obj/d theta':>14s} "
+             f"{'d ln obj/d ln theta':>20s}"]
+    for r in rows:
+        lines.append(f"{r['path']:44s} {r['value']:12.5g} {r['unit']:>14s} "
+                     f"{r['gradient']:14.5g} {r['elasticity']:20.5f}")
+    return "\n".join(lines)
+
 
 _PROSE_HEAD = """\
 # Scenario files

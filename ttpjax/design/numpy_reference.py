@@ -1,0 +1,96 @@
+"""The design objectives computed by the numpy reference path (:mod:`ttpjax.reference`).
+
+For checks of the JAX objectives and their gradients against an independent
+implementation (finite differences of the reference path): :func:`reference_inputs`
+turns a built scenario into the reference path's plain dicts, :func:`reference_objective`
+evaluates an objective string with them (P, or km for range terms, chance removed).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+import numpy as np
+
+from .. import reference
+from ..params import ParameterError
+from ..scenarios import build
+from ..system import system_spec
+from .arrays import plain_config
+from .objectives import MEAN_NODES, parse_objective, term_task
+
+__all__ = ["reference_inputs", "reference_objective"]
+
+
+def reference_inputs(scenario):
+    """(system_spec, target, atmosphere, enhancement, task) plain dicts for ttpjax.reference.
+
+    The system spec comes from ``ttpjax.reference.imagers*.<type>_system_spec(imager.spec())``
+    when that numpy front end exists (e.g. ``imagers_thermal.thermal_system_spec``), else
+    from ``ttpjax.system.system_spec(imager.system())`` (front-end physics in JAX, core in
+    numpy). The task has chance removed (p_chance 0, no
+    mistakes), matching the model probability the objectives use.
+    """
+    imager = scenario.imager
+    spec = None
+    domain = getattr(type(imager), "DOMAIN", None)
+    if getattr(imager, "range_dependent", False):
+        raise ParameterError(
+            f"reference objective: the {getattr(domain, 'name', type(imager).__name__)} front "
+            "end is range dependent; build its reference system per range (e.g. "
+            "ttpjax.reference.imagers_thermal.laser_gated_system_spec(spec, range_km))")
+    if domain is not None and hasattr(imager, "spec"):
+        name = domain.name.replace("-", "_")  # "i2-ccd" -> i2_ccd_system_spec
+        for mod in ("imagers", f"imagers_{name}", "imagers_reflective", "imagers_thermal"):
+            try:
+                m = importlib.import_module(f"ttpjax.reference.{mod}")
+            except ImportError:
+                continue
+            fn = getattr(m, f"{name}_system_spec", None)
+            if fn is not None:
+                spec = fn(imager.spec())
+                break
+    if spec is None:
+        spec = system_spec(imager.system() if hasattr(imager, "system") else imager)
+    f = float
+    target = {"size_m": f(scenario.target.size_m), "contrast": f(scenario.target.contrast)}
+    atmosphere = {"extinction_per_km": f(scenario.atmosphere.extinction_per_km),
+                  "sky_to_ground": f(scenario.atmosphere.sky_to_ground)}
+    enhancement = {"mode": scenario.enhancement.mode,
+                   "display_contrast": f(scenario.enhancement.display_contrast)}
+    task = {"v50": f(scenario.task.v50), "ttpf": scenario.task.ttpf, "p_chance": 0.0,
+            "mistakes": False}
+    return spec, target, atmosphere, enhancement, task
+
+
+def reference_objective(config, objective, task_override=None):
+    """The objective computed by the numpy reference path (for gradient checks).
+
+    A band-limited term (``band<=F``) raises ParameterError: the reference path's
+    ``performance`` has no band-limit argument (its ``ReferenceSystem.ttp_h/ttp_v`` do).
+    """
+    obj = parse_objective(objective)
+    for t in obj.terms:
+        if t.band is not None:
+            raise ParameterError(f"reference objective: term {t.label()!r} has a band limit, "
+                                 "which ttpjax.reference.performance does not take")
+    sc = build(plain_config(config))
+    spec, target, atm, enh, task = reference_inputs(sc)
+    system = reference.ReferenceSystem(spec)
+    total = 0.0
+    for t in obj.terms:
+        tk = task
+        if t.task is not None:
+            tt = term_task(t, sc.task)
+            tk = dict(task, v50=float(tt.v50))
+        if t.kind == "probability":
+            v = float(reference.performance(system, target, atm, enh, tk, [t.a])["probability"][0])
+        elif t.kind == "range":
+            v = reference.range_at_probability(system, target, atm, enh, tk, t.a)
+        else:
+            x, w = np.polynomial.legendre.leggauss(MEAN_NODES)
+            r = 0.5 * (t.a + t.b) + 0.5 * (t.b - t.a) * x
+            p = reference.performance(system, target, atm, enh, tk, r)["probability"]
+            v = 0.5 * float(np.sum(w * p))
+        total += t.weight * v
+    return total

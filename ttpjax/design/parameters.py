@@ -1,0 +1,231 @@
+"""Free parameters of a design problem: physical limits, search bounds, unit-box transforms.
+
+A free parameter is a numeric config path (:mod:`ttpjax.config_paths`) with search bounds
+in its physical unit (the unit of its Param table, or the one its key name carries:
+``_um``, ``_cm``, ``_mrad``...). Limits come from the Param tables (:mod:`ttpjax.params`,
+each front end's DOMAIN, the display and observer tables), from :data:`MTF_FIELD_LIMITS`
+for MTF component fields and from :data:`KEY_LIMITS`. Default bounds are start / 10 ..
+10 x start inside those limits (:func:`default_bounds`).
+
+Transforms: each parameter is mapped to a unit box w in [0, 1], logarithmically
+(w = ln(theta/lo)/ln(hi/lo)) when lo > 0, linearly otherwise (:class:`FreeParam`). Box
+solvers work on w, unconstrained ones on u = logit(w).
+
+A Gaussian given in the scenario by ``coef_mrad2`` (exp(-coef f^2)) can be freed as
+``...sigma_mrad``: the table is rewritten to the equivalent sigma first
+(:func:`normalise_for`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+
+from ..config_paths import format_path, get_value, parse_path, set_value
+from ..display import DISPLAY_DOMAIN
+from ..imagers import REGISTRY
+from ..params import ParameterError
+from ..scenarios import SECTIONS
+from ..system import OBSERVER_DOMAIN
+from .arrays import plain_config
+
+__all__ = ["DEFAULT_SPAN", "FreeParam", "KEY_LIMITS", "MTF_FIELD_LIMITS", "check_params",
+           "default_bounds", "free_params", "normalise_for", "param_limits", "unit_of"]
+
+
+#: Physical limits of MTF component fields (path leaf name -> (low, high)).
+MTF_FIELD_LIMITS = {
+    "gain": (1.0, 64.0),
+    "obscuration": (0.0, 0.95),
+    "efficiency": (0.0, 1.0),
+    "poles": (0.5, 16.0),
+    "gamma": (0.2, 8.0),
+}
+
+#: Physical limits of common front-end keys where a Param table is wider (or absent).
+KEY_LIMITS = {
+    "fill_factor": (0.0, 1.0),
+    "display_contrast": (0.0, 1.0),
+}
+
+DEFAULT_SPAN = 10.0  # default bounds: start / 10 .. start x 10, inside the Param limits
+
+
+def _param_table(config, toks):
+    """The Param for a path, from the imager DOMAIN / display / observer / section tables."""
+    if toks[0] == "imager" and len(toks) >= 2:
+        if toks[1] == "display" and len(toks) == 3:
+            table = DISPLAY_DOMAIN.params
+        elif toks[1] == "observer" and len(toks) == 3:
+            table = OBSERVER_DOMAIN.params
+        elif len(toks) == 2:
+            cls = REGISTRY.get(config["imager"].get("type"))
+            table = cls.DOMAIN.params if cls is not None else ()
+        else:
+            return None
+    elif toks[0] in SECTIONS and len(toks) == 2:
+        table = SECTIONS[toks[0]]
+    else:
+        return None
+    for p in table:
+        if p.name == toks[-1]:
+            return p
+    return None
+
+
+def default_bounds(config, path, start=None) -> tuple[float, float]:
+    """Default search bounds of a parameter: start/10 .. 10 start, clipped to its limits.
+
+    Limits come from the Param tables (:mod:`ttpjax.params`, each front end's DOMAIN), from
+    :data:`MTF_FIELD_LIMITS` for MTF component fields and :data:`KEY_LIMITS`. A parameter
+    whose start is 0 or negative needs explicit bounds.
+    """
+    toks = parse_path(path)
+    x0 = float(get_value(config, path) if start is None else start)
+    lo, hi = param_limits(config, path)
+    if not x0 > 0.0:
+        raise ParameterError(f"{path} = {x0!r}: give explicit bounds for a parameter whose "
+                             "starting value is not positive")
+    lo = max(lo, x0 / DEFAULT_SPAN, 1e-300)
+    hi = min(hi, x0 * DEFAULT_SPAN)
+    if toks[-1] == "gain" and isinstance(toks[-2], int):  # boost: explore up to 8x at least
+        hi = max(hi, min(8.0, MTF_FIELD_LIMITS["gain"][1]))
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class FreeParam:
+    """One free parameter: path, bounds (physical units), transform ('log' or 'linear')."""
+
+    path: str
+    low: float
+    high: float
+    transform: str = "log"
+    unit: str = ""
+
+    def to_unit(self, x):
+        """Physical value -> w in [0, 1]."""
+        if self.transform == "log":
+            return (jnp.log(x) - math.log(self.low)) / math.log(self.high / self.low)
+        return (x - self.low) / (self.high - self.low)
+
+    def from_unit(self, w):
+        """w in [0, 1] -> physical value."""
+        if self.transform == "log":
+            return jnp.exp(math.log(self.low) + w * math.log(self.high / self.low))
+        return self.low + w * (self.high - self.low)
+
+
+def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
+    """FreeParam records for ``params`` (paths), with ``bounds`` {path: (lo, hi)} overrides."""
+    bounds = dict(bounds or {})
+    unknown = set(bounds) - set(params)
+    if unknown:
+        raise ParameterError(f"bounds given for {sorted(unknown)}, which are not free "
+                             f"parameters ({params})")
+    out = []
+    for path in params:
+        x0 = get_value(config, path)
+        if isinstance(x0, bool) or not isinstance(x0, (int, float)):
+            raise ParameterError(f"{path} = {x0!r}: a free parameter must be a number")
+        lo, hi = bounds[path] if path in bounds else default_bounds(config, path)
+        lo, hi = float(lo), float(hi)
+        if not lo < hi:
+            raise ParameterError(f"{path}: bounds ({lo}, {hi}) need low < high")
+        if not lo <= float(x0) <= hi:
+            raise ParameterError(f"{path} = {x0!r}: the starting value lies outside its "
+                                 f"bounds [{lo:g}, {hi:g}]")
+        p = _param_table(config, parse_path(path))
+        out.append(FreeParam(path, lo, hi, "log" if lo > 0 else "linear",
+                             p.unit if p is not None else ""))
+    return tuple(out)
+
+
+def param_limits(config, path) -> tuple[float, float]:
+    """Physical limits (low, high) of a parameter (-inf/inf where none): the Param tables,
+    :data:`MTF_FIELD_LIMITS` for MTF component fields and :data:`KEY_LIMITS`. Inclusive,
+    except where the Param table says ``low_open``/``high_open`` (see :func:`_limits`)."""
+    return _limits(config, path)[:2]
+
+
+def _limits(config, path):
+    """(low, high, low_open, high_open) of a parameter (see :func:`param_limits`)."""
+    toks = parse_path(path)
+    lo, hi, lo_open, hi_open = -math.inf, math.inf, False, False
+    p = _param_table(config, toks)
+    if p is not None:
+        lo = -math.inf if p.low is None else float(p.low)
+        hi = math.inf if p.high is None else float(p.high)
+        lo_open, hi_open = p.low is not None and p.low_open, p.high is not None and p.high_open
+    limits = MTF_FIELD_LIMITS.get(toks[-1]) if len(toks) > 1 and isinstance(toks[-2], int) \
+        else None
+    limits = limits or KEY_LIMITS.get(toks[-1])
+    if limits is not None:
+        if limits[0] >= lo:
+            lo, lo_open = limits[0], False
+        if limits[1] <= hi:
+            hi, hi_open = limits[1], False
+    return lo, hi, lo_open, hi_open
+
+
+def normalise_for(config, paths):
+    """Rewrite Gaussian coef_mrad2 tables whose sigma_mrad is requested as a free parameter."""
+    for p in paths:
+        toks = parse_path(p)
+        if toks[-1] != "sigma_mrad":
+            continue
+        parent = format_path(toks[:-1])
+        try:
+            table = get_value(config, parent)
+        except ParameterError:
+            continue
+        if isinstance(table, dict) and "coef_mrad2" in table and "sigma_mrad" not in table:
+            new = {k: v for k, v in table.items() if k != "coef_mrad2"}
+            new["sigma_mrad"] = math.sqrt(float(table["coef_mrad2"]) / (2.0 * math.pi**2))
+            config = set_value(config, parent, new)
+    return config
+
+
+_UNIT_SUFFIXES = (("_mrad2", "mrad^2"), ("_mrad", "mrad"), ("_um", "um"), ("_cm", "cm"),
+                  ("_km", "km"), ("_m", "m"), ("_fL", "fL"), ("_K", "K"), ("_s", "s"),
+                  ("_hz", "Hz"), ("_deg", "deg"))
+
+
+def unit_of(path: str, unit: str = "") -> str:
+    """A parameter's unit: its Param table's, else the one its key name carries."""
+    if unit:
+        return unit
+    leaf = parse_path(path)[-1]
+    for suffix, u in _UNIT_SUFFIXES:
+        if isinstance(leaf, str) and leaf.endswith(suffix):
+            return u
+    return ""
+
+
+def check_params(config, params) -> list:
+    """Free-parameter paths (a list, or one comma-separated string), checked against
+    ``config``: every path must name a number in the scenario; ParameterError naming the
+    bad path (:mod:`ttpjax.config_paths` error format) otherwise."""
+    if isinstance(params, str):
+        params = [p.strip() for p in params.split(",") if p.strip()]
+    params = list(params or ())
+    if not params:
+        raise ParameterError("params: give one or more scenario key paths, e.g. "
+                             "['imager.f_number']")
+    if len(set(params)) != len(params):
+        raise ParameterError(f"params {params}: a parameter is repeated")
+    cfg = normalise_for(plain_config(config), [p for p in params if isinstance(p, str)])
+    for p in params:
+        try:
+            value = get_value(cfg, p)
+        except ParameterError as err:
+            hint = "" if "did you mean" in str(err) else (
+                "; a free parameter is a numeric key of the scenario, e.g. "
+                "imager.display.magnification or imager.h_pre[0].sigma_mrad")
+            raise ParameterError(f"params: {err}{hint}") from None
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"params: {p} = {value!r}: not a continuous (numeric) "
+                                 "parameter")
+    return params

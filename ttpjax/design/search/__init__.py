@@ -1,0 +1,276 @@
+"""Gradient-based design searches: one entry point, two solver families, a grid search.
+
+``ttpjax.optimize(scenario, objective, params, solver=...)`` (:func:`optimize`) maximises
+an objective of :mod:`ttpjax.design` over free physical parameters of a scenario (an
+embedded name, a TOML path or a config dict) and returns an :class:`OptimizeResult`: the
+optimal physical design, the objective before/after (P, or km for range objectives), the
+projected-gradient norm, iterations, convergence status and history. ``verbose=True``
+prints the before/after table, ``out=DIR`` writes the convergence and P-vs-range plots and
+a JSON of the result.
+
+Solvers (:data:`SOLVERS`), one module per family:
+
+* :mod:`~ttpjax.design.search._jaxopt`: ``"lbfgsb"`` (jaxopt LBFGSB) and
+  ``"projected-gradient"`` (jaxopt ProjectedGradient) on the unit box w in [0, 1]^n
+  (log-scaled for positive parameters);
+* :mod:`~ttpjax.design.search._optimistix`: ``"bfgs"`` and ``"lbfgs"`` (optimistix) on
+  u = logit(w), with a step length that can grow and steps capped in u.
+
+Every solver stops on the same tests (:data:`STATUS`, :mod:`~ttpjax.design.search._common`).
+The whole search (all starts, vmapped) is one ``eqx.filter_jit`` call, compiled once per
+problem *structure*: the config's numbers, the numbers of the couplings, constraints and
+penalties (``min_field_of_view(30)`` and ``min_field_of_view(35)`` are one structure, see
+:class:`ttpjax.design.Spec`), the augmented Lagrangian weights and the starting points are
+traced arguments. The model is reached through a host callback
+(:mod:`~ttpjax.design.search._host_model`), compiled once per structure too.
+
+Inequality constraints g(design) >= 0 (:class:`ttpjax.design.Constraint`) are handled by
+an augmented Lagrangian (:mod:`~ttpjax.design.search._lagrangian`). The starting design
+must satisfy every constraint (ValueError naming the violated one otherwise).
+
+:func:`grid_search` is a dense unit-box grid through :meth:`ttpjax.design.Problem.value_batch`.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import numbers
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ...params import ParameterError
+from ..objectives import parse_objective
+from ..parameters import check_params, unit_of
+from ..problem import BATCH_CHUNK, Problem, load_scenario
+from . import _host_model, _jaxopt, _lagrangian, _optimistix
+from ._common import BOUND_MARGIN, STATUS, feasibility, proj_grad_norm, split, unit_value_and_grad
+from ._host_model import evaluation_count
+from .result import OptimizeResult
+
+__all__ = ["SOLVERS", "STATUS", "OptimizeResult", "check_solver", "evaluation_count",
+           "grid_search", "optimize"]
+
+SOLVERS = _jaxopt.SOLVERS + _optimistix.SOLVERS
+
+
+def check_solver(solver) -> str:
+    """The solver name, or ParameterError listing :data:`SOLVERS`."""
+    if solver not in SOLVERS:
+        close = difflib.get_close_matches(str(solver), SOLVERS, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ParameterError(f"solver {solver!r}: unknown{hint}; use one of "
+                             f"{', '.join(SOLVERS)}")
+    return solver
+
+
+def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, constraints=None,
+             multistart=0, max_steps=100, tol=1e-6, seed=0, grid=None, outer_rounds=None,
+             rho=100.0, overrides=None, out=None, stem="optimize", ranges_km=None,
+             verbose=False) -> OptimizeResult:
+    """Maximise ``objective`` over the free ``params`` of a scenario (``ttpjax.optimize``).
+
+    scenario: an embedded scenario name (``"exp25-mwir"``), a path to a TOML file, or a
+    config dict (validated here; ``overrides`` as for ``ttpjax.scenarios.load_config``).
+    objective: a :func:`ttpjax.design.parse_objective` string (``"range@0.5"``,
+    ``"probability@2"``, ``"mean-probability@1:3"``, weighted multi-task sums).
+    params: config paths (``"imager.f_number"``, ``"imager.h_post[1].gain"``), a list or
+    one comma-separated string.
+    solver: one of :data:`SOLVERS` (``"lbfgsb"``, ``"projected-gradient"``, ``"bfgs"``,
+    ``"lbfgs"``). bounds: {path: (low, high)} in physical units (default: start/10 ..
+    10 x start inside the Param-table limits; see :func:`ttpjax.design.default_bounds`).
+    constraints: couplings, inequality constraints and penalties from :mod:`ttpjax.design`
+    (``fixed_aperture()``, ``min_field_of_view(...)``, ``detector_within_pitch()``,
+    ``aperture_penalty(...)``).
+    multistart: number of extra random starts (uniform on the unit box, ``seed``), run
+    vmapped with the given start; the best feasible one is returned, the spread reported.
+    max_steps: iterations per (inner) solve. tol: convergence tolerance on the normalised
+    objective -objective/|objective(start)|, for every solver: the norm of its projected
+    gradient on the unit box <= tol, or a relative improvement < tol over
+    :data:`STALL_STEPS` steps (an optimum on a kink, or the grid's noise floor); which one
+    is in ``status``.
+    out: a folder; when given, the convergence and P-vs-range plots and a JSON of the
+    result are written there as ``{stem}-convergence.png``, ``{stem}-p-vs-range.png``,
+    ``{stem}-result.json`` (P vs range on ``ranges_km``, default 64 ranges up to twice
+    the longer R50). verbose: print the before/after table (parameters with units and bounds, the
+    objective, the task's range at P = 0.5/0.8/0.9 and P at R*) and the files written.
+
+    Every input is checked before anything is compiled: an unknown solver, parameter path,
+    bound or objective raises :class:`ttpjax.params.ParameterError` (a ValueError) naming it
+    and what is allowed; a starting design violating a constraint raises ValueError.
+    """
+    check_solver(solver)
+
+    def integer(x):
+        return isinstance(x, numbers.Integral) and not isinstance(x, bool)
+
+    if not integer(max_steps) or max_steps < 1:
+        raise ParameterError(f"max_steps={max_steps!r}: must be an integer >= 1")
+    if not integer(multistart) or multistart < 0:
+        raise ParameterError(f"multistart={multistart!r}: must be an integer >= 0")
+    if not (isinstance(tol, numbers.Real) and math.isfinite(tol) and tol > 0):
+        raise ParameterError(f"tol={tol!r}: must be a number > 0")
+    parse_objective(objective)
+    if out is not None:
+        out = Path(out)
+        if out.exists() and not out.is_dir():
+            raise ParameterError(f"out = {str(out)!r}: exists and is not a folder")
+    config = load_scenario(scenario, overrides)
+    params = check_params(config, params)
+    problem = Problem(config, objective, params, bounds=bounds, constraints=constraints,
+                      grid=grid)
+    res = _solve(problem, solver, int(multistart), int(max_steps), float(tol), seed,
+                 outer_rounds, rho, verbose)
+    res.scenario = config.get("name", "")
+    if verbose or out is not None:
+        res.summarize(ranges_km)
+    if out is not None:
+        res.save(out, stem, ranges_km)
+    if verbose:
+        print(res.table())
+        for f in res.files:
+            print(f"wrote {f}")
+    return res
+
+
+def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
+           verbose) -> OptimizeResult:
+    """The search itself, on a set-up :class:`ttpjax.design.Problem`."""
+    spec = problem.spec
+    n = len(spec.params)
+    n_c = len(spec.constraints)
+    dyn, static = split(problem)
+    _host_model.reset_evaluation_count()
+
+    def model_args(w, scale, rho, lam):
+        return jnp.asarray(w), (dyn, jnp.asarray(scale, float), jnp.asarray(rho, float),
+                                jnp.asarray(lam, float))
+
+    def model(w, scale, rho, lam):
+        (f, obj), g = unit_value_and_grad(*model_args(w, scale, rho, lam), static)
+        return float(f), float(obj), np.asarray(g)
+
+    w_start = np.asarray(problem.to_unit(jnp.asarray(problem.start, float)))
+    _, v0, _ = model(w_start, 1.0, 1.0, np.zeros(n_c))
+    if not math.isfinite(v0):
+        raise ValueError(f"objective {problem.objective.text} is not finite at the start")
+    scale = abs(v0) if v0 != 0.0 else 1.0
+    _host_model.prepare(static, *model_args(w_start, scale, rho, np.zeros(n_c)))
+    w0s = [w_start]
+    if multistart:
+        key = jax.random.PRNGKey(seed)
+        w0s += list(np.asarray(jax.random.uniform(key, (int(multistart), n),
+                                                  minval=BOUND_MARGIN,
+                                                  maxval=1.0 - BOUND_MARGIN)))
+    w = jnp.asarray(np.stack(w0s))
+    lam = jnp.zeros((w.shape[0], n_c))
+    rounds = outer_rounds or (_lagrangian.ROUNDS if n_c else 1)
+    rho_k = float(rho)
+
+    def inner(w, lam):
+        return _search_lam(w, (dyn, jnp.asarray(scale), jnp.asarray(rho_k)), lam, solver,
+                           int(max_steps), float(tol), static)
+
+    def feasible(w):
+        return np.stack([np.asarray(feasibility(w[i], dyn, static)) for i in range(w.shape[0])])
+
+    w, lam, reason, iters, hist_all = _lagrangian.run(inner, feasible, w, lam, rho_k, rounds,
+                                                      verbose)
+    reason = np.asarray(reason)
+    done = reason > 0
+    outs = [model(np.asarray(w[i]), scale, rho_k, np.asarray(lam[i])) for i in range(w.shape[0])]
+    evals = _host_model.evaluation_count() + len(outs) + 1
+    vals = np.array([o[1] for o in outs])
+    gnorm = np.array([float(proj_grad_norm(jnp.asarray(w[i]), jnp.asarray(o[2])))
+                      for i, o in enumerate(outs)])
+    feas = np.ones(w.shape[0], bool)
+    g_end = None
+    if n_c:
+        g_end = feasible(w)
+        feas = np.all(g_end >= -1e-4, axis=1)
+    score = np.where(feas & np.isfinite(vals), vals, -np.inf)
+    best = int(np.argmax(score)) if np.any(np.isfinite(score)) else 0
+    theta_best = np.asarray(problem.from_unit(w[best]))
+    paths = problem.paths
+    hist = np.concatenate([h[best][np.isfinite(h[best])] for h in hist_all])
+    history = -hist * scale  # back to physical objective units (penalties included)
+    res = OptimizeResult(
+        initial={p: float(problem.start[i]) for i, p in enumerate(paths)},
+        optimal={p: float(theta_best[i]) for i, p in enumerate(paths)},
+        value_initial=float(v0),
+        value_optimal=float(vals[best]),
+        iterations=int(iters[best]),
+        converged=bool(done[best]),
+        status=STATUS[int(reason[best])],
+        solver=solver,
+        grad_norm=float(gnorm[best]),
+        history=history,
+        objective=problem.objective.text,
+        unit=problem.objective.unit,
+        units={p.path: unit_of(p.path, p.unit) for p in spec.params},
+        bounds={p.path: (p.low, p.high) for p in spec.params},
+        evaluations=int(evals),
+        config=problem.config_at(theta_best),
+        config_initial=problem.config_at(problem.start),
+    )
+    if n_c:
+        res.constraints = {c.name: float(g_end[best][j]) for j, c in enumerate(spec.constraints)}
+    if w.shape[0] > 1:
+        res.starts = [{"value": float(vals[i]), "converged": bool(done[i]),
+                       "design": {p: float(np.asarray(problem.from_unit(w[i]))[j])
+                                  for j, p in enumerate(paths)}}
+                      for i in range(w.shape[0])]
+        fin = vals[np.isfinite(vals)]
+        res.spread = {"n": int(w.shape[0]), "max": float(fin.max()), "min": float(fin.min()),
+                      "std": float(fin.std()), "converged": int(np.sum(done)),
+                      "design_std": {p: float(np.std([s["design"][p] for s in res.starts]))
+                                     for p in paths}}
+    return res
+
+
+@eqx.filter_jit
+def _search_lam(w0s, args3, lam, solver, max_steps, tol, static):
+    """:func:`_run_one` vmapped over the starts ``w0s`` and their multipliers ``lam``."""
+    dyn, scale, rho = args3
+
+    def run(w0, l0):
+        return _run_one(w0, (dyn, scale, rho, l0), solver, max_steps, tol, static)
+
+    return jax.vmap(run)(w0s, lam)
+
+
+def _run_one(w0, args, solver, max_steps, tol, static):
+    """One search from unit-box start w0: (w_opt, f_opt, iterations, reason, history).
+
+    reason: an index of :data:`STATUS` (0: max_steps reached).
+    """
+    fun, vg = _host_model.callback_objective(static)
+    if solver in _jaxopt.SOLVERS:
+        return _jaxopt.run(fun, vg, w0, args, solver, max_steps, tol)
+    return _optimistix.run(fun, w0, args, solver, max_steps, tol)
+
+
+def grid_search(config, objective, params, points=21, bounds=None, grid=None,
+                batch=BATCH_CHUNK, constraints=None):
+    """Dense grid search (vmap over designs) on the unit box: points per axis.
+
+    Returns dict(best={path: value}, value=float, evaluations=int, values=array
+    (points,)*n, axes={path: array of physical values}). ``batch``: designs per compiled
+    call (:meth:`ttpjax.design.Problem.value_batch`); ``constraints``: couplings applied at
+    every grid point (inequality constraints are not applied: every point is evaluated).
+    """
+    problem = Problem(config, objective, params, bounds=bounds, grid=grid,
+                      constraints=constraints)
+    n = len(problem.params)
+    ax = jnp.asarray(np.linspace(0.0, 1.0, points))
+    axes = {p.path: np.asarray(p.from_unit(ax)) for p in problem.params}
+    thetas = np.stack(np.meshgrid(*axes.values(), indexing="ij"), -1).reshape(-1, n)
+    vals = problem.value_batch(thetas, chunk_size=batch)
+    k = int(np.nanargmax(vals))
+    return dict(best={p: float(thetas[k, i]) for i, p in enumerate(problem.paths)},
+                value=float(vals[k]), evaluations=int(thetas.shape[0]),
+                values=vals.reshape((points,) * n), axes=axes)

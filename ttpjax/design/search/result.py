@@ -1,0 +1,156 @@
+"""The result of a design search: the optimal design, the objective before and after, the
+convergence record, and the task performance of both designs (physical units throughout).
+
+Tables and JSON are made by :mod:`ttpjax.report`, figures by :mod:`ttpjax.plots`, from the
+numbers the result holds; :meth:`OptimizeResult.summarize` computes the task performance
+(:mod:`ttpjax.design.summary`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ...params import ParameterError
+from ...report import dumps, optimize_table, to_jsonable
+from ..arrays import plain_config
+from ..objectives import objective_label
+from ..summary import performance_summary
+
+__all__ = ["OptimizeResult"]
+
+
+def _plots():
+    """:mod:`ttpjax.plots` (matplotlib), imported when a figure is made."""
+    from ... import plots
+
+    return plots
+
+
+@dataclass
+class OptimizeResult:
+    """Result of :func:`optimize` (physical values and units throughout).
+
+    initial / optimal: {path: value} (the optimal physical design); value_initial /
+    value_optimal: the objective (P, or km for range objectives); iterations; converged
+    (a convergence test passed) and status (which one, or "max_steps reached", see
+    :data:`ttpjax.design.STATUS`); solver; grad_norm: norm of the projected gradient of
+    the normalised objective on the unit box at the optimum; history: objective (physical
+    units) per iteration;
+    evaluations: objective+gradient evaluations; starts: per-start optimal values and
+    designs (multistart); spread: min/max/std of the optimal objective over starts;
+    constraints: {name: g} at the optimum (>= 0 feasible); config_initial / config: the
+    whole validated scenario config at the start and at the optimum; summary: the task
+    performance before/after (:meth:`summarize`); files: what ``out=`` wrote.
+    """
+
+    initial: dict
+    optimal: dict
+    value_initial: float
+    value_optimal: float
+    iterations: int
+    converged: bool
+    solver: str
+    grad_norm: float
+    history: np.ndarray
+    objective: str = ""
+    unit: str = ""
+    units: dict = field(default_factory=dict)
+    bounds: dict = field(default_factory=dict)
+    evaluations: int = 0
+    starts: list = field(default_factory=list)
+    spread: dict = field(default_factory=dict)
+    constraints: dict = field(default_factory=dict)
+    config: dict = field(default_factory=dict)
+    config_initial: dict = field(default_factory=dict)
+    status: str = ""
+    scenario: str = ""
+    summary: dict = field(default_factory=dict)
+    files: list = field(default_factory=list)
+
+    def summarize(self, ranges_km=None) -> dict:
+        """Task performance of the initial and optimal designs (cached in ``summary``).
+
+        Keys: ``task`` (label), ``probabilities`` (0.5, 0.8, 0.9), ``range_km_initial`` /
+        ``range_km_optimal`` ({"0.5": km or None when not crossed in 0.01-100 km}),
+        ``r_star_km`` and ``r_star`` (what it is: the objective's range for a
+        ``probability@R`` objective, else the initial range at P = 0.5), ``p_at_r_star``
+        ([initial, optimal]), ``curve`` ({"range_km", "initial", "optimal"}: P vs range,
+        ``ranges_km`` or 64 ranges up to twice the longer R50). P is the model
+        probability (chance removed), as in the objectives; the ranges come from
+        :func:`ttpjax.performance.range_at_probability`, as ``range@p`` objectives do.
+        """
+        if not self.summary or ranges_km is not None:
+            self.summary = performance_summary(self.config_initial or self.config, self.config,
+                                               self.objective, ranges_km)
+        return self.summary
+
+    def table(self) -> str:
+        """Before/after table: parameters (units, bounds), objective, task performance
+        (:func:`ttpjax.report.optimize_table`)."""
+        return optimize_table(self)
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able dict (NaN/inf as None); the full configs are left out."""
+        keys = ("scenario", "objective", "unit", "solver", "initial", "optimal",
+                "value_initial", "value_optimal", "iterations", "converged", "status",
+                "grad_norm",
+                "evaluations", "history", "units", "bounds", "constraints", "spread",
+                "starts", "summary", "files")
+        return to_jsonable({k: getattr(self, k) for k in keys})
+
+    def save(self, out, stem="optimize", ranges_km=None) -> list:
+        """Write ``{stem}-convergence.png``, ``{stem}-p-vs-range.png`` and
+        ``{stem}-result.json`` to the folder ``out`` (created); returns the paths (also
+        kept in ``files``)."""
+        out = Path(out)
+        if out.exists() and not out.is_dir():
+            raise ParameterError(f"out = {str(out)!r}: exists and is not a folder")
+        out.mkdir(parents=True, exist_ok=True)
+        if not self.summary or ranges_km is not None:
+            self.summarize(ranges_km)
+        conv = self.plot_convergence(out / f"{stem}-convergence.png",
+                                     f"{self.scenario}: {self.objective}".strip(": "))
+        pvr = out / f"{stem}-p-vs-range.png"
+        s = self.summary
+        c = s["curve"]
+        r = np.asarray(c["range_km"])
+        plots = _plots()
+        fig = plots.probability_figure(
+            {"initial": (r, np.asarray(c["initial"])), "optimal": (r, np.asarray(c["optimal"]))},
+            task=s["task"], title=self.scenario, ylabel="P (chance removed)",
+            marks={"initial": s["range_km_initial"].get("0.5"),
+                   "optimal": s["range_km_optimal"].get("0.5")})
+        plots.save(fig, pvr)
+        js = out / f"{stem}-result.json"
+        self.files = [conv, pvr, js]
+        js.write_text(dumps(self.to_dict(), indent=1) + "\n")
+        return list(self.files)
+
+    def plot_convergence(self, path, title=""):
+        """Write the objective (physical units) against the iteration to ``path`` (.png or
+        .pdf); returns the path."""
+        fig = _plots().convergence_figure(
+            self.history, title=title or self.scenario,
+            ylabel=objective_label(self.objective, self.unit),
+            xlabel=f"iteration ({self.solver})")
+        _plots().save(fig, path)
+        return path
+
+    def report(self, out, stem="optimize", ranges_km=None, start_config=None) -> list:
+        """Save the plots and the JSON (:meth:`save`) and print the before/after table.
+        Returns the files written.
+
+        ``start_config``: the starting config, for a result made without one
+        (:func:`~ttpjax.design.search.optimize` keeps it in ``config_initial``).
+        """
+        if start_config is not None and not self.config_initial:
+            self.config_initial = plain_config(start_config)
+        files = self.save(out, stem, ranges_km)
+        print(self.table())
+        return files
+
+    def __str__(self):
+        return self.table()

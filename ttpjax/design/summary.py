@@ -1,0 +1,108 @@
+"""Task performance of designs for reports: ranges at P, P against range, the task's label.
+
+What :meth:`ttpjax.design.OptimizeResult.summarize` reports of the initial and optimal
+designs, computed from validated configs: the range (km) at P = 0.5, 0.8, 0.9 by
+:func:`ttpjax.performance.range_at_probability` (the same root finder as the ``range@p``
+objectives, so the initial R50 equals a ``range@0.5`` objective's initial value), and P
+(model probability, chance removed) on a list of ranges, evaluated in compiled chunks of
+:data:`RANGE_CHUNK` ranges (one executable per scenario structure). The tables and figures
+are made from these numbers by :mod:`ttpjax.report` and :mod:`ttpjax.plots`.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import numpy as np
+
+from .._batching import map_chunks
+from ..performance import arrayify, range_at_probability
+from ..scenarios import build, evaluate
+from .arrays import plain_config
+from .objectives import parse_objective
+
+__all__ = ["CURVE_POINTS", "PROBABILITIES", "RANGE_CHUNK", "performance_summary",
+           "probability_at", "probability_curves", "ranges_at", "task_label"]
+
+PROBABILITIES = (0.5, 0.8, 0.9)  # the task ranges reported by OptimizeResult.summarize
+CURVE_POINTS = 64  # default P-vs-range ranges
+RANGE_CHUNK = 128  # ranges per call of the one compiled P(ranges) (longer lists are chunked)
+
+
+@eqx.filter_jit
+def _probability_at(sc, ranges):
+    """P (model probability, chance removed) of a built, arrayified scenario at ``ranges``."""
+    return evaluate(eqx.tree_at(lambda s: s.range_km, sc, ranges)).probability
+
+
+def _scenario(config, task=None):
+    sc = build(plain_config(config))
+    return sc if task is None else eqx.tree_at(lambda s: s.task, sc, task)
+
+
+def probability_at(config, ranges_km, task=None) -> np.ndarray:
+    """P (chance removed) of a config's design at ``ranges_km`` (km), for its task or
+    ``task`` (a :class:`ttpjax.Task`); a float array like ``ranges_km`` (1-D)."""
+    ranges = np.atleast_1d(np.asarray(ranges_km, float))
+    if ranges.size == 0:
+        return np.zeros(0)
+    sc = arrayify(_scenario(config, task))
+    return map_chunks(lambda r: _probability_at(sc, r), [ranges], RANGE_CHUNK)
+
+
+def ranges_at(config, probabilities=PROBABILITIES) -> dict:
+    """{"0.5": range km at P = 0.5 or None, ...}: None where P does not fall to p within
+    0.01-100 km (:func:`ttpjax.performance.range_at_probability`, chance removed)."""
+    sc = _scenario(config)
+    kw = dict(atmosphere=sc.atmosphere, enhancement=sc.enhancement)
+    out = {}
+    for p in probabilities:
+        r, ok = range_at_probability(sc.imager, sc.target, sc.task, p, **kw)
+        out[f"{p:g}"] = float(r) if bool(ok) else None
+    return out
+
+
+def task_label(config) -> str:
+    """The task of a config as text: "identify-12-target (V50 23.3 cycles)"."""
+    t = config.get("task", {})
+    if "preset" in t:
+        return f"{t['preset']} (V50 {build(plain_config(config)).task.v50:g} cycles)"
+    return f"V50 {t.get('v50', float('nan')):g} cycles"
+
+
+def probability_curves(configs: dict, ranges_km=None, task=None) -> dict:
+    """{label: (ranges km, P)} for configs {label: validated config}, on ``ranges_km``
+    (default: the first config's ranges), one compiled model for configs of one structure:
+    the curves :func:`ttpjax.plots.probability_figure` draws."""
+    first = next(iter(configs.values()))
+    if ranges_km is None:
+        ranges_km = build(plain_config(first)).range_km
+    r = np.asarray(ranges_km, float)
+    return {label: (r, probability_at(cfg, r, task)) for label, cfg in configs.items()}
+
+
+def performance_summary(config0, config1, objective, ranges_km=None) -> dict:
+    """Task performance of an initial and an optimal design (see
+    :meth:`ttpjax.design.OptimizeResult.summarize` for the keys)."""
+    r0, r1 = ranges_at(config0), ranges_at(config1)
+    terms = parse_objective(objective).terms if objective else ()
+    if len(terms) == 1 and terms[0].kind == "probability" and terms[0].task is None:
+        r_star, what = terms[0].a, "the objective's range"
+    elif r0["0.5"] is not None:
+        r_star, what = r0["0.5"], "initial range at P = 0.5"
+    else:
+        r_star, what = None, ""
+    if ranges_km is None:
+        reach = [r for r in (r0["0.5"], r1["0.5"], r_star) if r is not None]
+        top = 2.0 * max(reach) if reach else 10.0
+        ranges_km = np.linspace(top / CURVE_POINTS, top, CURVE_POINTS)
+    ranges_km = np.asarray(ranges_km, float)
+    extra = [] if r_star is None else [r_star]
+    p0 = probability_at(config0, np.concatenate([extra, ranges_km]))
+    p1 = probability_at(config1, np.concatenate([extra, ranges_km]))
+    k = len(extra)
+    return {"task": task_label(config0), "probabilities": list(PROBABILITIES),
+            "range_km_initial": r0, "range_km_optimal": r1,
+            "r_star_km": r_star, "r_star": what,
+            "p_at_r_star": [float(p0[0]), float(p1[0])] if k else None,
+            "curve": {"range_km": ranges_km.tolist(), "initial": p0[k:].tolist(),
+                      "optimal": p1[k:].tolist()}}
