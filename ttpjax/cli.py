@@ -853,6 +853,7 @@ def _demo_warmup(cfg, params):
 
     p_and_grad = compile_p_and_grad(cfg, params)
     design.ranges_at(cfg)
+    design.probability_at(cfg, [1.0])
     sc = S.build(cfg)
     curves_at(sc, 1.0)
     _system_jit()(arrayify(sc.imager), jnp.asarray(1.0, float))
