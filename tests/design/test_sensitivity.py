@@ -92,3 +92,17 @@ def test_gradient_range_at_p_matches_reference_fd(tight_reference):
               "imager.h_post[0].sigma_mrad", "imager.display.magnification"]
     prob = design.Problem(cfg, "range@0.5", params, grid=make_grid(FINE))
     _check_gradients(prob, "range@0.5", _random_points(prob.start, 2, 2), 1e-5)
+
+
+@pytest.mark.slow
+def test_range_elasticity_of_target_size_is_one():
+    """Without atmospheric extinction the model sees the target only through its angular
+    size (size / range), so R50 scales with the size: d ln R50 / d ln size = 1, while the
+    F# elasticity is that of an independent quantity (not 0, not 1)."""
+    cfg = load_config("exp25-mwir")
+    assert cfg["atmosphere"].get("extinction_per_km", 0.0) == 0.0 and \
+        "transmission_per_km" not in cfg["atmosphere"]
+    el = design.elasticities(cfg, ["target.size_m", "imager.f_number"], "range@0.5")
+    assert el["target.size_m"]["elasticity"] == pytest.approx(1.0, rel=1e-9)
+    assert el["target.size_m"]["value"] == cfg["target"]["size_m"]
+    assert 0.0 < abs(el["imager.f_number"]["elasticity"]) < 1.0
