@@ -178,7 +178,7 @@ def available_scenarios(report=None):
 
 def design_params(name, config, count=5):
     """Up to ``count`` numeric swept keys of a scenario: (paths, nominal values)."""
-    from ttpjax.sweep import _get
+    from ttpjax.config_paths import get_value as _get
 
     out = []
     for path in PARAMS.get(name, []) + ["target.size_m", "target.contrast", "target.delta_t_K"]:

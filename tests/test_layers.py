@@ -20,34 +20,6 @@ ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 JAX_PACKAGES = {"jax", "jaxlib", "equinox", "optimistix", "jaxopt"}
 
-#: The one upward import today: ``solvers`` reads ``cli.invert_scan``, which with ``cli``
-#: importing ``solvers`` is a cycle. The CLI rewrite removes it; until then the checks
-#: below run without this edge, and test_known_cycle_is_gone tracks it.
-KNOWN_UPWARD = {("ttpjax.solvers", "ttpjax.cli")}
-
-#: Function-local imports outside cli.py today that are neither optional dependencies nor
-#: allowed otherwise, all in modules being rewritten (importer, imported module). An entry
-#: that disappears must be removed here (test_known_local_imports_still_exist).
-KNOWN_LOCAL = {
-    ("ttpjax.design", "ttpjax.display"),
-    ("ttpjax.design", "ttpjax.scenarios"),
-    ("ttpjax.design", "ttpjax.system"),
-    ("ttpjax.design", "ttpjax.performance"),
-    ("ttpjax.design", "ttpjax.imagers"),
-    ("ttpjax.design", "ttpjax.reference"),
-    ("ttpjax.design", "matplotlib"),
-    ("ttpjax.design", "importlib"),
-    ("ttpjax.solvers", "ttpjax.scenarios"),
-    ("ttpjax.solvers", "ttpjax.design"),
-    ("ttpjax.solvers", "ttpjax.performance"),
-    ("ttpjax.solvers", "ttpjax.cli"),
-    ("ttpjax.solvers", "ttpjax.plots"),
-    ("ttpjax.solvers", "ttpjax.report"),
-    ("ttpjax.solvers", "json"),
-    ("ttpjax.sweep", "jax"),
-}
-
-
 @dataclass(frozen=True)
 class Import:
     importer: str  # ttpjax module
@@ -198,21 +170,13 @@ def test_every_module_has_a_layer():
 
 
 def test_no_import_cycles():
-    cycles = _cycles(_edges(skip=KNOWN_UPWARD))
+    cycles = _cycles(_edges())
     assert not cycles, f"import cycles among ttpjax modules: {cycles}"
 
 
 def test_no_upward_imports():
-    bad = _upward(skip=KNOWN_UPWARD)
+    bad = _upward()
     assert not bad, "\n".join(bad)
-
-
-@pytest.mark.xfail(any(i.internal and (i.importer, i.target) in KNOWN_UPWARD for i in IMPORTS),
-                   reason="solvers imports cli.invert_scan (cycle cli <-> solvers); the CLI "
-                          "rewrite removes it", strict=True)
-def test_known_cycle_is_gone():
-    assert not _cycles(_edges())
-    assert not _upward()
 
 
 def _required() -> set[str]:
@@ -239,13 +203,8 @@ def _local_violations() -> set[tuple[str, str]]:
 def test_function_local_imports_only_in_cli_or_for_optional_dependencies():
     """Local imports hide the dependency graph; only cli.py (to keep ``ttpjax --help`` from
     starting JAX) and optional dependencies need them."""
-    new = sorted(_local_violations() - KNOWN_LOCAL)
+    new = sorted(_local_violations())
     assert not new, f"function-local imports (move them to the top of the module): {new}"
-
-
-def test_known_local_imports_still_exist():
-    """The ratchet: a function-local import that was removed leaves KNOWN_LOCAL."""
-    assert not sorted(KNOWN_LOCAL - _local_violations())
 
 
 def _closure(module: str) -> set[str]:

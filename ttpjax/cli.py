@@ -10,7 +10,6 @@ with status 2, having written nothing. ``--json`` prints exactly one JSON object
 from __future__ import annotations
 
 import argparse
-import concurrent.futures
 import itertools
 import math
 import os
@@ -20,6 +19,7 @@ from pathlib import Path
 
 from . import __version__
 from ._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir, compile_cache_settings
+from .config_paths import get_value, set_value
 from .params import ParameterError
 
 PROBABILITIES = (0.5, 0.8, 0.9)
@@ -79,13 +79,12 @@ def _load(args):
 
 def _float_path(cfg: dict, path: str, what="parameter") -> float:
     """The float at a dotted path of a validated config (ParameterError otherwise)."""
-    from . import scenarios as S
 
     if path.startswith("ranges.") or path in ("name", "description"):
         raise ParameterError(f"{path}: not a model parameter ({what}s must be numeric keys of "
                              "imager, target, task, atmosphere or enhancement)")
     try:
-        value = S.get_path(cfg, path)
+        value = get_value(cfg, path)
     except ParameterError:
         raise ParameterError(f"{path}: no such key in the scenario (a {what} must be a numeric "
                              "key that the scenario sets or fills by default, e.g. "
@@ -103,7 +102,7 @@ def _design_inputs(args, cfg) -> list:
     :func:`ttpjax.design.parse_objective` (``range@0.5``, ``probability@2``,
     ``mean-probability@1:3``, weighted multi-task sums).
     """
-    from . import design, solvers
+    from . import design
 
     try:
         design.parse_objective(args.objective)
@@ -113,7 +112,7 @@ def _design_inputs(args, cfg) -> list:
         raise ParameterError(f"--params = {args.params!r}: give one or more KEY.PATHs, "
                              "comma-separated")
     try:
-        return solvers.check_params(cfg, args.params)
+        return design.check_params(cfg, args.params)
     except ParameterError as err:
         msg = str(err).removeprefix("params: ")
         raise ParameterError(f"--params = {args.params!r}: {msg}") from None
@@ -343,12 +342,12 @@ def _check_out_dir(path: str | None) -> Path | None:
 
 def cmd_optimize(args) -> int:
     """``ttpjax optimize``: :func:`ttpjax.optimize` on a scenario, table and files."""
-    from . import solvers
+    from . import design
 
     plot = _check_out_path(args.plot, (".png", ".pdf"))
     outdir = None if args.no_save else _check_out_dir(args.out)
     try:
-        solvers.check_solver(args.solver)
+        design.check_solver(args.solver)
     except ParameterError as err:
         raise ParameterError(f"--solver = {args.solver!r}: {err}") from None
     if args.max_steps < 1:
@@ -358,13 +357,13 @@ def cmd_optimize(args) -> int:
     cfg, _ = _load(args)
     params = _design_inputs(args, cfg)
     bounds = _parse_bounds(cfg, args.bound, params)
-    res = solvers.optimize(cfg, args.objective, params, solver=args.solver, bounds=bounds,
-                           multistart=args.multistart, max_steps=args.max_steps,
-                           out=outdir, stem=cfg["name"])
+    res = design.optimize(cfg, args.objective, params, solver=args.solver, bounds=bounds,
+                          multistart=args.multistart, max_steps=args.max_steps,
+                          out=outdir, stem=cfg["name"])
     summary = res.summarize()
     files = [Path(f) for f in res.files]
     if plot is not None:
-        solvers.plot_convergence(res, plot)
+        res.plot_convergence(plot)
         files.append(plot)
     obj = {"scenario": cfg["name"], "objective": args.objective,
            "initial": {p: float(res.initial[p]) for p in params},
@@ -417,7 +416,7 @@ def _validate_sweep(args):
     raw = S.read(args.scenario)
     for item in args.set or ():
         key, value = S.parse_override(item)
-        raw = S.set_path(raw, key, value)
+        raw = set_value(raw, key, value, create=True)
     cfg = S.validate_config(raw)
     grid = [parse_grid(g) for g in args.grid]
     keys = [k for k, _ in grid]
@@ -428,14 +427,14 @@ def _validate_sweep(args):
         raise ParameterError(f"--grid: {n} points; allowed: at most {MAX_SWEEP_POINTS}")
     for key, values in grid:
         for v in sorted(set(values)):
-            S.validate_config(S.set_path(raw, key, v))
-        checked = S.validate_config(S.set_path(raw, key, values[0]))
+            S.validate_config(set_value(raw, key, v, create=True))
+        checked = S.validate_config(set_value(raw, key, values[0], create=True))
         _float_path(checked, key, "swept key")
     if len(grid) <= 8:  # cross-key checks at the corners of the grid
         for corner in itertools.product(*[(v[0], v[-1]) for _, v in grid]):
             c = raw
             for key, v in zip(keys, corner):
-                c = S.set_path(c, key, v)
+                c = set_value(c, key, v, create=True)
             S.validate_config(c)
     return cfg, grid
 
@@ -603,64 +602,10 @@ def demo_scenario() -> str:
     return _DEMO_FALLBACK
 
 
-def compile_p_and_grad(cfg, params):
-    """Ahead-of-time compiled value_and_grad of P(x, R) for ``cfg``'s structure: x the
-    values of ``params`` and R (km) the last entry of the argument (chance removed).
-
-    Every other value of ``cfg`` is a constant of the compiled function. The demo
-    compiles it on a second thread while the optimiser runs.
-    """
-    import jax
-    import jax.numpy as jnp
-
-    from . import scenarios as S
-    from .performance import probability
-
-    def f(v):
-        c = cfg
-        for i, p in enumerate(params):
-            c = S.set_path(c, p, v[i])
-        sc = S.build(c)
-        return probability(sc.imager, sc.target, sc.task, v[-1:], **_model_kwargs(sc))[0]
-
-    v0 = jnp.asarray([*(_float_path(cfg, p) for p in params), 1.0])
-    return jax.jit(jax.value_and_grad(f)).lower(v0).compile()
-
-
-def range_elasticities(p_and_grad, cfg, range_km, params) -> dict:
-    """Elasticities d ln R / d ln x of the range R at which P(R) = P(range_km), at
-    ``range_km``: implicit function theorem on P(R; x) = p, dR/dx = -(dP/dx) / (dP/dR),
-    with both derivatives exact from ``p_and_grad`` (:func:`compile_p_and_grad`)."""
-    import jax.numpy as jnp
-    import numpy as np
-
-    x = [_float_path(cfg, p) for p in params]
-    _, g = p_and_grad(jnp.asarray([*x, range_km]))
-    g = np.asarray(g, float)
-    return {p: float(-g[i] * x[i] / (range_km * g[-1])) for i, p in enumerate(params)}
-
-
-def _demo_warmup(cfg, params):
-    """Compile, for the structure of ``cfg``, what the demo needs after the optimisation
-    (the elasticity gradient, P vs range, the CTF curves, the system for the MTF budget);
-    compiled functions depend on the structure only, not on the values. Returns the
-    :func:`compile_p_and_grad` executable."""
-    from . import scenarios as S
-    from . import solvers
-    from .curves import ctf_at_range, system_at
-
-    p_and_grad = compile_p_and_grad(cfg, params)
-    solvers._evaluate_config(cfg, [], scan=True)
-    sc = S.build(cfg)
-    ctf_at_range(sc.imager, sc.target, 1.0, **_model_kwargs(sc))
-    system_at(sc.imager, 1.0)
-    return p_and_grad
-
-
 def cmd_demo(args) -> int:
     import numpy as np
 
-    from . import design, plots, solvers
+    from . import design, plots
     from . import scenarios as S
     from .curves import ctf_at_range, mtf_budget
     from .report import format_table
@@ -685,18 +630,15 @@ def cmd_demo(args) -> int:
     log(f"ttpjax demo: {name} ({cfg.get('description', '')})")
     log(f"  maximising the range at P = {p_obj:g} over {', '.join(opt)} "
         "(ttpjax.optimize, jaxopt LBFGSB) ...")
-    # what the figures need compiles on a second core while the optimiser runs
-    with concurrent.futures.ThreadPoolExecutor(1) as pool:
-        warm = pool.submit(_demo_warmup, cfg, opt + others)
-        res = solvers.optimize(cfg, setup["objective"], opt, solver="lbfgsb", bounds=bounds)
-        p_and_grad = warm.result()
+    res = design.optimize(cfg, setup["objective"], opt, solver="lbfgsb", bounds=bounds)
     log(f"  optimised: {res.iterations} iterations, {res.evaluations} model evaluations "
         f"({time.perf_counter() - t0:.1f} s)")
     summary = res.summarize()
     cfg1 = res.config
     sc0, sc1 = S.build(cfg), S.build(cfg1)
     r_star = res.value_optimal
-    ela = range_elasticities(p_and_grad, cfg1, r_star, opt + others)
+    ela = {p: row["elasticity"] for p, row in
+           design.elasticities(cfg1, opt + others, setup["objective"]).items()}
     log(f"  elasticities at the optimum ({time.perf_counter() - t0:.1f} s)")
     at_r = ctf_at_range(sc1.imager, sc1.target, r_star, **_model_kwargs(sc1))
     curves, ctf_h, ctf_v, c = at_r.curves, at_r.ctf_sys_h, at_r.ctf_sys_v, at_r.contrast
