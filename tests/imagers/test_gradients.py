@@ -11,11 +11,11 @@ imager type in ``ttpjax.imagers.REGISTRY``.
 How the two sides are computed
     JAX: :func:`jax_outputs` builds the scenario from a config whose scalar floats are
     float64 arrays (one compile per imager type serves every design point and the property
-    tests of tests/test_imager_properties.py) and takes ``jax.jacfwd`` with respect to the
+    tests of tests/imagers/test_properties.py) and takes ``jax.jacfwd`` with respect to the
     free parameters, on a 2048-node grid (the default 384 nodes leave ~1e-5 in derivatives).
     Reference: :func:`reference_performance` maps the built scenario's ``imager.spec()``
     (plain floats: the physical inputs) through the numpy front end and evaluates with the
-    reference quadrature tightened as in tests/test_design.py (``tight_reference``).
+    reference quadrature tightened by the ``tight_reference`` fixture of tests/conftest.py.
     Central differences with a relative step of 1e-4: truncation ~h^2 = 1e-8, quadrature
     noise ~1e-13 / 1e-4 = 1e-9, both far below the asserted tolerances.
 
@@ -31,7 +31,7 @@ range-independent types only.
 
 Cost: the reference path at 1e-13 takes 1-10 s CPU per P. The default run checks the
 thermal front end (lwir-staring, F# and pitch: ~40 s CPU with the compile that
-tests/test_imager_properties.py reuses); every other type, the other parameters, the Exp 25
+tests/imagers/test_properties.py reuses); every other type, the other parameters, the Exp 25
 thermal parameters and the sensitivity of a multi-task objective are ``slow`` (several
 minutes together; reflective and the three intensifiers: 2.8 min on 2 shared cores). The
 spectral-integral checks are fast (~6 s) and run by default.
@@ -46,7 +46,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from test_design import tight_reference  # noqa: F401  (fixture: reference quad at 1e-13)
 
 import ttpjax  # noqa: F401  (x64)
 import ttpjax.reference.model as rm
@@ -111,7 +110,7 @@ CASES = {
 }
 DEFAULT_CASE = ("thermal", ["imager.f_number", "imager.pitch_um"])
 # Ranges of every JAX evaluation, range_km x RANGE_FACTORS, P differentiated at INDEX: the
-# same shapes in tests/test_imager_properties.py, so both files share one compile per type.
+# same shapes in tests/imagers/test_properties.py, so both files share one compile per type.
 RANGE_FACTORS = (0.1, 0.3, 0.6, 1.0, 1.6, 2.5, 4.0, 8.0)
 INDEX = 3
 
@@ -343,10 +342,10 @@ QUAD = pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.Integra
 
 
 @QUAD
-def test_gradient_thermal_matches_reference_fd(tight_reference):  # noqa: F811
+def test_gradient_thermal_matches_reference_fd(tight_reference):
     """Default run: lwir-staring, d P(3 km) / d(F#, pitch) vs reference FD to 1e-5
     (measured 2.8e-7, 2.3e-7; value 2e-7). The jacfwd compile is shared with the other
-    thermal parameters and tests/test_imager_properties.py."""
+    thermal parameters and tests/imagers/test_properties.py."""
     kind, fd_paths = DEFAULT_CASE
     check_gradient(kind, CASES[kind]["params"], 1, 1e-5, value_rtol=1e-5, fd_paths=fd_paths)
 
@@ -354,7 +353,7 @@ def test_gradient_thermal_matches_reference_fd(tight_reference):  # noqa: F811
 @pytest.mark.slow
 @QUAD
 @pytest.mark.parametrize("kind", sorted(CASES))
-def test_gradient_every_imager_type(kind, tight_reference):  # noqa: F811
+def test_gradient_every_imager_type(kind, tight_reference):
     """Every REGISTRY type, its CASES parameters, at a seeded interior point."""
     paths = CASES[kind]["params"]
     fd = [p for p in paths if p not in CASES[kind].get("skip_fd", ())]
@@ -478,7 +477,7 @@ def exp25_without_display_table():
 
 @pytest.mark.slow
 @QUAD
-def test_gradient_thermal_exp25_parameters(tight_reference):  # noqa: F811
+def test_gradient_thermal_exp25_parameters(tight_reference):
     """The parameters of the former test_design thermal check (F#, pitch, fill factor, boost
     gain, luminance, integration time) at P(3.5 km) of the Exp 25 sensor: Jacobian in all
     six, differenced in the four that lwir-staring does not cover (pitch and luminance:
@@ -495,7 +494,7 @@ def test_gradient_thermal_exp25_parameters(tight_reference):  # noqa: F811
 
 @pytest.mark.slow
 @QUAD
-def test_sensitivity_and_multi_task_objective(tight_reference):  # noqa: F811
+def test_sensitivity_and_multi_task_objective(tight_reference):
     """design.sensitivity of a weighted two-task objective (lwir-staring): the elasticities
     d ln(obj) / d ln(theta) equal theta / obj x central differences of the same objective
     on the reference path, to 1e-5 relative."""

@@ -295,7 +295,7 @@ def test_parity_with_reference_on_random_designs():
     spectral numbers agree to rounding: measured <= 1.0e-15 on densities, 5.6e-16 on the
     mean wavelength (diffraction in h_pre), 2.9e-15 on the contrast; asserted 1e-12, like
     the non-spectral MTF parameters (the same formulas). CTF_sys: the core's grid-vs-quad
-    agreement (tests/test_parity.py ctf_sys_h: 1e-6), measured 2.5e-8.
+    agreement (tests/reference/test_parity.py ctf_sys_h: 1e-6), measured 2.5e-8.
     """
     rng = np.random.default_rng(20260213)
     for k in range(20):

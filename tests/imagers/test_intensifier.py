@@ -389,7 +389,7 @@ def test_parity_with_reference_on_random_designs():
     front-end number is the same formula to rounding: measured <= 1.9e-15 on densities,
     luminance, glare, the mean wavelength (in h_pre) and the responsivity, 1.2e-14 on the
     contrast |RT - RB|/(RT + RB) (a difference); asserted 1e-12. CTF_sys: the core's
-    grid-vs-quad agreement (tests/test_parity.py ctf_sys_h: 1e-6), measured 3.9e-8.
+    grid-vs-quad agreement (tests/reference/test_parity.py ctf_sys_h: 1e-6), measured 3.9e-8.
     """
     rng = np.random.default_rng(8317)
     for k in range(21):

@@ -137,7 +137,7 @@ def test_parity_with_reference_on_generated_designs(x):
         {"v50": p["v50"], "ttpf": "default", "p_chance": 0.0, "mistakes": False},
         np.asarray(RANGES[::5]),
     )
-    # Same tolerances and reasons as the parity registry (tests/test_parity.py).
+    # Same tolerances and reasons as the parity registry (tests/reference/test_parity.py).
     np.testing.assert_allclose(np.asarray(perf.ttp[::5]), rp["ttp"], rtol=5e-5, atol=1e-9)
     np.testing.assert_allclose(np.asarray(perf.probability[::5]), rp["probability"], atol=2e-5)
 

@@ -1,6 +1,6 @@
 """Property-based robustness over every non-generic imager type (issue "robustness").
 
-tests/test_robustness.py does this for the generic imager; here every other type in
+tests/imagers/test_generic.py does this for the generic imager; here every other type in
 ``ttpjax.imagers.REGISTRY`` is drawn from its own documented domain: every non-zero scalar
 float of the scenario's ``[imager]`` table, log-uniform over ``design.default_bounds``
 (start / 10 .. start x 10 clipped to the front end's DOMAIN / display / observer Param
@@ -9,7 +9,7 @@ validation (e.g. SCN_TMP tied to the target). Designs that the validators reject
 display luminance leaves the eye model's 0.001-1000 fL range, are discarded.
 
 For every design (values over 8 ranges, Jacobian with respect to the type's CASES
-parameters of tests/test_imager_gradients.py, one jacfwd compile per type shared with the
+parameters of tests/imagers/test_gradients.py, one jacfwd compile per type shared with the
 gradient tests):
 
 * P, TTP_H, TTP_V, N, SRR_H, SRR_V and CTF_sys are finite and so are the derivatives of P,
@@ -41,7 +41,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_imager_gradients import (
+from tests.imagers.test_gradients import (
     CASES,
     OUTPUTS,
     RANGE_FACTORS,
@@ -71,9 +71,9 @@ NOISE = {
 }
 
 # JAX vs reference on generated designs: (P absolute, TTP relative) and why. The generic
-# parity registry (tests/test_parity.py) gives 2e-5 on P and 5e-5 on TTP for the core; the
+# parity registry (tests/reference/test_parity.py) gives 2e-5 on P and 5e-5 on TTP for the core; the
 # front ends add nothing measurable (the reflective and intensifier spectral integrals are
-# exact on both paths and agree to rounding: tests/test_imager_gradients.py
+# exact on both paths and agree to rounding: tests/imagers/test_gradients.py
 # test_spectral_integral_*).
 PARITY = {
     "reflective": (2e-5, 5e-5, "core registry"),
