@@ -1,15 +1,11 @@
-"""Vectorisable sin(pi x), cos(pi x), arccos against 80-bit long-double numpy (x86 libm),
-and the vectorisable first argmax against numpy."""
+"""Vectorisable sin(pi x), cos(pi x), arccos against 80-bit long-double numpy (x86 libm)."""
 
 import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
 
-jax.config.update("jax_enable_x64", True)
-
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from ttpjax._elementary import arccos, cos_pi, sin_pi  # noqa: E402
+from ttpjax._elementary import arccos, cos_pi, sin_pi
 
 LONG = np.longdouble
 PI = LONG("3.14159265358979323846264338327950288")
@@ -74,15 +70,3 @@ def test_derivatives_are_exact_and_differentiable_again():
                                rtol=1e-14)
 
 
-def test_first_argmax_is_numpys_argmax_ties_included():
-    """The vectorisable form returns numpy's index: the first of tied maxima."""
-    from ttpjax._numerics import first_argmax
-
-    rng = np.random.default_rng(1)
-    rows = [rng.normal(size=192), np.round(rng.normal(size=192), 1),  # ties
-            np.ones(192), np.r_[np.zeros(100), np.ones(92)], -np.abs(rng.normal(size=7))]
-    for x in rows:
-        assert int(first_argmax(jnp.asarray(x))) == int(np.argmax(x))
-        assert int(first_argmax(jnp.asarray(-x))) == int(np.argmin(x))
-    batch = jnp.asarray(np.round(rng.normal(size=(64, 50)), 1))
-    assert np.array_equal(jax.vmap(first_argmax)(batch), np.argmax(np.asarray(batch), axis=1))

@@ -351,3 +351,28 @@ def test_reference_has_no_jax():
     assert "import jax" not in REF_PATH.read_text()
     text = REF_PATH.read_text()
     assert "import ttpjax" not in text and "from ttpjax" not in text and "from ." not in text
+
+
+def test_tabulated_may_exceed_one_reads_its_table():
+    x = [0.5, 1.0, 2.0]
+    assert not M.Tabulated(x, [0.9, 0.5, 0.0]).may_exceed_one
+    assert M.Tabulated(x, [1.2, 0.5, 0.0]).may_exceed_one
+    assert M.Tabulated(x, [0.5, -1.1, 0.0]).may_exceed_one
+    flag = {}
+
+    @jax.jit
+    def traced(y):
+        flag["v"] = M.Tabulated(jnp.asarray(x), y).may_exceed_one
+        return y
+
+    traced(jnp.asarray([0.9, 0.5, 0.0]))
+    assert flag["v"] is True
+
+
+def test_reconstruction_overshoots_only_with_negative_taps():
+    assert not M.Reconstruction(0.1).may_exceed_one
+    assert not M.Reconstruction(0.1, "fir", [1.0, 1.0]).may_exceed_one
+    eq_a1 = M.Reconstruction.eq_a1(0.2)
+    assert eq_a1.may_exceed_one  # Eq A-1 has negative taps
+    f = jnp.linspace(0.0, 40.0, 4001)
+    assert float(jnp.max(jnp.abs(M.Reconstruction(0.1, "fir", [0.3, 1.0, 0.3])(f)))) <= 1.0 + 1e-15

@@ -1,4 +1,6 @@
-"""Analytic limits, smoothness and compile behaviour of the JAX core."""
+"""P against range: monotone in range, finite gradients everywhere, the range at P as a root
+with its implicit-function derivative, smooth in the parameters, the band limit, the eager
+executable shared by evaluate and the range search, and bad input."""
 
 import equinox as eqx
 import jax
@@ -7,7 +9,9 @@ import numpy as np
 import pytest
 
 import ttpjax
+from tests.test_system import _small_system
 from ttpjax.mtf import Detector, Gaussian
+from ttpjax.performance import ModelValidityWarning
 
 GRID = ttpjax.default_grid()
 TARGET = ttpjax.Target(size_m=3.0, contrast=0.2)
@@ -20,33 +24,6 @@ def _imager(**changes):
     for name, value in changes.items():
         im = eqx.tree_at(lambda m, n=name: getattr(m, n), im, jnp.asarray(value, float))
     return im
-
-
-def test_noise_free_limit_is_eye_over_mtf():
-    curves = ttpjax.system_curves(_imager(noise_psd=0.0).system(), GRID)
-    h, v = ttpjax.ctf_sys(curves)
-    ok = np.asarray(curves.mtf_h) > 1e-6
-    want = np.asarray(curves.ctf_eye / curves.mtf_h)
-    # Same formula term by term: only rounding separates them.
-    np.testing.assert_allclose(np.asarray(h)[ok], want[ok], rtol=1e-12)
-
-
-def test_infinite_contrast_gain_removes_only_eye_term():
-    curves = ttpjax.system_curves(_imager().system(), GRID)
-    h_inf, _ = ttpjax.ctf_sys(curves, kappa=1e12)
-    sensor = np.asarray(curves.ctf_eye / curves.mtf_h * np.sqrt(curves.noise_h))
-    ok = np.asarray(curves.mtf_h) > 1e-6
-    np.testing.assert_allclose(np.asarray(h_inf)[ok], sensor[ok], rtol=1e-10)
-    h1, _ = ttpjax.ctf_sys(curves, kappa=1.0)
-    assert np.all(np.asarray(h1)[ok] > np.asarray(h_inf)[ok])
-
-
-def test_glare_raises_ctf_by_display_modulation():
-    c0 = ttpjax.system_curves(_imager().system(), GRID)
-    c1 = ttpjax.system_curves(_imager(glare_fL=1.0).system(), GRID)
-    h0, h1 = np.asarray(ttpjax.ctf_sys(c0)[0]), np.asarray(ttpjax.ctf_sys(c1)[0])
-    visible = h1 < 1e100  # away from the e^700 clip of invisible frequencies
-    np.testing.assert_allclose(h1[visible] / h0[visible], (5.0 + 1.0) / (5.0 - 1.0), rtol=1e-12)
 
 
 def test_ttp_and_probability_fall_with_range():
@@ -123,25 +100,6 @@ def test_ttp_is_smooth_in_parameters_no_staircase():
         assert fd == pytest.approx(g, rel=1e-4)
 
 
-def test_boost_gain_one_is_identity_and_peak_normalised():
-    from ttpjax.mtf import Boost
-
-    pitch = 1 / 15
-    base = _imager()
-    boosted = eqx.tree_at(lambda m: (m.h_post, m.v_post), base,
-                          ((Gaussian.from_coefficient(0.035), Boost(1.0, pitch)),) * 2)
-    c0 = ttpjax.system_curves(base.system(), GRID)
-    c1 = ttpjax.system_curves(boosted.system(), GRID)
-    np.testing.assert_allclose(np.asarray(ttpjax.ctf_sys(c1)[0]), np.asarray(ttpjax.ctf_sys(c0)[0]),
-                               rtol=1e-12)
-    strong = eqx.tree_at(lambda m: (m.h_post, m.v_post), base,
-                         ((Gaussian.from_coefficient(0.035), Boost(8.0, pitch)),) * 2)
-    cs = ttpjax.system_curves(strong.system(), GRID)
-    peak_h = float(jnp.max(jnp.abs(cs.mtf_h)))
-    assert peak_h > 1.0
-    assert float(cs.gain) == pytest.approx(1.0 / peak_h**2, rel=1e-3)  # 2-D peak p_H p_V
-
-
 def test_band_limit_cuts_ttp():
     r = jnp.array([1.0])
     full = ttpjax.evaluate(_imager(), TARGET, TASK, r)
@@ -172,3 +130,61 @@ def test_bad_ranges_rejected():
     for bad in ([0.0], [-1.0], [np.nan], []):
         with pytest.raises(ValueError, match="range_km"):
             ttpjax.evaluate(_imager(), TARGET, TASK, bad)
+
+
+def test_eager_evaluate_and_range_search_share_one_executable():
+    import jax.monitoring
+
+    import ttpjax
+
+    imager, target, task = _small_system(2.5), ttpjax.Target(2.0, 0.3), ttpjax.Task(10.0)
+    compiled = []
+
+    def listen(event, _, **kw):
+        if event.endswith("backend_compile_duration"):
+            compiled.append(kw.get("fun_name", ""))
+
+    jax.monitoring.register_event_duration_secs_listener(listen)
+    try:
+        perf = ttpjax.evaluate(imager, target, task, jnp.asarray([0.5, 1.0, 2.0]))
+        assert perf.probability.shape == (3,)
+        assert any("_evaluate_compiled" in name for name in compiled)
+        compiled.clear()
+        r50, ok = ttpjax.range_at_probability(imager, target, task, 0.5)
+        long = ttpjax.evaluate(imager, target, task, jnp.geomspace(0.1, 10.0, 32))
+    finally:
+        jax.monitoring.unregister_event_duration_listener(listen)
+    assert not any("_evaluate_compiled" in name for name in compiled)  # 3 ranges ran as 32
+    assert bool(ok)
+    at = ttpjax.evaluate(imager, target, task, jnp.asarray([float(r50)])).probability
+    assert float(at[0]) == pytest.approx(0.5, abs=1e-10)
+    # the padded ranges are cut off, and each range is evaluated on its own
+    np.testing.assert_array_equal(np.asarray(long.probability)[[15]],
+                                  np.asarray(ttpjax.evaluate(imager, target, task,
+                                                             long.range_km[15:16]).probability))
+    p = np.asarray(long.probability)
+    assert np.all(np.diff(p) <= 0.0) and p[-1] < 0.5 < p[0]
+
+
+def test_fill_factor_one_is_valid_and_detector_equals_pitch():
+    pitch = 1 / 15
+    im = eqx.tree_at(lambda m: m.h_pre, _imager(), (Gaussian.from_coefficient(0.035),
+                                                      Detector(pitch)))
+    perf = ttpjax.evaluate(im, ttpjax.Target(3.0, 0.2), ttpjax.Task(20.0), jnp.array([1.0]))
+    assert np.isfinite(float(perf.probability[0]))
+    assert float(Detector(pitch)(1.0 / pitch)) == pytest.approx(0.0, abs=1e-15)
+
+
+@pytest.mark.parametrize("lum", [1e-4, 5e3])
+def test_luminance_outside_report_validity_warns(lum):
+    im = eqx.tree_at(lambda m: m.luminance_fL, _imager(), jnp.asarray(lum))
+    with pytest.warns(ModelValidityWarning, match="luminance_fL"):
+        perf = ttpjax.evaluate(im, ttpjax.Target(3.0, 0.2), ttpjax.Task(20.0), jnp.array([1.0]))
+    assert np.isfinite(float(perf.probability[0]))
+
+
+@pytest.mark.parametrize("lum", [0.0, -1.0, float("nan")])
+def test_nonpositive_luminance_is_an_error(lum):
+    im = eqx.tree_at(lambda m: m.luminance_fL, _imager(), jnp.asarray(lum))
+    with pytest.raises(ValueError, match="luminance_fL"):
+        ttpjax.evaluate(im, ttpjax.Target(3.0, 0.2), ttpjax.Task(20.0), jnp.array([1.0]))

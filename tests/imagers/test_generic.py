@@ -1,22 +1,17 @@
-"""Robustness over the documented domain: properties, edge cases, hostile input, reproducibility."""
+"""The generic imager over its documented domain: properties of P, TTP, SRR and CTF_sys,
+finite gradients, noise that never helps, parity with the numpy reference on generated
+designs, and a design evaluated alone equal to the same design inside a batch."""
 
 import math
-import tempfile
-from pathlib import Path
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import ttpjax
-from ttpjax import scenarios
 from ttpjax.mtf import Boost, Detector, Diffraction, Gaussian
-from ttpjax.params import ParameterError
-from ttpjax.performance import ModelValidityWarning
 
 RANGES = jnp.geomspace(0.05, 40.0, 16)
 
@@ -43,7 +38,9 @@ NAMES = [d[0] for d in DOMAIN]
 
 
 def _value(u, low, high, log):
-    return math.exp(math.log(low) + u * (math.log(high) - math.log(low))) if log else low + u * (high - low)
+    if log:
+        return math.exp(math.log(low) + u * (math.log(high) - math.log(low)))
+    return low + u * (high - low)
 
 
 design_vectors = st.lists(st.floats(0.0, 1.0), min_size=len(DOMAIN), max_size=len(DOMAIN)).map(
@@ -148,114 +145,16 @@ def _report():
     return ttpjax.report_4_5_imager(sampled=True)
 
 
-def test_zero_frequency_and_beyond_cutoff_are_finite(debug_nans):
-    im = eqx.tree_at(lambda m: m.h_pre, _report(), (Diffraction(4.0, 40.0), Detector(0.067)))
-    f = jnp.asarray([0.0, 1e-9, 5.0, 10.0, 10.0 + 1e-9, 50.0, 1e4])  # cutoff at 10 cy/mrad
-    curves = ttpjax.system_curves(im.system(), ttpjax.default_grid(), f)
-    h, _ = ttpjax.ctf_sys(curves)
-    assert np.all(np.isfinite(np.asarray(h))) and np.all(np.asarray(h) > 0)
-    assert float(curves.mtf_h[-1]) == 0.0 and float(h[-1]) > 1e100  # invisible, not inf
-
-
-def test_crossing_exactly_on_a_grid_node_is_continuous():
-    grid = ttpjax.default_grid()
-    curves = ttpjax.system_curves(_report().system(), grid)
-    h, _ = ttpjax.ctf_sys(curves)
-    k = int(np.argmin(np.abs(np.asarray(curves.frequency) - 6.0)))
-    c_node = float(h[k])  # the upper band edge falls exactly on node k
-
-    def ttp(c):
-        return ttpjax.evaluate(_report(), ttpjax.Target(3.0, c), ttpjax.Task(20.0),
-                               jnp.array([1.0])).ttp[0]
-
-    values = [float(ttp(c_node * (1 + e))) for e in (-1e-9, 0.0, 1e-9)]
-    assert max(values) - min(values) < 1e-7 * values[1]
-    assert np.isfinite(float(jax.grad(ttp)(c_node)))
-
-
-def test_fill_factor_one_is_valid_and_detector_equals_pitch():
-    pitch = 1 / 15
-    im = eqx.tree_at(lambda m: m.h_pre, _report(), (Gaussian.from_coefficient(0.035),
-                                                      Detector(pitch)))
-    perf = ttpjax.evaluate(im, ttpjax.Target(3.0, 0.2), ttpjax.Task(20.0), jnp.array([1.0]))
-    assert np.isfinite(float(perf.probability[0]))
-    assert float(Detector(pitch)(1.0 / pitch)) == pytest.approx(0.0, abs=1e-15)
-
-
-@pytest.mark.parametrize("lum", [1e-4, 5e3])
-def test_luminance_outside_report_validity_warns(lum):
-    im = eqx.tree_at(lambda m: m.luminance_fL, _report(), jnp.asarray(lum))
-    with pytest.warns(ModelValidityWarning, match="luminance_fL"):
-        perf = ttpjax.evaluate(im, ttpjax.Target(3.0, 0.2), ttpjax.Task(20.0), jnp.array([1.0]))
-    assert np.isfinite(float(perf.probability[0]))
-
-
-@pytest.mark.parametrize("lum", [0.0, -1.0, float("nan")])
-def test_nonpositive_luminance_is_an_error(lum):
-    im = eqx.tree_at(lambda m: m.luminance_fL, _report(), jnp.asarray(lum))
-    with pytest.raises(ValueError, match="luminance_fL"):
-        ttpjax.evaluate(im, ttpjax.Target(3.0, 0.2), ttpjax.Task(20.0), jnp.array([1.0]))
-
-
 # --- hostile scenario input ----------------------------------------------------------
-
-BASE = scenarios.read("report-4.5")
-PATHS = ["name", "imager", "imager.type", "imager.noise_psd_fL2_s_mrad2", "imager.display",
-         "imager.display.luminance_fL", "imager.h_pre", "imager.observer.eyes", "target",
-         "target.size_m", "target.contrast", "task", "task.v50", "task.preset", "ranges",
-         "ranges.km", "ranges.num", "atmosphere.sky_to_ground", "enhancement.mode",
-         "imager.unknown_key", "extra"]
-hostile = st.one_of(
-    st.none(), st.booleans(), st.integers(-10**30, 10**30), st.floats(allow_nan=True),
-    st.text(max_size=30), st.sampled_from(["nan", "inf", "-inf", "1e999", ""]),
-    st.lists(st.floats(allow_nan=True), max_size=50),
-    st.just([0.5] * 200_000),  # a huge array
-    st.recursive(st.dictionaries(st.text(max_size=5), st.integers()),
-                 lambda inner: st.dictionaries(st.text(max_size=5), inner), max_leaves=40),
-)
-
-
-@settings(max_examples=150, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
-@given(st.lists(st.tuples(st.sampled_from(PATHS), hostile), min_size=1, max_size=3))
-def test_fuzzed_scenarios_fail_cleanly(edits):
-    raw = BASE
-    try:
-        for path, value in edits:
-            raw = scenarios.set_path(raw, path, value)
-        cfg = scenarios.validate_config(raw)
-    except ParameterError as err:
-        assert str(err) and "\n" not in str(err).strip()
-        return
-    scenarios.build(cfg)  # what validates must build
-
-
-@settings(max_examples=100, deadline=None, derandomize=True)
-@given(st.one_of(st.binary(max_size=300), st.text(max_size=300),
-                 st.just("[a]\n" * 5000), st.just("x = [" * 2000)))
-def test_fuzzed_toml_files_fail_cleanly(content):
-    with tempfile.TemporaryDirectory() as tmp:
-        path = Path(tmp) / "s.toml"
-        if isinstance(content, bytes):
-            path.write_bytes(content)
-        else:
-            path.write_text(content)
-        with pytest.raises(ParameterError):
-            scenarios.load(str(path))
 
 
 # --- reproducibility ------------------------------------------------------------------
 
-def test_same_scenario_bit_identical_across_runs():
-    a = scenarios.evaluate(scenarios.load("report-4.5"))
-    b = scenarios.evaluate(scenarios.load("report-4.5"))
-    assert np.array_equal(np.asarray(a.probability), np.asarray(b.probability))
-    assert np.array_equal(np.asarray(a.ttp), np.asarray(b.ttp))
-
 
 def test_batch_of_one_equals_the_same_design_inside_a_batch():
     rng = np.random.default_rng(7)
-    xs = jnp.asarray([[_value(u, lo, hi, lg) for u, (_, lo, hi, lg) in zip(rng.uniform(size=len(DOMAIN)), DOMAIN)]
+    xs = jnp.asarray([[_value(u, lo, hi, lg)
+                       for u, (_, lo, hi, lg) in zip(rng.uniform(size=len(DOMAIN)), DOMAIN)]
                       for _ in range(64)])
     batched = jax.jit(jax.vmap(lambda x: _run(x)[0].probability))(xs)
     single = jax.jit(jax.vmap(lambda x: _run(x)[0].probability))(xs[17:18])

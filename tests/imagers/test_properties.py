@@ -41,6 +41,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+
+import ttpjax
 from tests.imagers.test_gradients import (
     CASES,
     OUTPUTS,
@@ -51,8 +53,6 @@ from tests.imagers.test_gradients import (
     ranges_for,
     reference_performance,
 )
-
-import ttpjax
 from ttpjax import design, scenarios
 from ttpjax.params import ParameterError
 from ttpjax.performance import LUMINANCE_VALID_FL

@@ -305,3 +305,15 @@ def test_scenarios_load_and_match_reference():
             float(sc.imager.target(1.0, 4.0 if name == "lwir-staring" else 4.1).contrast))
     sc = scenarios.load("exp36-mwir", ["imager.fill_factor=0.04"])
     assert float(sc.imager.detector_h_um) == pytest.approx(1.0)
+
+
+def test_thermal_eye_field_does_not_depend_on_focal_length():
+    from ttpjax.scenarios import build, load_config, set_path
+
+    cfg = load_config("exp25-mwir")
+    obs = {fo: build(set_path(cfg, "imager.focal_length_cm", fo)).imager.observer.field_deg
+           for fo in (11.0, 22.0, 44.0)}
+    assert len({float(v) for v in obs.values()}) == 1
+    im = build(cfg).imager
+    want = im.display.field_deg(float(im.fov_h_mrad / im.fov_v_mrad))
+    assert float(obs[22.0]) == pytest.approx(float(want), rel=1e-15)
