@@ -1,10 +1,46 @@
-"""Strict numerics for every test: float64, rank promotion raises, NaN debugging on demand."""
+"""Strict numerics for every test: float64, rank promotion raises, NaN debugging on demand.
+
+One run shares one JAX compilation cache, in a temporary directory made for that run and
+removed after it: a model that several test files (or both xdist workers) compile is
+compiled once, and no run reads what an earlier run compiled.
+"""
+
+import os
+import shutil
+import tempfile
 
 import jax
 import pytest
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
+
+_CACHE_ENV = "TTPJAX_TEST_COMPILATION_CACHE"
+
+
+def pytest_configure(config):
+    if not hasattr(config, "workerinput"):  # the controlling process: the workers inherit
+        os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="ttpjax-test-xla-")
+        config._ttpjax_cache = os.environ[_CACHE_ENV]
+    jax.config.update("jax_compilation_cache_dir", os.environ[_CACHE_ENV])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+
+
+def pytest_unconfigure(config):
+    cache = getattr(config, "_ttpjax_cache", None)
+    if cache is not None:
+        shutil.rmtree(cache, ignore_errors=True)
+        os.environ.pop(_CACHE_ENV, None)
+
+
+@pytest.fixture
+def no_compilation_cache():
+    """The run's compilation cache off, for a test that asserts that something compiles."""
+    jax.config.update("jax_enable_compilation_cache", False)
+    try:
+        yield
+    finally:
+        jax.config.update("jax_enable_compilation_cache", True)
 
 
 @pytest.fixture

@@ -27,7 +27,7 @@ def _imager(**changes):
 
 
 def test_ttp_and_probability_fall_with_range():
-    r = jnp.geomspace(0.2, 20.0, 40)
+    r = jnp.geomspace(0.2, 20.0, 32)  # the range search's executable (32 ranges)
     perf = ttpjax.evaluate(_imager(), TARGET, TASK, r, atmosphere=ATM)
     assert np.all(np.diff(np.asarray(perf.ttp)) < 0)
     assert np.all(np.diff(np.asarray(perf.probability)) < 0)
@@ -73,6 +73,15 @@ def test_diffraction_and_detector_chain_is_finite_beyond_cutoff(debug_nans):
     assert np.isfinite(float(jax.grad(p)(5.0)))
 
 
+def _r50(x):
+    """R50 (km) of the report 4.5 imager at luminance x[0] (fL), target contrast x[1]."""
+    return ttpjax.range_at_probability(_imager(luminance_fL=x[0]), ttpjax.Target(3.0, x[1]),
+                                       TASK, 0.5, atmosphere=ATM)[0]
+
+
+_r50_grad = jax.jit(jax.grad(_r50))  # one compile for the two tests below
+
+
 def test_range_at_probability_is_root_and_differentiable():
     r50, ok = ttpjax.range_at_probability(_imager(), TARGET, TASK, 0.5, atmosphere=ATM)
     assert bool(ok)
@@ -80,13 +89,24 @@ def test_range_at_probability_is_root_and_differentiable():
     assert float(p[0]) == pytest.approx(0.5, abs=1e-10)
 
     def f(lum):
-        return ttpjax.range_at_probability(_imager(luminance_fL=lum), TARGET, TASK, 0.5,
-                                           atmosphere=ATM)[0]
+        return float(_r50(jnp.array([lum, TARGET.contrast])))
 
     h = 1e-4
     fd = (f(5.0 + h) - f(5.0 - h)) / (2 * h)
     # Implicit-function derivative vs central difference of the same function.
-    assert float(jax.grad(f)(5.0)) == pytest.approx(float(fd), rel=1e-5)
+    assert float(_r50_grad(jnp.array([5.0, TARGET.contrast]))[0]) == pytest.approx(fd, rel=1e-5)
+
+
+def test_r50_outside_the_bracket_returns_the_end():
+    """Documented (performance.range_at_probability): when p is not reached inside
+    [r_min, r_max] the nearer end is returned, bracketed False, gradient 0. Here P(10 m) is
+    already ~0 (contrast 1e-4), so R50 should be r_min = 0.01 km."""
+    target = ttpjax.Target(3.0, 1e-4)
+    p = ttpjax.probability(_imager(), target, TASK, jnp.array([0.01]), atmosphere=ATM)
+    assert float(p[0]) < 1e-6
+    r, ok = ttpjax.range_at_probability(_imager(), target, TASK, 0.5, atmosphere=ATM)
+    assert not bool(ok) and float(r) == pytest.approx(0.01, rel=1e-12)
+    np.testing.assert_array_equal(np.asarray(_r50_grad(jnp.array([5.0, 1e-4]))), 0.0)
 
 
 def test_ttp_is_smooth_in_parameters_no_staircase():
@@ -132,7 +152,7 @@ def test_bad_ranges_rejected():
             ttpjax.evaluate(_imager(), TARGET, TASK, bad)
 
 
-def test_eager_evaluate_and_range_search_share_one_executable():
+def test_eager_evaluate_and_range_search_share_one_executable(no_compilation_cache):
     import jax.monitoring
 
     import ttpjax

@@ -151,12 +151,12 @@ def _report():
 # --- reproducibility ------------------------------------------------------------------
 
 
-def test_batch_of_one_equals_the_same_design_inside_a_batch():
+def test_a_design_alone_equals_the_same_design_inside_a_batch():
     rng = np.random.default_rng(7)
     xs = jnp.asarray([[_value(u, lo, hi, lg)
                        for u, (_, lo, hi, lg) in zip(rng.uniform(size=len(DOMAIN)), DOMAIN)]
                       for _ in range(64)])
     batched = jax.jit(jax.vmap(lambda x: _run(x)[0].probability))(xs)
-    single = jax.jit(jax.vmap(lambda x: _run(x)[0].probability))(xs[17:18])
-    np.testing.assert_allclose(np.asarray(single[0]), np.asarray(batched[17]), rtol=1e-12,
+    alone = _run(xs[17])[0].probability  # the properties' compiled function
+    np.testing.assert_allclose(np.asarray(alone), np.asarray(batched[17]), rtol=1e-12,
                                atol=1e-300)

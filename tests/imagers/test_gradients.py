@@ -1,6 +1,6 @@
 """Exact gradients through every imager front end against the numpy reference path.
 
-Issue "design": ``jax.grad`` of P(task at R) through the whole pipeline (scenario config ->
+``jax.grad`` of P(task at R) through the whole pipeline (scenario config ->
 front end -> System -> CTF_sys -> TTP -> SRR -> TTPF) agrees with central finite
 differences of the *reference path* (``ttpjax/reference``: the numpy front ends
 ``imagers_thermal.thermal_system_spec`` / ``laser_gated_system_spec`` and
@@ -22,24 +22,20 @@ How the two sides are computed
 Tolerances: 1e-5 relative for every type (measured numbers: ``TOLERANCE``). The reflective
 and image-intensifier front ends integrate the product of their piecewise-linear spectra
 exactly on both sides (JAX: Gauss-Legendre points per interval; reference: polynomial
-coefficients; ``test_spectral_integral_*``), so no spectral quadrature error separates the
+coefficients; tests/test_spectra.py), so no spectral quadrature error separates the
 two paths.
 
 The reference side is built per front end by :func:`reference_system` (range by range
 for the laser-gated imager), not by ``design.reference_inputs``, which covers the
 range-independent types only.
 
-Cost: the reference path at 1e-13 takes 1-10 s CPU per P. The default run checks the
-thermal front end (lwir-staring, F# and pitch: ~40 s CPU with the compile that
-tests/imagers/test_properties.py reuses); every other type, the other parameters, the Exp 25
-thermal parameters and the sensitivity of a multi-task objective are ``slow`` (several
-minutes together; reflective and the three intensifiers: 2.8 min on 2 shared cores). The
-spectral-integral checks are fast (~6 s) and run by default.
+The reference path at 1e-13 is slow (seconds per P), so the default run differences one
+parameter of one front end (lwir-staring's F#, with the Jacobian compile that
+tests/imagers/test_properties.py shares); every other type and parameter, the Exp 25
+thermal parameters and the sensitivity of a multi-task objective are ``slow``.
 """
 
 from __future__ import annotations
-
-from fractions import Fraction
 
 import equinox as eqx
 import jax
@@ -50,10 +46,9 @@ import pytest
 import ttpjax  # noqa: F401  (x64)
 import ttpjax.reference.model as rm
 from ttpjax import design, scenarios
-from ttpjax import spectra as S
 from ttpjax.ctf import ctf_sys, system_curves
 from ttpjax.grids import make_grid
-from ttpjax.imagers.reflective import spectral_integral
+from ttpjax.imagers import REGISTRY
 from ttpjax.performance import as_system, evaluate, range_at_probability
 from ttpjax.reference import imagers_reflective as RR
 from ttpjax.reference import imagers_thermal as RT
@@ -83,8 +78,8 @@ def config_for(kind):
 
 # kind -> scenario, range (km) at which P is mid-range, free parameters (the Jacobian is
 # taken with respect to all of them and the slow test differences all but skip_fd, to save
-# reference time: their measured errors are in TOLERANCE; thermal's two skipped are the
-# default run's DEFAULT_CASE).
+# reference time: their measured errors are in TOLERANCE; thermal's F# is the default run's
+# DEFAULT_CASE).
 CASES = {
     "generic": dict(scenario="report-4.5", range_km=2.75, params=[
         "imager.sample_pitch_h_mrad", "imager.display.magnification",
@@ -103,12 +98,12 @@ CASES = {
         "imager.read_noise_electrons"], skip_fd=["imager.f_number"]),
     "thermal": dict(scenario="lwir-staring", range_km=3.0, params=[
         "imager.f_number", "imager.pitch_um", "imager.dstar_cm_sqrtHz_per_W",
-        "imager.display.luminance_fL"], skip_fd=["imager.f_number", "imager.pitch_um"]),
+        "imager.display.luminance_fL"], skip_fd=["imager.f_number"]),
     "laser-gated": dict(scenario="lrg-speckle", range_km=3.0, params=[
         "imager.aperture_mm", "imager.detector_um", "imager.proximity_beta_cy_mrad",
         "imager.luminance_fL"], skip_fd=["imager.luminance_fL"]),
 }
-DEFAULT_CASE = ("thermal", ["imager.f_number", "imager.pitch_um"])
+DEFAULT_CASE = ("thermal", ["imager.f_number"])
 # Ranges of every JAX evaluation, range_km x RANGE_FACTORS, P differentiated at INDEX: the
 # same shapes in tests/imagers/test_properties.py, so both files share one compile per type.
 RANGE_FACTORS = (0.1, 0.3, 0.6, 1.0, 1.6, 2.5, 4.0, 8.0)
@@ -326,26 +321,22 @@ TOLERANCE = {
     "thermal": (1e-5, "measured 2.8e-7 (value 2e-7): delta (Eq 9.9) is Gauss-Legendre in "
                 "JAX and adaptive quad in the reference, both ~1e-12"),
     "laser-gated": (1e-5, "measured 1.7e-7 (value 2e-9)"),
-    "reflective": (1e-5, "measured 2.6e-6 (value 6e-8): the JAX grid, as for generic; "
-                   "with the trapezoid rule in JAX (before the exact spectral integral) "
-                   "3.2e-6 (value 2.5e-7)"),
-    # Intensifiers: until both paths integrated the piecewise-linear spectra exactly (JAX used
-    # the trapezoid rule on the 5 nm nodes) the GaAs cathode's sharp red cutoff left ~1e-4 in
-    # the photocurrents and noise densities and 2e-5..9e-5 in dP/dtheta (the "before"
-    # numbers below); the spectral integrals now agree to rounding
-    # (test_spectral_integral_matches_the_exact_reference).
-    "i2-direct": (1e-5, "measured 1.2e-8 (value 1e-9); before 3.9e-5 (value 2.3e-5)"),
-    "i2-ccd": (1e-5, "measured 3.0e-7 (value 1.8e-7); before 1.8e-5 (value 8e-6)"),
-    "ebccd": (1e-5, "measured 9.3e-7 (value 1.2e-7); before 8.5e-5 (value 7.5e-6)"),
+    "reflective": (1e-5, "measured 2.6e-6 (value 6e-8): the JAX grid, as for generic"),
+    # Intensifiers: both paths integrate the piecewise-linear spectra exactly, so the GaAs
+    # cathode's sharp red cutoff costs nothing (tests/test_spectra.py); the trapezoid rule on
+    # the 5 nm nodes would leave ~1e-4 in the photocurrents and 2e-5..9e-5 in dP/dtheta.
+    "i2-direct": (1e-5, "measured 1.2e-8 (value 1e-9)"),
+    "i2-ccd": (1e-5, "measured 3.0e-7 (value 1.8e-7)"),
+    "ebccd": (1e-5, "measured 9.3e-7 (value 1.2e-7)"),
 }
 QUAD = pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.IntegrationWarning")
 
 
 @QUAD
 def test_gradient_thermal_matches_reference_fd(tight_reference):
-    """Default run: lwir-staring, d P(3 km) / d(F#, pitch) vs reference FD to 1e-5
-    (measured 2.8e-7, 2.3e-7; value 2e-7). The jacfwd compile is shared with the other
-    thermal parameters and tests/imagers/test_properties.py."""
+    """Default run: lwir-staring, d P(3 km) / d F# vs reference FD to 1e-5 (measured 2.8e-7;
+    value 2e-7; the pitch, 2.3e-7, is differenced by the slow every-type test). The jacfwd
+    compile is shared with the other thermal parameters and tests/imagers/test_properties.py."""
     kind, fd_paths = DEFAULT_CASE
     check_gradient(kind, CASES[kind]["params"], 1, 1e-5, value_rtol=1e-5, fd_paths=fd_paths)
 
@@ -358,109 +349,6 @@ def test_gradient_every_imager_type(kind, tight_reference):
     paths = CASES[kind]["params"]
     fd = [p for p in paths if p not in CASES[kind].get("skip_fd", ())]
     check_gradient(kind, paths, 1, TOLERANCE[kind][0], fd_paths=fd)
-
-
-# ------------------------------------------------------- spectral integrals (Eqs 8.1, 8.17)
-def _grid(rng, n, start=0.4, stop=1.0):
-    """A random strictly increasing wavelength grid (um) from start to stop, n nodes."""
-    steps = rng.uniform(0.2, 1.0, n - 1)
-    return start + (stop - start) * np.concatenate([[0.0], np.cumsum(steps) / steps.sum()])
-
-
-_SPECTRAL = jax.jit(spectral_integral, static_argnums=0)
-
-
-def _jax_integral(lam, *factors):
-    return float(_SPECTRAL(tuple(float(x) for x in lam), *map(jnp.asarray, factors)))
-
-
-def test_spectral_integral_matches_the_exact_reference():
-    """JAX ``spectral_integral`` (Gauss-Legendre points per interval) equals the reference's
-    independent exact integral (products of the per-interval linear polynomials, integrated
-    analytically) to 1e-12 on random piecewise-linear spectra: 1-8 factors, grids of 2-121
-    nodes, smooth and cutoff spectra; and the numpy twin ``spectra.piecewise_linear_integral``
-    too. One factor is the trapezoid rule. Measured <= 1.0e-15 (run with -s)."""
-    rng = np.random.default_rng(817)
-    worst = 0.0
-    for n in (2, 3, 7, 50, 121):
-        for m in range(1, 9):
-            lam = _grid(rng, n)
-            factors = [rng.uniform(0.0, 1.0, n) * 10.0 ** rng.uniform(-9, 1) for _ in range(m)]
-            cut = rng.integers(0, n)
-            factors[0][cut:] = 0.0  # a cutoff: zero from a random node on
-            if not np.any(factors[0]):
-                factors[0][0] = 1.0
-            ref = RR.spectral_integral(lam, *factors)
-            for val in (_jax_integral(lam, *factors), S.piecewise_linear_integral(lam, *factors)):
-                assert val == pytest.approx(ref, rel=1e-12), (n, m)
-                worst = max(worst, abs(val / ref - 1.0))
-            if m == 1:
-                assert ref == pytest.approx(float(np.trapezoid(factors[0], lam)), rel=1e-13)
-    # an Eq 8.17 integrand on the default grid (starlight, sharp GaAs red cutoff)
-    lam = S.default_grid_um()
-    eq817 = (S.illumination_per_fc("starlight", lam), S.clear_path_1km(lam),
-             S.olive_paint(lam), S.gaas_gen3(lam), np.full(lam.shape, 0.8))
-    val, ref = _jax_integral(lam, *eq817), RR.spectral_integral(lam, *eq817)
-    assert val == pytest.approx(ref, rel=1e-12)
-    worst = max(worst, abs(val / ref - 1.0))
-    print(f"spectral_integral JAX vs reference: worst relative difference {worst:.1e}")
-
-
-def test_spectral_integral_gradient_is_exact():
-    """d/dy_i[k] of the integral is the integral with y_i replaced by the hat function of
-    node k (it is linear in each factor): jax.grad equals that reference integral."""
-    rng = np.random.default_rng(818)
-    lam = _grid(rng, 30)
-    factors = [rng.uniform(0.1, 1.0, lam.size) for _ in range(6)]
-    lam_t = tuple(float(x) for x in lam)
-    g = jax.grad(lambda y: spectral_integral(lam_t, *factors[:2], y, *factors[3:]))(
-        jnp.asarray(factors[2]))
-    hat = np.eye(lam.size)
-    expect = [RR.spectral_integral(lam, *factors[:2], hat[k], *factors[3:])
-              for k in range(lam.size)]
-    np.testing.assert_allclose(np.asarray(g), expect, rtol=1e-12)
-
-
-def _exact_polynomial_integral(coefs, a, b):
-    """int_a^b prod_i (c_i0 + c_i1 l) dl in rational arithmetic (no rounding)."""
-    prod = [Fraction(1)]
-    for c0, c1 in coefs:
-        c0, c1 = Fraction(c0), Fraction(c1)
-        nxt = [Fraction(0)] * (len(prod) + 1)
-        for j, c in enumerate(prod):
-            nxt[j] += c * c0
-            nxt[j + 1] += c * c1
-        prod = nxt
-    a, b = Fraction(a), Fraction(b)
-    return float(sum(c * (b ** (j + 1) - a ** (j + 1)) / (j + 1) for j, c in enumerate(prod)))
-
-
-@pytest.mark.parametrize("m", range(1, 9))
-def test_spectral_integral_is_exact_for_degree_m_polynomials(m):
-    """m linear factors a_i + b_i lambda: their product, a degree-m polynomial, integrated by
-    both paths equals its exact integral (rational arithmetic) to 1e-13 relative, whatever
-    the grid (each factor is exactly linear between the nodes). JAX uses n = m // 2 + 1
-    Gauss points per interval (exact to degree 2n - 1 >= m); n - 1 points would not be:
-    their error is > 1e-9 (measured >= 7e-7)."""
-    rng = np.random.default_rng(800 + m)
-    lam = _grid(rng, 4, 0.4, 1.0)
-    # rising (root below the grid) or falling (root above it) factors, positive on the grid
-    rising = rng.uniform(size=m) < 0.5
-    roots = np.where(rising, rng.uniform(0.3, 0.39, m), rng.uniform(1.01, 1.1, m))
-    coefs = [(-r, 1.0) if up else (r, -1.0) for r, up in zip(roots, rising)]
-    exact = _exact_polynomial_integral(coefs, lam[0], lam[-1])
-    factors = [c0 + c1 * lam for c0, c1 in coefs]
-    assert _jax_integral(lam, *factors) == pytest.approx(exact, rel=1e-13)
-    assert RR.spectral_integral(lam, *factors) == pytest.approx(exact, rel=1e-13)
-    n = S.nodes_for_factors(m)
-    assert 2 * n - 1 >= m and (n == 1 or 2 * (n - 1) - 1 < m)
-    if n > 1:  # one node fewer: not exact for degree m
-        t, w = S.gauss_legendre_unit(n - 1)
-        h = np.diff(lam)
-        x = lam[:-1, None] + h[:, None] * t[None, :]
-        prod = np.prod([c0 + c1 * x for c0, c1 in coefs], axis=0)
-        fewer = float(np.sum(h[:, None] * w[None, :] * prod))
-        assert abs(fewer / exact - 1.0) > 1e-9
 
 
 def exp25_without_display_table():
@@ -478,12 +366,10 @@ def exp25_without_display_table():
 @pytest.mark.slow
 @QUAD
 def test_gradient_thermal_exp25_parameters(tight_reference):
-    """The parameters of the former test_design thermal check (F#, pitch, fill factor, boost
-    gain, luminance, integration time) at P(3.5 km) of the Exp 25 sensor: Jacobian in all
-    six, differenced in the four that lwir-staring does not cover (pitch and luminance:
-    measured 1.8e-6, 2.1e-6 here). Measured: F# 9.8e-7, fill 9.2e-7, boost 1.4e-6, t_int
-    4.9e-8; value 1.7e-7 (with the SRR trapezoid on 1001 nodes before the cubic rule of
-    ttpjax.sampling: 6.1e-6, 4.9e-6, 2.3e-6, 1.7e-7; 1.2e-6)."""
+    """F#, pitch, fill factor, boost gain, luminance and integration time at P(3.5 km) of the
+    Exp 25 sensor: Jacobian in all six, differenced in the four that lwir-staring does not
+    cover (pitch and luminance: measured 1.8e-6, 2.1e-6 here). Measured: F# 9.8e-7, fill
+    9.2e-7, boost 1.4e-6, t_int 4.9e-8; value 1.7e-7."""
     params = ["imager.f_number", "imager.pitch_um", "imager.fill_factor", "imager.boost_gain",
               "imager.display.luminance_fL", "imager.integration_time_s"]
     check_gradient("thermal", params, 3, 1e-5, value_rtol=1e-5,
@@ -520,10 +406,8 @@ def test_sensitivity_and_multi_task_objective(tight_reference):
 
 @pytest.mark.parametrize("kind", sorted(CASES))
 def test_design_layer_traces_every_imager_type(kind):
-    """design.Problem's traced config builds every front end (eval_shape: no compile).
-
-    (It used to fail for reflective, i2-direct, i2-ccd and ebccd: design._arrayify traced
-    the spectral grid imager.wavelength_um, which those front ends read with numpy.)"""
+    """design.Problem's traced config builds every front end (eval_shape: no compile),
+    including those that read their spectral grid imager.wavelength_um with numpy."""
     cfg = config_for(kind)
     path = CASES[kind]["params"][0]
     prob = design.Problem(cfg, "probability@1.0", [path], check=False)
@@ -531,4 +415,5 @@ def test_design_layer_traces_every_imager_type(kind):
     def build(theta, config):
         return scenarios.build(design.design_config(theta, config, prob.spec)).imager
 
-    eqx.filter_eval_shape(build, jnp.asarray(prob.start), prob._cfg)
+    out = eqx.filter_eval_shape(build, jnp.asarray(prob.start), prob._cfg)
+    assert type(out) is REGISTRY[cfg["imager"]["type"]]

@@ -1,4 +1,4 @@
-"""Property-based robustness over every non-generic imager type (issue "robustness").
+"""Property-based robustness over every non-generic imager type.
 
 tests/imagers/test_generic.py does this for the generic imager; here every other type in
 ``ttpjax.imagers.REGISTRY`` is drawn from its own documented domain: every non-zero scalar
@@ -21,28 +21,26 @@ gradient tests):
 
 R50 (range at P = 0.5, implicit-function derivative) is finite with a finite gradient and
 P(R50) = 0.5, or, when P = 0.5 lies outside the range bracket, the nearer bracket end with
-gradient 0: a separate compile (~35-50 s), ``slow``, for three distinct code paths.
+gradient 0: a separate compile per type, ``slow``, for three distinct code paths (the
+report 4.5 imager's out-of-bracket case runs by default in tests/test_performance.py).
 
 Measured parity on the generated designs (worst P absolute, TTP relative): reflective
 2e-8, 2.5e-9; thermal 1.4e-7, 8e-9; laser-gated 1e-8, 2.5e-9; i2-direct 1e-8, 2.3e-8;
 i2-ccd 1.7e-6, 2.9e-6; ebccd 2.1e-7, 1.6e-7 (tolerances: ``PARITY``).
 
-Budget: the default run checks the thermal type (~3 s: the default gradient test already
-paid its compile; ~25 s when run alone); the other types and R50 are ``slow`` (~2.2 min).
+The default run checks the thermal type, whose Jacobian compile the default gradient test
+shares; the other types and R50 are ``slow``.
 """
 
 from __future__ import annotations
 
 import math
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-import ttpjax
 from tests.imagers.test_gradients import (
     CASES,
     OUTPUTS,
@@ -71,10 +69,9 @@ NOISE = {
 }
 
 # JAX vs reference on generated designs: (P absolute, TTP relative) and why. The generic
-# parity registry (tests/reference/test_parity.py) gives 2e-5 on P and 5e-5 on TTP for the core; the
-# front ends add nothing measurable (the reflective and intensifier spectral integrals are
-# exact on both paths and agree to rounding: tests/imagers/test_gradients.py
-# test_spectral_integral_*).
+# parity registry (tests/reference/test_parity.py) gives 2e-5 on P and 5e-5 on TTP for the
+# core; the front ends add nothing measurable (the reflective and intensifier spectral
+# integrals are exact on both paths and agree to rounding: tests/test_spectra.py).
 PARITY = {
     "reflective": (2e-5, 5e-5, "core registry"),
     "thermal": (2e-5, 5e-5, "core registry"),
@@ -264,20 +261,3 @@ def test_r50_and_its_gradient_are_finite(kind):
     check()
     print(f"{kind}: R50 = {inside} km (and {len(outside)} outside the bracket)")
     assert inside
-
-
-def test_r50_outside_the_bracket_returns_the_end():
-    """Documented (performance.range_at_probability, design module docstring): when p is not
-    reached inside [r_min, r_max] the nearer end is returned, bracketed False, gradient 0.
-    Here P(10 m) is already ~0 (contrast 1e-4), so R50 should be r_min = 0.01 km."""
-    imager = ttpjax.report_4_5_imager(sampled=True)
-    task = ttpjax.Task(20.0)
-    assert float(ttpjax.probability(imager, ttpjax.Target(3.0, 1e-4), task,
-                                    jnp.array([0.01]))[0]) < 1e-6
-
-    def r50(c):
-        return ttpjax.range_at_probability(imager, ttpjax.Target(3.0, c), task, 0.5)
-
-    r, ok = r50(1e-4)
-    assert not bool(ok) and float(r) == pytest.approx(0.01, rel=1e-12)
-    assert float(jax.grad(lambda c: r50(c)[0])(1e-4)) == 0.0

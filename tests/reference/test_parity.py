@@ -20,7 +20,9 @@ from ttpjax.system import system_spec
 
 N_DESIGNS = 200
 CHUNKS = 8
-FAST_EVERY = 4  # the default suite checks every 4th design (50); `make test-slow` all 200
+# The default suite checks every 25th design and the two worst of the registry's reasons
+# (153: TTP, 144: SRR); `make test-slow` the other 190.
+FAST = sorted({*range(0, N_DESIGNS, 25), 144, 153})
 
 # name -> (relative tolerance, absolute tolerance, reason)
 REGISTRY = {
@@ -130,14 +132,14 @@ def _check(indices):
     assert not failures, "\n".join(failures)
 
 
-@pytest.mark.parametrize("chunk", range(CHUNKS))
+@pytest.mark.parametrize("chunk", range(2))
 def test_parity_registry(chunk):
-    """50 designs spread over the whole seeded set (every FAST_EVERY-th)."""
-    _check(list(range(0, N_DESIGNS, FAST_EVERY))[chunk::CHUNKS])
+    """The FAST designs, in two halves."""
+    _check(FAST[chunk::2])
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_parity_registry_all_200(chunk):
-    """All 200 designs (about 3 s of reference quadrature each)."""
-    _check([i for i in range(N_DESIGNS) if i % FAST_EVERY][chunk::CHUNKS])
+    """The other 190 designs: with the default run's FAST, all 200."""
+    _check([i for i in range(N_DESIGNS) if i not in FAST][chunk::CHUNKS])
