@@ -295,13 +295,12 @@ def test_evaluate_table_and_override(capsys, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_range_at_probability_agrees_with_model():
+def test_range_at_probability_agrees_with_model(tmp_path, monkeypatch, capsys):
     """The evaluate command's range at P is where the model's P equals p."""
     import numpy as np
 
-    res = run("evaluate", "report-4.5", "--json")
-    assert res.returncode == 0, res.stderr[-3000:]
-    at_p = strict_json(res.stdout)["range_km_at_probability"]
+    monkeypatch.chdir(tmp_path)
+    at_p = _main_json(["evaluate", "report-4.5", "--json"], capsys)["range_km_at_probability"]
     sc = S.load("report-4.5")
     r = np.array([at_p[k] for k in ("0.5", "0.8", "0.9")])
     p = ttpjax.probability(sc.imager, sc.target, sc.task, r, atmosphere=sc.atmosphere,
