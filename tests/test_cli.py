@@ -42,6 +42,8 @@ def _env():
     env = dict(os.environ)
     env.update(JAX_NUMPY_RANK_PROMOTION="raise", MPLBACKEND="Agg")
     env.pop("JAX_DEBUG_NANS", None)
+    # the program's compile cache is the test run's (tests/conftest.py), not the user's
+    env["TTPJAX_COMPILE_CACHE"] = os.environ["TTPJAX_TEST_COMPILATION_CACHE"]
     return env
 
 
@@ -254,7 +256,12 @@ def test_embedded_scenarios_parse():
 # ----------------------------------------------------------------------------- real runs
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
+# two scenarios by default (the library's values of all are in tests/test_golden_values.py)
+EVALUATED = [n if n in {"report-4.5", "exp25-mwir"} else pytest.param(n, marks=pytest.mark.slow)
+             for n in SCENARIOS]
+
+
+@pytest.mark.parametrize("name", EVALUATED)
 def test_evaluate_json_each_scenario(name, tmp_path):
     _needs_front_end(name)
     res = run("evaluate", name, "--json", cwd=tmp_path)
@@ -324,6 +331,7 @@ def test_curves_json_and_plot(tmp_path):
     assert png.startswith(PNG) and len(png) > 5000
 
 
+@pytest.mark.slow
 def test_sweep_called_from_python_leaves_the_device_count_alone(tmp_path):
     """main([...]) in a fresh interpreter: the sweep runs, and JAX keeps one CPU device
     (only the program splits the CPU by default; the caller's later work is unaffected)."""

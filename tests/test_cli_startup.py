@@ -54,7 +54,8 @@ def test_public_names_load_lazily_with_float64():
     assert "OK module 'ttpjax' has no attribute 'no_such_name'" in out.stdout
 
 
-@pytest.mark.parametrize("module", ["noise", "mtf", "imagers", "_dispatch"])
+@pytest.mark.parametrize("module", ["imagers"] + [pytest.param(m, marks=pytest.mark.slow)
+                                                 for m in ("noise", "mtf", "_dispatch")])
 def test_any_way_in_turns_float64_on(module):
     """Importing one physics module alone (not through ttpjax's top level) gives float64."""
     out = _python(f"from ttpjax import {module}\nimport jax\nprint(jax.config.jax_enable_x64)")

@@ -68,6 +68,7 @@ def test_zero_frequency_and_beyond_cutoff_are_finite(debug_nans):
     assert float(curves.mtf_h[-1]) == 0.0 and float(h[-1]) > 1e100  # invisible, not inf
 
 
+@pytest.mark.slow
 def test_crossing_exactly_on_a_grid_node_is_continuous():
     grid = ttpjax.default_grid()
     curves = ttpjax.system_curves(_imager().system(), grid)

@@ -19,7 +19,14 @@ GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_values.json").read
 RTOL = 1e-10
 
 
-@pytest.mark.parametrize("name", sorted(GOLDEN["scenarios"]))
+# the generic front end and two thermal scenarios by default; every scenario with
+# make test-slow
+DEFAULT = {"report-4.5", "exp25-mwir", "lwir-staring"}
+NAMES = [n if n in DEFAULT else pytest.param(n, marks=pytest.mark.slow)
+         for n in sorted(GOLDEN["scenarios"])]
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_scenario_matches_golden_table(name):
     row = GOLDEN["scenarios"][name]
     sc = scenarios.load(name)

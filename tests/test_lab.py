@@ -95,6 +95,7 @@ def _thermal(dstar=1e11, scn=10.0):
                           display=Display(5.0, magnification=9.0, reconstruction="bilinear"))
 
 
+@pytest.mark.slow
 def test_thermal_mrt_scales_with_detector_noise():
     xi = np.array([0.5, 1.5, 3.0])
     base = np.asarray(lab.mrt(_thermal(), xi, 10.0, include_eye_term=False))

@@ -8,6 +8,7 @@ band limit, and the derivative with respect to the curve against central differe
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 import ttpjax
 from ttpjax import metric as M
@@ -48,6 +49,7 @@ def test_band_limit_cuts_the_band_and_is_continuous():
     assert abs(b - a) < 1e-6 * b
 
 
+@pytest.mark.slow
 def test_gradient_with_respect_to_the_curve_matches_finite_differences():
     lnctf, smag = _curve("exp25-mwir")
     level = float(lnctf.min()) + 2.0
@@ -93,6 +95,7 @@ def test_band_eval_equals_the_every_interval_rule_single_and_several_bands():
             np.testing.assert_allclose(fj, fj_d, rtol=1e-14, atol=0.0)
 
 
+@pytest.mark.slow
 def test_band_eval_batch_mixing_single_and_several_bands():
     """One multi-band curve in a vmapped batch sends the batch to the general rule; every
     curve's result is still its own every-interval value."""
@@ -107,6 +110,7 @@ def test_band_eval_batch_mixing_single_and_several_bands():
         np.testing.assert_allclose(fj[i], fj_d, rtol=1e-14)
 
 
+@pytest.mark.slow
 def test_band_eval_gradient_equals_the_every_interval_rule():
     """The custom JVP (local derivatives of the cut pieces) against autodiff of the
     every-interval rule, reverse and forward mode, for a curve scale/offset, the levels,

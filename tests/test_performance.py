@@ -46,6 +46,7 @@ def _p_of(params, range_km):
 _value_and_grad_p = jax.jit(jax.value_and_grad(_p_of))  # one compile for all cases below
 
 
+@pytest.mark.slow
 def test_no_band_gives_zero_and_finite_gradient():
     # Contrast far below the CTF everywhere: TTP = 0, P = 0, gradients finite.
     val, grad = _value_and_grad_p(jnp.array([5.0, 10.0, 0.0054**2, 1e-6]), jnp.asarray(2.0))
@@ -53,6 +54,7 @@ def test_no_band_gives_zero_and_finite_gradient():
     assert np.all(np.isfinite(np.asarray(grad)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("range_km", [0.05, 1.0, 3.0, 30.0])  # P near 1, middle, near 0
 def test_gradients_finite_everywhere(range_km):
     x = jnp.array([5.0, 10.0, 0.0054**2, 0.2])
@@ -60,6 +62,7 @@ def test_gradients_finite_everywhere(range_km):
     assert np.isfinite(float(val)) and np.all(np.isfinite(np.asarray(grad)))
 
 
+@pytest.mark.slow
 def test_diffraction_and_detector_chain_is_finite_beyond_cutoff(debug_nans):
     # Optics cutoff inside the grid: MTF exactly 0 beyond it must not give NaN or inf.
     from ttpjax.mtf import Diffraction
@@ -109,6 +112,7 @@ def test_r50_outside_the_bracket_returns_the_end():
     np.testing.assert_array_equal(np.asarray(_r50_grad(jnp.array([5.0, 1e-4]))), 0.0)
 
 
+@pytest.mark.slow
 def test_ttp_is_smooth_in_parameters_no_staircase():
     # A staircase (grid-snapped band edge) would make the finite difference jump with h.
     def ttp(lum):
@@ -120,6 +124,7 @@ def test_ttp_is_smooth_in_parameters_no_staircase():
         assert fd == pytest.approx(g, rel=1e-4)
 
 
+@pytest.mark.slow
 def test_band_limit_cuts_ttp():
     r = jnp.array([1.0])
     full = ttpjax.evaluate(_imager(), TARGET, TASK, r)
@@ -128,6 +133,7 @@ def test_band_limit_cuts_ttp():
     assert float(cut.n_johnson[0]) == pytest.approx(3.0 * 3.0 / 1.0, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_vmap_sweep_of_1000_designs_compiles_once():
     traces = []
 
@@ -152,6 +158,7 @@ def test_bad_ranges_rejected():
             ttpjax.evaluate(_imager(), TARGET, TASK, bad)
 
 
+@pytest.mark.slow
 def test_eager_evaluate_and_range_search_share_one_executable(no_compilation_cache):
     import jax.monitoring
 

@@ -72,6 +72,7 @@ def test_every_entry_point_gives_the_same_range(name, capsys):
         np.testing.assert_allclose(float(value), r[0], rtol=RTOL, err_msg=f"{name}: {where}")
 
 
+@pytest.mark.slow
 def test_range_at_probability_vectorises_over_designs_and_keeps_the_root_derivative():
     """vmap over designs equals one design at a time; the implicit derivative equals the
     central difference of the eager (host-loop) solve."""

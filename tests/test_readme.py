@@ -54,7 +54,9 @@ def test_python_block_runs(index, tmp_path, monkeypatch, capsys):
 
 def _run_cli(line, tmp_path):
     argv = shlex.split(line, comments=True)
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "TTPJAX_COMPILE_CACHE": "off"}
+    # the program's compile cache is the test run's (tests/conftest.py), not the user's
+    env = {**os.environ, "PYTHONPATH": str(ROOT),
+           "TTPJAX_COMPILE_CACHE": os.environ["TTPJAX_TEST_COMPILATION_CACHE"]}
     return subprocess.run([sys.executable, "-m", "ttpjax", *argv[1:]], cwd=tmp_path, env=env,
                           capture_output=True, text=True, timeout=600, check=False)
 

@@ -99,6 +99,7 @@ def test_srr_matches_the_reference_on_the_sampled_scenarios(sampled):
         assert float(_srr(system)) == pytest.approx(want, rel=5e-5), name
 
 
+@pytest.mark.slow
 def test_srr_gradients_match_reference_differences(sampled):
     """dSRR/d(detector width) and dSRR/d(pitch) of lwir-staring against central differences
     of the reference SRR (quadrature at 1e-13), to 2e-5 relative: the moving sinc zeros

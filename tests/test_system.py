@@ -53,6 +53,7 @@ def _small_system(gain_h):
                   luminance_fL=5.0, magnification=4.0)
 
 
+@pytest.mark.slow
 def test_evaluate_skips_identities_and_matches_the_fully_traced_model(monkeypatch):
     import equinox as eqx
 

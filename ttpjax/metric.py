@@ -330,7 +330,7 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
                         left, right)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _band_core(grid: FrequencyGrid, jac: bool, limited: bool):
     """:func:`_band_batch` whose vmap folds the new batch axis into the existing one."""
 
@@ -465,12 +465,24 @@ def add_chance(p_model, p_chance, mistakes=False):
 
 #: Table 6.2: V50 with chance removed, and the chance probability of the task's choices.
 TASK_PRESETS = {
-    "detect-low-clutter": {"v50": 2.0, "p_chance": 0.0, "description": "Low clutter thermal detect (Fig 6.3)"},
-    "detect-medium-clutter": {"v50": 4.6, "p_chance": 0.0, "description": "Medium clutter thermal detect (Fig 6.4)"},
-    "recognize-tank-truck-apc": {"v50": 14.5, "p_chance": 1 / 3, "description": "Recognize tank/truck/APC (Fig 6.5)"},
-    "recognize-tracked-wheeled-truck": {"v50": 16.9, "p_chance": 1 / 3, "description": "Recognize truck / wheeled-armored / tracked-armored (Fig 6.6)"},
-    "identify-12-target": {"v50": 23.3, "p_chance": 1 / 12, "description": "ID 12-target set (Fig 6.7)"},
-    "identify-9-target": {"v50": 20.0, "p_chance": 1 / 9, "description": "ID 9-target set (Fig 6.8)"},
+    "detect-low-clutter": {
+        "v50": 2.0, "p_chance": 0.0,
+        "description": "Low clutter thermal detect (Fig 6.3)"},
+    "detect-medium-clutter": {
+        "v50": 4.6, "p_chance": 0.0,
+        "description": "Medium clutter thermal detect (Fig 6.4)"},
+    "recognize-tank-truck-apc": {
+        "v50": 14.5, "p_chance": 1 / 3,
+        "description": "Recognize tank/truck/APC (Fig 6.5)"},
+    "recognize-tracked-wheeled-truck": {
+        "v50": 16.9, "p_chance": 1 / 3,
+        "description": "Recognize truck / wheeled-armored / tracked-armored (Fig 6.6)"},
+    "identify-12-target": {
+        "v50": 23.3, "p_chance": 1 / 12,
+        "description": "ID 12-target set (Fig 6.7)"},
+    "identify-9-target": {
+        "v50": 20.0, "p_chance": 1 / 9,
+        "description": "ID 9-target set (Fig 6.8)"},
 }
 
 #: Table 6.1: factor raising an N50 fitted with chance included to one with chance removed.

@@ -69,7 +69,8 @@ class Param:
 
 def _fail(path, value, param: Param, why=""):
     unit = f" {param.unit}" if param.unit else ""
-    shown = value if not isinstance(value, (list, tuple)) or len(value) < 8 else f"[{len(value)} values]"
+    many = isinstance(value, (list, tuple)) and len(value) >= 8
+    shown = f"[{len(value)} values]" if many else value
     msg = f"{path} = {shown!r}{unit}: {why + '; ' if why else ''}allowed: {param.range_text()}"
     if param.unit:
         msg += f" (in {param.unit})"

@@ -60,6 +60,7 @@ def test_parse_objective_band_limit():
             design.parse_objective(text)
 
 
+@pytest.mark.slow
 def test_band_limited_terms_match_evaluate(r45):
     """``band<=half-sample`` cuts the TTP bands at 0.5 / sample pitch (H and V each), as
     ``ttpjax.evaluate(band_limit_h, band_limit_v)``; a number cuts both at that frequency;

@@ -44,6 +44,7 @@ def test_value_batch_matches_value_and_objective_batch(r45):
     assert np.array_equal(ob, v)
 
 
+@pytest.mark.slow
 def test_value_and_grad_batch_matches_single_designs(r45):
     """The batched gradients (chunks of 2, the second padded; GRADIENT_VMAP_WIDTH designs
     per reverse pass) equal value_and_grad design by design, and central differences of
@@ -140,6 +141,7 @@ def test_array_config_and_plain_config(r45):
     assert design.plain_config(a) == r45
 
 
+@pytest.mark.slow
 def test_other_constraint_numbers_reuse_the_compiled_model(r45):
     """Two problems that differ only in a coupling's and a constraint's numbers: the second
     traces nothing (value_batch and value), and its own numbers are the ones used."""

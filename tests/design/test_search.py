@@ -266,6 +266,7 @@ def test_optimize_entry_point_prints_and_writes(tmp_path, capsys):
     assert json.loads((tmp_path / "o" / "optimize-result.json").read_text())["converged"] is True
 
 
+@pytest.mark.slow
 def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch, request):
     """Through ttpjax.optimize with the model replaced by a toy (maximise the focal length;
     F# free at a fixed 11 cm aperture, so the minimum-FOV constraint is active at

@@ -12,9 +12,9 @@ from ttpjax.design import get_value, numeric_paths, set_value
 from ttpjax.params import ParameterError
 from ttpjax.performance import evaluate
 
-# One scenario per front end in the default run; the other thermal scenarios are slow.
-SLOW = {"exp25-mwir", "exp36-mwir"}
-NAMES = [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n
+# A thermal scenario in the default run; every scenario with make test-slow.
+DEFAULT = {"lwir-staring"}
+NAMES = [n if n in DEFAULT else pytest.param(n, marks=pytest.mark.slow)
          for n in sorted(scenarios.available())]
 RANGES = jnp.geomspace(0.1, 20.0, 8)
 

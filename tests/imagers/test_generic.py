@@ -7,6 +7,7 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -88,6 +89,7 @@ PROPERTY = settings(max_examples=40, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(design_vectors)
 def test_properties_over_domain(x):
@@ -107,6 +109,7 @@ def test_properties_over_domain(x):
     assert np.all(np.isfinite(g)), dict(zip(NAMES, g))
 
 
+@pytest.mark.slow
 @PROPERTY
 @given(design_vectors, st.floats(1.01, 100.0))
 def test_more_noise_never_raises_probability(x, factor):
@@ -119,6 +122,7 @@ def test_more_noise_never_raises_probability(x, factor):
 
 @settings(max_examples=3, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow
 @given(design_vectors)
 def test_parity_with_reference_on_generated_designs(x):
     import ttpjax.reference.model as ref
@@ -151,6 +155,7 @@ def _report():
 # --- reproducibility ------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_a_design_alone_equals_the_same_design_inside_a_batch():
     rng = np.random.default_rng(7)
     xs = jnp.asarray([[_value(u, lo, hi, lg)

@@ -332,6 +332,7 @@ TOLERANCE = {
 QUAD = pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.IntegrationWarning")
 
 
+@pytest.mark.slow
 @QUAD
 def test_gradient_thermal_matches_reference_fd(tight_reference):
     """Default run: lwir-staring, d P(3 km) / d F# vs reference FD to 1e-5 (measured 2.8e-7;

@@ -260,6 +260,7 @@ def _p(theta):
     return probability(_i2ccd_from_theta(theta), Target(3.0, 0.3), TASK, RANGES)
 
 
+@pytest.mark.slow
 def test_i2ccd_more_aperture_and_more_light_cannot_lower_p():
     p0 = np.asarray(_p(THETA0))
     assert np.all((p0 > 0) & (p0 < 1))

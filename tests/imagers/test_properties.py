@@ -211,6 +211,7 @@ def run(kind, examples):
     check_parity(kind, store["parity"])
 
 
+@pytest.mark.slow
 def test_properties_thermal():
     """Default run: the thermal type (lwir-staring's domain)."""
     run(DEFAULT_KIND, 6)

@@ -182,6 +182,7 @@ def _p(theta):
     return probability(_cam_from_theta(theta), Target(3.0, 0.3), TASK, RANGES)
 
 
+@pytest.mark.slow
 def test_more_aperture_and_more_light_cannot_lower_p():
     p0 = np.asarray(_p(THETA0))
     assert np.all((p0 > 0) & (p0 < 1)) and np.all(np.diff(p0) < 0)

@@ -79,6 +79,7 @@ def test_noise_density_and_incoherent_mode():
     assert float(LaserGatedImager.from_config(cfg).speckle_density()) == 0.0
 
 
+@pytest.mark.slow
 def test_more_shots_cannot_lower_probability():
     perfs = [_perf(LaserGatedImager(shots=n)) for n in (1.0, 2.0, 8.0)]
     perfs.append(_perf(LaserGatedImager.incoherent()))

@@ -153,6 +153,7 @@ def _p(x):
     return np.asarray(_P_AND_GRAD(jnp.asarray(x, float))[0][1])
 
 
+@pytest.mark.slow
 def test_physical_monotonicity_of_probability():
     p0 = _p(X0)
     assert np.all((p0 > 0.0) & (p0 < 1.0))
@@ -225,6 +226,7 @@ def test_config_round_trip_and_aperture_form():
 
 
 # ----------------------------------------------------------------------------- gradients
+@pytest.mark.slow
 def test_gradient_of_probability_is_finite(debug_nans):
     (val, _), g = _P_AND_GRAD(X0)
     assert 0.0 < float(val) < 1.0
