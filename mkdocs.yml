@@ -52,6 +52,8 @@ plugins:
             extensions:
               - docs/griffe_roles.py:SphinxRoles
             docstring_style: google
+            docstring_options:
+              warn_missing_types: false  # units and shapes are in the text
             show_source: false
             show_root_heading: true
             show_root_full_path: true

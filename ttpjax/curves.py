@@ -62,7 +62,8 @@ def ctf_at_range(imager, target: Target, range_km, *, atmosphere: Atmosphere | N
         imager: a System or a front end.
         target: the target (its zero-range contrast).
         range_km: the range, km (> 0).
-        atmosphere, enhancement: default none (no extinction, no enhancement).
+        atmosphere: default none (no extinction).
+        enhancement: default none (no contrast enhancement).
         grid: the frequency grid (default :func:`ttpjax.default_grid`).
 
     Returns:

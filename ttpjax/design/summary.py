@@ -1,6 +1,6 @@
 """Task performance of designs for reports: ranges at P, P against range, the task's label.
 
-What :meth:`ttpjax.design.OptimizeResult.summarize` reports of the initial and optimal
+What :meth:`ttpjax.design.search.result.OptimizeResult.summarize` reports of the initial and optimal
 designs, computed from validated configs: the range (km) at P = 0.5, 0.8, 0.9 by
 :func:`ttpjax.performance.range_at_probability` (the same root finder as the ``range@p``
 objectives, so the initial R50 equals a ``range@0.5`` objective's initial value), and P
@@ -82,7 +82,7 @@ def probability_curves(configs: dict, ranges_km=None, task=None) -> dict:
 
 def performance_summary(config0, config1, objective, ranges_km=None) -> dict:
     """Task performance of an initial and an optimal design (see
-    :meth:`ttpjax.design.OptimizeResult.summarize` for the keys)."""
+    :meth:`ttpjax.design.search.result.OptimizeResult.summarize` for the keys)."""
     r0, r1 = ranges_at(config0), ranges_at(config1)
     terms = parse_objective(objective).terms if objective else ()
     if len(terms) == 1 and terms[0].kind == "probability" and terms[0].task is None:

@@ -28,7 +28,8 @@ Inequality constraints g(design) >= 0 (:class:`ttpjax.design.Constraint`) are ha
 an augmented Lagrangian (:mod:`~ttpjax.design.search._lagrangian`). The starting design
 must satisfy every constraint (ValueError naming the violated one otherwise).
 
-:func:`grid_search` is a dense unit-box grid through :meth:`ttpjax.design.Problem.value_batch`.
+:func:`grid_search` is a dense unit-box grid through
+:meth:`ttpjax.design.problem.Problem.value_batch`.
 """
 
 from __future__ import annotations
@@ -260,7 +261,7 @@ def grid_search(config, objective, params, points=21, bounds=None, grid=None,
 
     Returns dict(best={path: value}, value=float, evaluations=int, values=array
     (points,)*n, axes={path: array of physical values}). ``batch``: designs per compiled
-    call (:meth:`ttpjax.design.Problem.value_batch`); ``constraints``: couplings applied at
+    call (:meth:`ttpjax.design.problem.Problem.value_batch`); ``constraints``: couplings applied at
     every grid point (inequality constraints are not applied: every point is evaluated).
     """
     problem = Problem(config, objective, params, bounds=bounds, grid=grid,
