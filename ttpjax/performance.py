@@ -411,13 +411,17 @@ def probability(imager, target, task, range_km, **kwargs):
 
 #: R(P = p): one scan of RANGE_SCAN log-spaced ranges over [r_min, r_max], shared by every p,
 #: brackets each p's first crossing (a bracket 0.3 wide in ln R for the default 1e4 span);
-#: then ROOT_STEPS Anderson-Bjorck steps (regula falsi that scales down the residual of an
-#: end kept twice, so both ends move; superlinear, never leaves the bracket) solve for ln R:
-#: on every embedded scenario 5 steps reach the root to 1 ulp, and on a discontinuous P(R)
-#: (a Johnson TTPF) they close in on the jump. Each step evaluates P at one range per p; all
+#: then Anderson-Bjorck steps (regula falsi that scales down the residual of an end kept
+#: twice, so both ends move; superlinear, never leaves the bracket) solve for ln R until
+#: every p is converged (:func:`_converged`) or ROOT_MAX_STEPS steps are taken: on every
+#: embedded scenario 5 steps reach the root to 1 ulp; a design whose P(R) bends sharply
+#: inside the bracket takes more, and on a discontinuous P(R) (a Johnson TTPF) the
+#: bracket closes in on the jump. Each step evaluates P at one range per p; all
 #: probabilities share every evaluation.
 RANGE_SCAN = 32
-ROOT_STEPS = 6
+ROOT_MAX_STEPS = 48
+ROOT_P_TOL = 1e-14  # |P - p| at the last step
+ROOT_X_TOL = 1e-13  # or the bracket's width in ln R
 
 
 def _residual(model, p, x, *, grid, measured):
@@ -472,6 +476,23 @@ def _bracket_step(xp, p, residual_at, carry):
     return lo, hi, d_lo, d_hi, side, first_lo, first_hi
 
 
+def _converged(xp, carry, d):
+    """Whether each p is solved: |P - p| <= ROOT_P_TOL at the last point, or the bracket
+    narrower than ROOT_X_TOL in ln R."""
+    lo, hi = carry[0], carry[1]
+    return (xp.abs(d) <= ROOT_P_TOL) | (hi - lo <= ROOT_X_TOL)
+
+
+def _root_step(xp, p, residual_at, state):
+    """:func:`_bracket_step` for the p not yet converged (the others keep their bracket);
+    state = (carry, done)."""
+    carry, done = state
+    new = _bracket_step(xp, p, residual_at, carry)
+    d_last = xp.where(new[4] < 0.0, new[3], new[2])  # the residual at the point just set
+    new = tuple(xp.where(done, old, n) for old, n in zip(carry, new))
+    return new, done | _converged(xp, new, d_last)
+
+
 def _scan_root(xp, carry, bounds):
     """ln R from the last bracket by a chord, or outside ``bounds`` by 1 when p is not
     bracketed there: below when P < p already at r_min, above when P > p at r_max."""
@@ -485,13 +506,19 @@ def _scan_root(xp, carry, bounds):
 @eqx.filter_custom_jvp
 def _log_range_root(model, p, *, grid, bounds, measured):
     """ln R where P(R) = p for each of the [k] probabilities p: the shared scan, then
-    Anderson-Bjorck steps (see :data:`ROOT_STEPS`)."""
+    Anderson-Bjorck steps (see :data:`ROOT_MAX_STEPS`)."""
     def residual_at(xs):
         return _residual(model, 0.0, xs, grid=grid, measured=measured)
 
     start = _scan_start(jnp, p, bounds, residual_at)
-    carry = jax.lax.fori_loop(0, ROOT_STEPS,
-                              lambda i, c: _bracket_step(jnp, p, residual_at, c), start)
+    state = (start, _converged(jnp, start, jnp.full_like(p, jnp.inf)))
+
+    def more(loop):
+        step, (_, done) = loop
+        return (step < ROOT_MAX_STEPS) & ~jnp.all(done)
+
+    _, (carry, _) = jax.lax.while_loop(
+        more, lambda loop: (loop[0] + 1, _root_step(jnp, p, residual_at, loop[1])), (0, state))
     return _scan_root(jnp, carry, bounds)
 
 
@@ -544,9 +571,12 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
         return out.reshape(np.shape(xs))
 
     carry = _scan_start(np, p, bounds, residual_at)
-    for _ in range(ROOT_STEPS):
-        carry = _bracket_step(np, p, residual_at, carry)
-    x = _scan_root(np, carry, bounds)
+    state = (carry, _converged(np, carry, np.full_like(p, np.inf)))
+    for _ in range(ROOT_MAX_STEPS):
+        if np.all(state[1]):
+            break
+        state = _root_step(np, p, residual_at, state)
+    x = _scan_root(np, state[0], bounds)
     return (jnp.asarray(np.exp(np.clip(x, *bounds)).reshape(shape)),
             jnp.asarray(((bounds[0] <= x) & (x <= bounds[1])).reshape(shape)))
 
@@ -571,7 +601,7 @@ def range_at_probability(
     ``p`` is a probability or an array of them (any shape; the ranges and flags have its
     shape); all are solved together, sharing every evaluation of the model. Over designs,
     vmap it. P(R) falls monotonically with range; the root of P(R) - p is bracketed on one
-    log scan of [r_min, r_max] and refined by Anderson-Bjorck steps (:data:`ROOT_STEPS`). Its
+    log scan of [r_min, r_max] and refined by Anderson-Bjorck steps (:data:`ROOT_MAX_STEPS`). Its
     derivative with respect to any design leaf comes from the implicit function theorem (a
     custom JVP), not from unrolling.
     When p is not reached inside the bracket the nearer end is returned with
