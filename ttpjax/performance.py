@@ -413,7 +413,7 @@ def probability(imager, target, task, range_km, **kwargs):
 #: brackets each p's first crossing (a bracket 0.3 wide in ln R for the default 1e4 span);
 #: then Anderson-Bjorck steps (regula falsi that scales down the residual of an end kept
 #: twice, so both ends move; superlinear, never leaves the bracket) solve for ln R until
-#: every p is converged (:func:`_converged`) or ROOT_MAX_STEPS steps are taken: on every
+#: every p is converged (see :func:`_bracket_step`) or ROOT_MAX_STEPS steps are taken: on every
 #: embedded scenario 5 steps reach the root to 1 ulp; a design whose P(R) bends sharply
 #: inside the bracket takes more, and on a discontinuous P(R) (a Johnson TTPF) the
 #: bracket closes in on the jump. Each step evaluates P at one range per p; all
@@ -440,12 +440,13 @@ def _residual(model, p, x, *, grid, measured):
 def _scan_start(xp, p, bounds, residual_at):
     """The shared scan: for each of the [k] probabilities, the bracket [lo, hi] around its
     first crossing with the residuals there, and the residuals at r_min and r_max (whether
-    p is bracketed at all); the carry of :func:`_bracket_step`."""
+    p is bracketed at all), none converged yet; the carry of :func:`_bracket_step`."""
     xs = xp.linspace(bounds[0], bounds[1], RANGE_SCAN)
     d = residual_at(xs)[None, :] - p[:, None]
     k = xp.clip(xp.argmax(d < 0.0, axis=1), 1, RANGE_SCAN - 1)
     return xs[k - 1], xs[k], xp.take_along_axis(d, k[:, None] - 1, axis=1)[:, 0], \
-        xp.take_along_axis(d, k[:, None], axis=1)[:, 0], xp.zeros_like(d[:, 0]), d[:, 0], d[:, -1]
+        xp.take_along_axis(d, k[:, None], axis=1)[:, 0], xp.zeros_like(d[:, 0]), d[:, 0], \
+        d[:, -1], xp.zeros_like(d[:, 0], dtype=bool)
 
 
 def _chord(xp, lo, hi, d_lo, d_hi):
@@ -460,8 +461,10 @@ def _bracket_step(xp, p, residual_at, carry):
     row), the residual of the end kept is scaled by m = 1 - d_new/d_replaced (0.5 where
     m <= 0: the Illinois factor), so both ends converge. ``side`` remembers which end
     was kept last: -1 lo, +1 hi, 0 neither. A residual of exactly 0 moves lo onto the
-    root."""
-    lo, hi, d_lo, d_hi, side, first_lo, first_hi = carry
+    root. A p already converged (``done``) keeps its bracket; one is converged when
+    |P - p| <= ROOT_P_TOL at the new point or its bracket is narrower than ROOT_X_TOL in
+    ln R."""
+    lo, hi, d_lo, d_hi, side, first_lo, first_hi, done = carry
     x = _chord(xp, lo, hi, d_lo, d_hi)
     d = residual_at(x) - p
     new_hi = d < 0.0  # the root lies below x
@@ -473,30 +476,15 @@ def _bracket_step(xp, p, residual_at, carry):
     lo, d_lo = xp.where(new_hi, lo, x), xp.where(new_hi, d_lo, d)
     hi, d_hi = xp.where(new_hi, x, hi), xp.where(new_hi, d, d_hi)
     side = xp.where(new_hi, -1.0, 1.0)
-    return lo, hi, d_lo, d_hi, side, first_lo, first_hi
-
-
-def _converged(xp, carry, d):
-    """Whether each p is solved: |P - p| <= ROOT_P_TOL at the last point, or the bracket
-    narrower than ROOT_X_TOL in ln R."""
-    lo, hi = carry[0], carry[1]
-    return (xp.abs(d) <= ROOT_P_TOL) | (hi - lo <= ROOT_X_TOL)
-
-
-def _root_step(xp, p, residual_at, state):
-    """:func:`_bracket_step` for the p not yet converged (the others keep their bracket);
-    state = (carry, done)."""
-    carry, done = state
-    new = _bracket_step(xp, p, residual_at, carry)
-    d_last = xp.where(new[4] < 0.0, new[3], new[2])  # the residual at the point just set
-    new = tuple(xp.where(done, old, n) for old, n in zip(carry, new))
-    return new, done | _converged(xp, new, d_last)
+    new = tuple(xp.where(done, old, n) for old, n in zip(carry, (lo, hi, d_lo, d_hi, side)))
+    done = done | (xp.abs(d) <= ROOT_P_TOL) | (new[1] - new[0] <= ROOT_X_TOL)
+    return (*new, first_lo, first_hi, done)
 
 
 def _scan_root(xp, carry, bounds):
     """ln R from the last bracket by a chord, or outside ``bounds`` by 1 when p is not
     bracketed there: below when P < p already at r_min, above when P > p at r_max."""
-    lo, hi, d_lo, d_hi, _, first_lo, first_hi = carry
+    lo, hi, d_lo, d_hi, _, first_lo, first_hi, _ = carry
     x_lo, x_hi = bounds
     bracketed = (first_hi < 0.0) & (first_lo >= 0.0)
     outside = xp.where(first_lo < 0.0, x_lo - 1.0, x_hi + 1.0)
@@ -510,15 +498,13 @@ def _log_range_root(model, p, *, grid, bounds, measured):
     def residual_at(xs):
         return _residual(model, 0.0, xs, grid=grid, measured=measured)
 
-    start = _scan_start(jnp, p, bounds, residual_at)
-    state = (start, _converged(jnp, start, jnp.full_like(p, jnp.inf)))
-
     def more(loop):
-        step, (_, done) = loop
-        return (step < ROOT_MAX_STEPS) & ~jnp.all(done)
+        step, carry = loop
+        return (step < ROOT_MAX_STEPS) & ~jnp.all(carry[-1])
 
-    _, (carry, _) = jax.lax.while_loop(
-        more, lambda loop: (loop[0] + 1, _root_step(jnp, p, residual_at, loop[1])), (0, state))
+    _, carry = jax.lax.while_loop(
+        more, lambda loop: (loop[0] + 1, _bracket_step(jnp, p, residual_at, loop[1])),
+        (0, _scan_start(jnp, p, bounds, residual_at)))
     return _scan_root(jnp, carry, bounds)
 
 
@@ -571,12 +557,11 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
         return out.reshape(np.shape(xs))
 
     carry = _scan_start(np, p, bounds, residual_at)
-    state = (carry, _converged(np, carry, np.full_like(p, np.inf)))
     for _ in range(ROOT_MAX_STEPS):
-        if np.all(state[1]):
+        if np.all(carry[-1]):
             break
-        state = _root_step(np, p, residual_at, state)
-    x = _scan_root(np, state[0], bounds)
+        carry = _bracket_step(np, p, residual_at, carry)
+    x = _scan_root(np, carry, bounds)
     return (jnp.asarray(np.exp(np.clip(x, *bounds)).reshape(shape)),
             jnp.asarray(((bounds[0] <= x) & (x <= bounds[1])).reshape(shape)))
 
