@@ -33,24 +33,26 @@ def pytest_unconfigure(config):
         os.environ.pop(_CACHE_ENV, None)
 
 
-@pytest.fixture
-def no_compilation_cache():
-    """The run's compilation cache off, for a test that asserts that something compiles."""
-    jax.config.update("jax_enable_compilation_cache", False)
+def _jax_flag(name, value):
+    """Set a JAX config flag for one test, then put it back."""
+    saved = getattr(jax.config, name)
+    jax.config.update(name, value)
     try:
         yield
     finally:
-        jax.config.update("jax_enable_compilation_cache", True)
+        jax.config.update(name, saved)
+
+
+@pytest.fixture
+def no_compilation_cache():
+    """The run's compilation cache off, for a test that asserts that something compiles."""
+    yield from _jax_flag("jax_enable_compilation_cache", False)
 
 
 @pytest.fixture
 def debug_nans():
     """Turn on jax_debug_nans for a formula test (any NaN produced raises)."""
-    jax.config.update("jax_debug_nans", True)
-    try:
-        yield
-    finally:
-        jax.config.update("jax_debug_nans", False)
+    yield from _jax_flag("jax_debug_nans", True)
 
 
 @pytest.fixture

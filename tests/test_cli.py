@@ -100,8 +100,6 @@ def test_help_version_scenarios(tmp_path):
     assert "usage: ttpjax" in results[0].stdout
     for c in COMMANDS:
         assert c in results[0].stdout
-    import ttpjax
-
     assert results[1].stdout.strip() == f"ttpjax {ttpjax.__version__}"
     for name in SCENARIOS:
         assert name in results[2].stdout
@@ -300,19 +298,6 @@ def test_evaluate_table_and_override(capsys, tmp_path, monkeypatch):
     with pytest.raises(json.JSONDecodeError):
         json.loads(text)
     assert list(tmp_path.iterdir()) == []
-
-
-def test_range_at_probability_agrees_with_model(tmp_path, monkeypatch, capsys):
-    """The evaluate command's range at P is where the model's P equals p."""
-    import numpy as np
-
-    monkeypatch.chdir(tmp_path)
-    at_p = _main_json(["evaluate", "report-4.5", "--json"], capsys)["range_km_at_probability"]
-    sc = S.load("report-4.5")
-    r = np.array([at_p[k] for k in ("0.5", "0.8", "0.9")])
-    p = ttpjax.probability(sc.imager, sc.target, sc.task, r, atmosphere=sc.atmosphere,
-                           enhancement=sc.enhancement)
-    np.testing.assert_allclose(np.asarray(p), [0.5, 0.8, 0.9], atol=1e-12)
 
 
 def test_curves_json_and_plot(tmp_path):

@@ -12,6 +12,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from tests.imagers import check_gradient_against_central_differences  # noqa: E402
 from ttpjax import spectra as S  # noqa: E402
 from ttpjax.ctf import ctf_sys, system_curves  # noqa: E402
 from ttpjax.grids import default_grid  # noqa: E402
@@ -285,13 +286,7 @@ def test_front_end_gradients_finite_and_match_finite_differences():
                 + jnp.sum(jnp.log(h)) + jnp.log(sys.luminance_fL * m))
 
     x0 = jnp.array([1.4, 10.0, 3e4, 10.0])
-    val, g = jax.jit(jax.value_and_grad(f))(x0)
-    assert np.isfinite(float(val)) and np.all(np.isfinite(np.asarray(g)))
-    fj = jax.jit(f)
-    for i in range(4):
-        h = 1e-5 * float(x0[i])
-        fd = (float(fj(x0.at[i].add(h))) - float(fj(x0.at[i].add(-h)))) / (2 * h)
-        assert float(g[i]) == pytest.approx(fd, rel=1e-5, abs=1e-12)
+    check_gradient_against_central_differences(f, x0, rel=1e-5, abs=1e-12)
 
 
 @pytest.mark.slow

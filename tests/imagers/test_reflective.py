@@ -12,6 +12,7 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from tests.imagers import check_gradient_against_central_differences  # noqa: E402
 from ttpjax import spectra as S  # noqa: E402
 from ttpjax.ctf import ctf_sys, system_curves  # noqa: E402
 from ttpjax.eye import eye_integration_time_s  # noqa: E402
@@ -211,14 +212,8 @@ def test_front_end_gradients_finite_and_match_finite_differences():
         return jnp.log(sys.noise[0].density) + jnp.sum(jnp.log(h))
 
     x0 = jnp.array([2.0, 10.0, 3.0, 10.0])
-    val, g = jax.jit(jax.value_and_grad(f))(x0)
-    assert np.isfinite(float(val)) and np.all(np.isfinite(np.asarray(g)))
-    assert np.all(np.asarray(g) != 0.0)
-    fj = jax.jit(f)
-    for i in range(4):
-        h = 1e-5 * float(x0[i])
-        fd = (float(fj(x0.at[i].add(h))) - float(fj(x0.at[i].add(-h)))) / (2 * h)
-        assert float(g[i]) == pytest.approx(fd, rel=1e-5, abs=1e-10)
+    g = check_gradient_against_central_differences(f, x0, rel=1e-5, abs=1e-10)
+    assert np.all(g != 0.0)
 
 
 @pytest.mark.slow
