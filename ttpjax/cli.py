@@ -89,6 +89,10 @@ def _float_path(cfg: dict, path: str, what="parameter") -> float:
         raise ParameterError(f"{path}: no such key in the scenario (a {what} must be a numeric "
                              "key that the scenario sets or fills by default, e.g. "
                              "imager.display.magnification)") from None
+    if isinstance(value, int) and not isinstance(value, bool):
+        raise ParameterError(f"{path} = {value!r}: an integer key; the model does not treat it "
+                             f"as continuous, so it cannot be a {what} (set its value with "
+                             "--set)")
     if isinstance(value, bool) or not isinstance(value, float):
         raise ParameterError(f"{path} = {value!r}: not a continuous (float) parameter; "
                              f"a {what} must be a float key")

@@ -16,6 +16,16 @@ from typing import Any
 
 import numpy as np
 
+#: Reasons of the physical limits that many parameter tables share (:attr:`Param.reason`).
+REASON_F_NUMBER = "F# >= 0.5 is the aplanatic limit in air, numerical aperture <= 1"
+REASON_TRANSMISSION = "a passive element transmits at most the light it receives"
+REASON_FILL = "the active area of a detector lies within its pitch"
+REASON_FRACTION = "a fraction of what arrives"
+REASON_REFLECTANCE = "a surface reflects at most the light that falls on it"
+REASON_NOISE_FACTOR = "a gain stage adds noise; it cannot remove it"
+REASON_PROBABILITY = "a probability"
+REASON_BOOST = "a boost amplifies high frequencies: gain 1 is none, below 1 is not a boost"
+
 
 class ParameterError(ValueError):
     """Invalid user input: the message names the parameter, its value and the valid range."""
@@ -31,6 +41,9 @@ class Param:
     low/high: inclusive bounds unless ``low_open``/``high_open``; None = unbounded.
     choices: allowed strings for kind "str". default: None means required (unless
       ``optional``).
+    reason: the physical reason for the limits, where they are physics rather than a sanity
+      cap (e.g. "the aplanatic limit in air"); shown with an out-of-range error and in
+      docs/scenarios.md.
     """
 
     name: str
@@ -45,6 +58,7 @@ class Param:
     default: Any = None
     optional: bool = False
     max_length: int = 100_000
+    reason: str = ""
 
     def range_text(self) -> str:
         """Human-readable valid range, e.g. '0 < value <= 1'."""
@@ -74,6 +88,8 @@ def _fail(path, value, param: Param, why=""):
     msg = f"{path} = {shown!r}{unit}: {why + '; ' if why else ''}allowed: {param.range_text()}"
     if param.unit:
         msg += f" (in {param.unit})"
+    if param.reason and why == "out of range":
+        msg += f": {param.reason}"
     raise ParameterError(msg)
 
 
@@ -163,9 +179,8 @@ def markdown_table(params, title: str = "") -> str:
     lines += ["| key | type | unit | valid | default | meaning |", "|---|---|---|---|---|---|"]
     for p in params:
         default = "required" if p.required else ("" if p.default is None else repr(p.default))
-        lines.append(
-            f"| `{p.name}` | {p.kind} | {p.unit} | {p.range_text()} | {default} | {p.doc} |"
-        )
+        valid = p.range_text() + (f" ({p.reason})" if p.reason else "")
+        lines.append(f"| `{p.name}` | {p.kind} | {p.unit} | {valid} | {default} | {p.doc} |")
     return "\n".join(lines) + "\n"
 
 

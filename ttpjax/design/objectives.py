@@ -105,7 +105,7 @@ class Objective:
 
 _TERM = re.compile(
     r"^\s*(?:(?P<w>[-+]?[0-9.]+(?:[eE][-+]?\d+)?)\s*\*\s*)?(?P<kind>[a-z-]+)\s*@\s*"
-    r"(?P<a>[0-9.]+(?:[eE][-+]?\d+)?)\s*(?::\s*(?P<b>[0-9.]+(?:[eE][-+]?\d+)?))?\s*"
+    r"(?P<a>[-+]?[0-9.]+(?:[eE][-+]?\d+)?)\s*(?::\s*(?P<b>[-+]?[0-9.]+(?:[eE][-+]?\d+)?))?\s*"
     r"(?:\[\s*(?P<task>[^\]]+?)\s*\])?\s*$"
 )
 
@@ -144,9 +144,16 @@ def parse_objective(text) -> Objective:
                 f"objective term {part.strip()!r}: expected [weight*]kind@arg[task] with kind "
                 f"one of {', '.join(OBJECTIVE_KINDS)} (probability@R_km, range@p, "
                 "mean-probability@R1:R2)")
-        kind, a = m.group("kind"), float(m.group("a"))
-        b = None if m.group("b") is None else float(m.group("b"))
-        w = 1.0 if m.group("w") is None else float(m.group("w"))
+        try:
+            kind, a = m.group("kind"), float(m.group("a"))
+            b = None if m.group("b") is None else float(m.group("b"))
+            w = 1.0 if m.group("w") is None else float(m.group("w"))
+        except ValueError:
+            raise ParameterError(f"objective term {part.strip()!r}: its numbers do not parse "
+                                 "(e.g. 'range@0.5', '2*probability@1.5')") from None
+        if not all(math.isfinite(x) for x in (a, w, 0.0 if b is None else b)):
+            raise ParameterError(f"objective term {part.strip()!r}: its numbers must be "
+                                 "finite")
         if kind == "mean-probability":
             if b is None or not 0.0 < a < b:
                 raise ParameterError(f"objective term {part.strip()!r}: mean-probability needs "
@@ -154,9 +161,11 @@ def parse_objective(text) -> Objective:
         elif b is not None:
             raise ParameterError(f"objective term {part.strip()!r}: {kind} takes one argument")
         if kind == "range" and not 0.0 < a < 1.0:
-            raise ParameterError(f"objective term {part.strip()!r}: range@p needs 0 < p < 1")
+            raise ParameterError(f"objective term {part.strip()!r}: range@p needs 0 < p < 1; "
+                                 f"got p = {a:g}")
         if kind == "probability" and not a > 0.0:
-            raise ParameterError(f"objective term {part.strip()!r}: probability@R needs R > 0 km")
+            raise ParameterError(f"objective term {part.strip()!r}: probability@R needs "
+                                 f"R > 0 km; got R = {a:g} km")
         task, band = _term_options(m.group("task"), part.strip())
         terms.append(Term(kind, a, b, w, task, band))
     return Objective(tuple(terms))

@@ -31,8 +31,9 @@ from ..scenarios import SECTIONS
 from ..system import OBSERVER_DOMAIN
 from .arrays import plain_config
 
-__all__ = ["DEFAULT_SPAN", "FreeParam", "KEY_LIMITS", "MTF_FIELD_LIMITS", "check_params",
-           "default_bounds", "free_params", "normalise_for", "param_limits", "unit_of"]
+__all__ = ["DEFAULT_SPAN", "FreeParam", "KEY_LIMITS", "MTF_FIELD_LIMITS", "check_bounds_in_domain",
+           "check_params", "default_bounds", "domain_text", "free_params", "normalise_for",
+           "param_limits", "unit_of"]
 
 
 #: Physical limits of MTF component fields (path leaf name -> (low, high)).
@@ -134,6 +135,8 @@ def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
         lo, hi = float(lo), float(hi)
         if not lo < hi:
             raise ParameterError(f"{path}: bounds ({lo}, {hi}) need low < high")
+        if path in bounds:
+            check_bounds_in_domain(config, path, lo, hi)
         if not lo <= float(x0) <= hi:
             raise ParameterError(f"{path} = {x0!r}: the starting value lies outside its "
                                  f"bounds [{lo:g}, {hi:g}]")
@@ -141,6 +144,35 @@ def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
         out.append(FreeParam(path, lo, hi, "log" if lo > 0 else "linear",
                              p.unit if p is not None else ""))
     return tuple(out)
+
+
+def domain_text(config, path) -> str:
+    """A parameter's physical domain in words, e.g. ``0.5 <= value <= 1000`` and the reason
+    where its table gives one."""
+    lo, hi, lo_open, hi_open = _limits(config, path)
+    low = "" if lo == -math.inf else f"{lo:g} {'<' if lo_open else '<='} "
+    high = "" if hi == math.inf else f" {'<' if hi_open else '<='} {hi:g}"
+    text = f"{low}value{high}" if low or high else "any finite number"
+    unit = unit_of(path, getattr(_param_table(config, parse_path(path)), "unit", ""))
+    p = _param_table(config, parse_path(path))
+    return text + (f" {unit}" if unit else "") + (f" ({p.reason})" if p is not None and
+                                                  p.reason else "")
+
+
+def check_bounds_in_domain(config, path, lo, hi) -> None:
+    """Search bounds (lo, hi) must lie inside the parameter's physical domain
+    (:func:`param_limits`): a search never evaluates a design outside it. An infinite bound
+    on its own side (-inf low, +inf high) does not narrow the domain. ParameterError naming
+    the parameter, the bound and the domain otherwise."""
+    d_lo, d_hi, lo_open, hi_open = _limits(config, path)
+    for name, b, unbounded in (("lower", lo, -math.inf), ("upper", hi, math.inf)):
+        if b == unbounded:  # no narrowing on that side (evaluation-only problems)
+            continue
+        if math.isnan(b) or b < d_lo or b > d_hi or (lo_open and b == d_lo) or \
+                (hi_open and b == d_hi):
+            raise ParameterError(f"{path}: {name} bound {b:g} lies outside the parameter's "
+                                 f"domain {domain_text(config, path)}; bounds may only "
+                                 "narrow it")
 
 
 def param_limits(config, path) -> tuple[float, float]:
@@ -228,4 +260,10 @@ def check_params(config, params) -> list:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(f"params: {p} = {value!r}: not a continuous (numeric) "
                                  "parameter")
+        table = _param_table(cfg, parse_path(p))
+        if isinstance(value, int) or (table is not None and table.kind == "int"):
+            what = f" ({table.doc})" if table is not None and table.doc else ""
+            raise ParameterError(f"params: {p} = {value!r}: an integer key{what}; the model "
+                                 "does not treat it as continuous, so it cannot be a free "
+                                 "parameter (set its value with --set)")
     return params

@@ -19,6 +19,8 @@ an :func:`~ttpjax.design.arrays.array_config`.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 import numbers
 import os
@@ -181,6 +183,84 @@ def _numeric(values, what) -> np.ndarray:
     return raw.astype(np.float64)
 
 
+#: Free parameters up to which every corner of the search box is validated (beyond: each
+#: parameter's two bounds with the others at their start).
+BOX_CORNERS_UP_TO = 6
+
+
+def _why_invalid(config, spec: Spec, theta) -> str:
+    """'' when the design ``theta`` (couplings applied) passes the scenario's validation,
+    else the validation's message."""
+    try:
+        validate_config(plain_config(design_config(np.asarray(theta, float), config, spec)))
+    except ParameterError as err:
+        return str(err)
+    return ""
+
+
+def _narrow_default_bounds(config, spec: Spec, given) -> tuple:
+    """The free parameters with each *default* bound (not in ``given``) moved towards the
+    start until the design there is valid (the others at their start), so that default
+    bounds respect the scenario's cross-key checks (a free pitch stays above a fixed
+    detector size). Bisection, in ln theta where the bound is positive."""
+    start = np.array([float(get_value(config, p.path)) for p in spec.params])
+    out = []
+    for i, p in enumerate(spec.params):
+        ends = []
+        for bound in (p.low, p.high):
+            theta = start.copy()
+            theta[i] = bound
+            if p.path in given or _why_invalid(config, spec, theta) == "":
+                ends.append(bound)
+                continue
+            log = bound > 0.0 and start[i] > 0.0
+            bad, good = (math.log(bound), math.log(start[i])) if log else (bound, start[i])
+            for _ in range(60):
+                mid = 0.5 * (bad + good)
+                theta[i] = math.exp(mid) if log else mid
+                if _why_invalid(config, spec, theta) == "":
+                    good = mid
+                else:
+                    bad = mid
+            ends.append(math.exp(good) if log else good)
+        out.append(dataclasses.replace(p, low=ends[0], high=ends[1]) if ends != [p.low, p.high]
+                   else p)
+    return tuple(out)
+
+
+def _check_box(config, spec: Spec):
+    """Every corner of the search box (finite bounds) passes the scenario's validation, with
+    the couplings applied: the cross-key checks (detector <= pitch, integration time <=
+    frame time...) are linear in the parameters they couple, so they then hold at every
+    design a search can visit. A corner that a declared constraint excludes (g < 0 there,
+    e.g. :func:`~ttpjax.design.detector_within_pitch`) is left to the search, whose result
+    reports any constraint it ends up violating. ParameterError naming the corner and the
+    check otherwise."""
+    box = [i for i, p in enumerate(spec.params) if math.isfinite(p.low) and
+           math.isfinite(p.high)]
+    if not box:
+        return
+    start = np.array([float(get_value(config, p.path)) for p in spec.params])
+    sides = [(spec.params[i].low, spec.params[i].high) for i in box]
+    if len(box) <= BOX_CORNERS_UP_TO:
+        corners = list(itertools.product(*sides))
+    else:
+        corners = [tuple(start[box[j]] if j != k else side for j in range(len(box)))
+                   for k, pair in enumerate(sides) for side in pair]
+    for corner in corners:
+        theta = start.copy()
+        theta[box] = corner
+        err = _why_invalid(config, spec, theta)
+        if err and spec.constraints and np.any(
+                np.asarray(constraint_values(jnp.asarray(theta), config, spec)) < 0.0):
+            continue  # a declared constraint excludes the corner: the search handles it
+        if err:
+            where = ", ".join(f"{spec.params[i].path} = {v:g}" for i, v in zip(box, corner))
+            raise ParameterError(f"search bounds: the design at {where} is not valid ({err}); "
+                                 "narrow the bounds so that every design inside them is "
+                                 "valid")
+
+
 class Problem:
     """A design problem: config, free parameters, objective, couplings, constraints.
 
@@ -219,7 +299,10 @@ class Problem:
             couplings.append(c.resolved(config))
         ineqs = tuple(c for c in items if isinstance(c, Constraint))
         pens = tuple(c for c in items if isinstance(c, Penalty))
-        self.params = free_params(config, params, bounds)
+        free = free_params(config, params, bounds)
+        free = _narrow_default_bounds(config, Spec(free, self.objective, tuple(couplings)),
+                                      set(bounds or ()))
+        self.params = free
         self.spec = Spec(self.params, self.objective, tuple(couplings), ineqs, pens, grid)
         self.config = config
         self.start = np.array([float(get_value(config, p)) for p in params])
@@ -228,6 +311,7 @@ class Problem:
             sc = build(design_config(jnp.asarray(self.start), config, self.spec))
             for t in self.objective.terms:
                 band_limits(sc, t)  # an unsampled imager: ParameterError now, not in a trace
+        _check_box(config, self.spec)
         if check:
             self.check_feasible(self.start, "the starting design")
 

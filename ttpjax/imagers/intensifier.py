@@ -80,7 +80,15 @@ import numpy as np
 from .. import spectra as S
 from ..display import Display, display_from_config
 from ..mtf import Diffraction, FiberTaper, Gaussian, ProximityFocus
-from ..params import Domain, Param
+from ..params import (
+    REASON_F_NUMBER,
+    REASON_FILL,
+    REASON_FRACTION,
+    REASON_NOISE_FACTOR,
+    REASON_TRANSMISSION,
+    Domain,
+    Param,
+)
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
 from .reflective import (
@@ -296,10 +304,10 @@ def cathode_params(illumination="starlight", response="gaas-gen3", noise_factor=
         Param("ebi_fc", "float", "fc", "equivalent background input (2856 K light); typical "
               "Gen III 2.5e-11 lm/cm^2 = 2.3e-8 fc", low=0.0, high=1.0, default=2.3e-8),
         Param("noise_factor", "float", "", "Nf of the gain stage (ideal MCP 1.4, typical 2)",
-              low=1.0, high=100.0, default=noise_factor),
+              low=1.0, high=100.0, default=noise_factor, reason=REASON_NOISE_FACTOR),
         Param("focal_length_cm", "float", "cm", "objective focal length Fo", low=0.0,
               low_open=True, high=1e3),
-        Param("f_number", "float", "", "objective F#", low=0.0, low_open=True, high=100.0),
+        Param("f_number", "float", "", "objective F#", low=0.5, high=100.0, reason=REASON_F_NUMBER),
         Param("optics_wavelength_um", "float", "um", "diffraction wavelength (default: "
               "signal-weighted mean)", low=0.2, high=3.0, optional=True),
         Param("optics_blur_mrad", "float", "mrad", "Gaussian objective blur (sigma)",
@@ -392,7 +400,7 @@ class DirectViewI2(_Cathode):
             Param("tube_gain_fL_fc", "float", "fL/fc", "tube brightness gain Gtube (typical "
                   "3e4)", low=0.0, low_open=True, high=1e7, default=3.0e4),
             Param("eyepiece_transmission", "float", "", "eyepiece transmission tau_eye",
-                  low=0.0, low_open=True, high=1.0, default=0.9),
+                  low=0.0, low_open=True, high=1.0, default=0.9, reason=REASON_TRANSMISSION),
             Param("eyepiece_sigma_mrad", "float", "mrad", "eyepiece Gaussian blur sigma at "
                   "the eye", low=0.0, high=100.0, default=0.1),
             Param("magnification", "float", "", "angular magnification SMAG (goggle: 1)",
@@ -593,9 +601,9 @@ def ccd_params(read_noise=50.0):
         Param("pitch_v_um", "float", "um", "CCD vertical pitch (default: pitch_h_um)", low=0.0,
               low_open=True, high=1e3, optional=True),
         Param("fill_factor_h", "float", "", "CCD linear fill factor (active/pitch)", low=0.0,
-              low_open=True, high=1.0, default=1.0),
+              low_open=True, high=1.0, default=1.0, reason=REASON_FILL),
         Param("fill_factor_v", "float", "", "CCD vertical linear fill factor", low=0.0,
-              low_open=True, high=1.0, default=1.0),
+              low_open=True, high=1.0, default=1.0, reason=REASON_FILL),
         Param("columns", "int", "", "CCD columns", low=1, high=100_000, default=640),
         Param("rows", "int", "", "CCD rows", low=1, high=100_000, default=480),
         Param("frame_rate_hz", "float", "Hz", "T_CCD, fields per second", low=0.0,
@@ -605,7 +613,7 @@ def ccd_params(read_noise=50.0):
         Param("dark_electrons", "float", "e/pixel/field", "CCD dark electrons", low=0.0,
               high=1e9, default=0.0),
         Param("cte", "float", "", "charge-transfer efficiency", low=0.0, high=1.0,
-              default=0.99999),
+              default=0.99999, reason=REASON_FRACTION),
         Param("transfers_h", "float", "", "horizontal transfers (default: columns)", low=0.0,
               high=1e6, optional=True),
         Param("transfers_v", "float", "", "vertical transfers (default: rows)", low=0.0,
@@ -735,7 +743,7 @@ class I2CCDCamera(_CCDReadout):
                   "(default: from QE and pixel area)", low=0.0, low_open=True, high=1e6,
                   optional=True),
             Param("ccd_quantum_efficiency", "float", "", "CCD QE at the phosphor wavelength",
-                  low=0.0, low_open=True, high=1.0, default=0.4),
+                  low=0.0, low_open=True, high=1.0, default=0.4, reason=REASON_FRACTION),
             Param("phosphor_wavelength_um", "float", "um", "phosphor peak (P43: 0.545)",
                   low=0.38, high=0.78, default=0.545),
             *ccd_params(),

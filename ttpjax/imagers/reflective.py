@@ -64,7 +64,15 @@ from ..mtf import (
     PseudoInterlace,
     SampleHold,
 )
-from ..params import Domain, Param, ParameterError
+from ..params import (
+    REASON_F_NUMBER,
+    REASON_FILL,
+    REASON_FRACTION,
+    REASON_TRANSMISSION,
+    Domain,
+    Param,
+    ParameterError,
+)
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
 
@@ -278,9 +286,11 @@ COMMON_SPECTRA = (
     *spectrum_params("background_reflectance", S.REFLECTANCE_PRESETS, "green-vegetation", "",
                      "background reflectance RB(lambda)"),
     Param("optics_transmission", "float", "", "objective and filter transmission (scalar "
-          "factor of C(lambda))", low=0.0, low_open=True, high=1.0, default=0.8),
+          "factor of C(lambda))", low=0.0, low_open=True, high=1.0, default=0.8,
+          reason=REASON_TRANSMISSION),
     Param("optics_transmission_values", "float-array", "", "spectral C(lambda) on the grid "
-          "(times optics_transmission)", low=0.0, high=1.0, optional=True, max_length=10_000),
+          "(times optics_transmission)", low=0.0, high=1.0, optional=True, max_length=10_000,
+          reason=REASON_TRANSMISSION),
 )
 ARRAY_KEYS = ("illumination_W_cm2_um", "atmosphere_transmission_values",
               "target_reflectance_values", "background_reflectance_values", "response_A_W",
@@ -533,8 +543,8 @@ class ReflectiveCamera(FrontEnd):
                   max_length=10_000),
             Param("focal_length_cm", "float", "cm", "objective focal length Fo", low=0.0,
                   low_open=True, high=1e3),
-            Param("f_number", "float", "", "F# = Fo / aperture diameter", low=0.0,
-                  low_open=True, high=100.0),
+            Param("f_number", "float", "", "F# = Fo / aperture diameter", low=0.5,
+                  high=100.0, reason=REASON_F_NUMBER),
             Param("optics_wavelength_um", "float", "um", "diffraction wavelength (default: "
                   "signal-weighted mean)", low=0.2, high=3.0, optional=True),
             Param("optics_blur_mrad", "float", "mrad", "Gaussian optics blur (sigma)",
@@ -545,9 +555,9 @@ class ReflectiveCamera(FrontEnd):
                   "pitch_h_um)", low=0.0, low_open=True, high=1e3, optional=True),
             Param("fill_factor_h", "float", "", "horizontal linear fill factor (active "
                   "size / pitch, App E 3 Dfil)", low=0.0, low_open=True, high=1.0,
-                  default=1.0),
+                  default=1.0, reason=REASON_FILL),
             Param("fill_factor_v", "float", "", "vertical linear fill factor", low=0.0,
-                  low_open=True, high=1.0, default=1.0),
+                  low_open=True, high=1.0, default=1.0, reason=REASON_FILL),
             Param("columns", "int", "", "detector columns", low=1, high=100_000, default=640),
             Param("rows", "int", "", "detector rows", low=1, high=100_000, default=480),
             Param("frame_rate_hz", "float", "Hz", "T_CCD: frames (fields if interlaced) per "
@@ -567,7 +577,7 @@ class ReflectiveCamera(FrontEnd):
             Param("frames_integrated", "float", "", "F_INT, frames integrated", low=1.0,
                   high=1e4, default=1.0),
             Param("cte", "float", "", "charge-transfer efficiency", low=0.0, high=1.0,
-                  default=0.99999),
+                  default=0.99999, reason=REASON_FRACTION),
             Param("transfers_h", "float", "", "horizontal charge transfers (default: "
                   "columns)", low=0.0, high=1e6, optional=True),
             Param("transfers_v", "float", "", "vertical charge transfers (default: rows)",

@@ -63,7 +63,16 @@ from ..mtf import (
     Reconstruction,
     Tabulated,
 )
-from ..params import Domain, Param, ParameterError
+from ..params import (
+    REASON_BOOST,
+    REASON_F_NUMBER,
+    REASON_FILL,
+    REASON_FRACTION,
+    REASON_TRANSMISSION,
+    Domain,
+    Param,
+    ParameterError,
+)
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
@@ -204,12 +213,12 @@ class ThermalImager(FrontEnd):
             _p("scan", "str", "", "staring FPA or parallel scan", choices=SCAN_MODES,
                default="staring"),
             _p("f_number", "float", "", "optics F-number (or give aperture_mm)", high=1e3,
-               optional=True, **_POS),
+               optional=True, low=0.5, reason=REASON_F_NUMBER),
             _p("aperture_mm", "float", "mm", "entrance aperture diameter (instead of f_number)",
                high=1e5, optional=True, **_POS),
             _p("focal_length_cm", "float", "cm", "effective focal length Fo", high=1e5, **_POS),
             _p("optics_transmission", "float", "", "optics transmission tau", high=1.0,
-               default=0.8, **_POS),
+               default=0.8, **_POS, reason=REASON_TRANSMISSION),
             _p("band_um", "float-array", "um", "flat spectral band [lo, hi] (strictly "
                "increasing), used when wavelength_um is not given", high=100.0,
                default=[3.0, 5.0], max_length=2, **_POS),
@@ -217,7 +226,8 @@ class ThermalImager(FrontEnd):
                "spectral response (strictly increasing)", high=100.0, optional=True,
                max_length=1000, **_POS),
             _p("spectral_response", "float-array", "", "relative response S at wavelength_um "
-               "(peak 1)", low=0.0, high=1.0, optional=True, max_length=1000),
+               "(peak 1)", low=0.0, high=1.0, optional=True, max_length=1000,
+               reason=REASON_FRACTION),
             _p("diffraction_wavelength_um", "float", "um", "wavelength for the diffraction "
                "MTF (default: response-weighted mean, the band centre)", high=100.0,
                optional=True, **_POS),
@@ -235,7 +245,7 @@ class ThermalImager(FrontEnd):
                optional=True, **_POS),
             _p("fill_factor", "float", "", "linear fill factor per axis, active size / pitch "
                "(area fill = fill_factor^2; default 1 unless a detector size is given)",
-               high=1.0, optional=True, **_POS),
+               high=1.0, optional=True, **_POS, reason=REASON_FILL),
             _p("pixels_h", "int", "", "detectors (samples) across the field", low=1,
                high=100_000, default=256),
             _p("pixels_v", "int", "", "detectors (samples) down the field", low=1,
@@ -252,7 +262,8 @@ class ThermalImager(FrontEnd):
                "(<= 1/frame_rate; default: the full frame time)", high=10.0, optional=True,
                **_POS),
             _p("scan_efficiency", "float", "", "scan efficiency eta_scan (parallel scan, "
-               "Eq 9.18; typically 0.4-0.75)", high=1.0, default=0.75, **_POS),
+               "Eq 9.18; typically 0.4-0.75)", high=1.0, default=0.75, **_POS,
+               reason=REASON_FRACTION),
             _p("n_detectors", "int", "", "total detectors N_det (parallel scan, Eq 9.18; "
                "e.g. 240 x 4 TDI = 960)", low=1, high=10_000_000, optional=True),
             _p("scan_blur_um", "float", "um", "scan-direction temporal integration blur at "
@@ -261,7 +272,7 @@ class ThermalImager(FrontEnd):
                "must equal target.scene_contrast_temperature_K)", high=1e4, default=10.0,
                **_POS),
             _p("boost_gain", "float", "", "high-frequency boost gain at the half-sample "
-               "frequency (1 = none)", low=1.0, high=100.0, default=1.0),
+               "frequency (1 = none)", low=1.0, high=100.0, default=1.0, reason=REASON_BOOST),
             _p("electronics_cutoff_fraction", "float", "", "horizontal electronic low-pass "
                "cutoff as a fraction of the half-sample frequency (omit: none)", high=1e3,
                optional=True, **_POS),
@@ -393,6 +404,11 @@ class ThermalImager(FrontEnd):
 
         if ("f_number" in cfg) == ("aperture_mm" in cfg):
             fail("imager.f_number / imager.aperture_mm: give exactly one of them")
+        if "aperture_mm" in cfg and 10.0 * cfg["focal_length_cm"] / cfg["aperture_mm"] < 0.5:
+            fail(f"imager.aperture_mm = {cfg['aperture_mm']!r} mm: the F-number "
+                 f"{10.0 * cfg['focal_length_cm'] / cfg['aperture_mm']:.3g} it gives with "
+                 f"focal_length_cm = {cfg['focal_length_cm']!r} is below 0.5; "
+                 f"{REASON_F_NUMBER}")
         band = cfg["band_um"]
         if "wavelength_um" in cfg or "spectral_response" in cfg:
             if not ("wavelength_um" in cfg and "spectral_response" in cfg):

@@ -20,7 +20,14 @@ from ..atmosphere import ENHANCEMENT_MODES, SKY_TO_GROUND, Atmosphere, ContrastE
 from ..config_paths import parse_path, set_value
 from ..imagers import REGISTRY
 from ..metric import TASK_PRESETS, TTPF_VARIANTS
-from ..params import Param, ParameterError, check_value, validate
+from ..params import (
+    REASON_PROBABILITY,
+    REASON_TRANSMISSION,
+    Param,
+    ParameterError,
+    check_value,
+    validate,
+)
 from ..performance import Target, Task
 from ..performance import evaluate as _evaluate
 
@@ -54,12 +61,12 @@ TASK = (
           low_open=True, high=1000.0, optional=True),
     Param("ttpf", "str", "", "TTPF variant", choices=TTPF_VARIANTS, default="default"),
     Param("p_chance", "float", "", "chance probability (preset sets it)", low=0.0, high=1.0,
-          high_open=True, optional=True),
+          high_open=True, optional=True, reason=REASON_PROBABILITY),
     Param("mistakes", "bool", "", "apply the 0.1 mistake rate (Eq A-6)", default=False),
 )
 ATMOSPHERE = (
     Param("transmission_per_km", "float", "", "Beer's-law transmission over 1 km", low=0.0,
-          low_open=True, high=1.0, optional=True),
+          low_open=True, high=1.0, optional=True, reason=REASON_TRANSMISSION),
     Param("extinction_per_km", "float", "1/km", "Beer's-law coefficient beta", low=0.0,
           high=50.0, optional=True),
     Param("sky_to_ground", "float", "", "SGR (1 = Beer's law only)", low=0.0, low_open=True,

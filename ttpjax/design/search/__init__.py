@@ -122,6 +122,11 @@ def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, const
             raise ParameterError(f"out = {str(out)!r}: exists and is not a folder")
     config = load_scenario(scenario, overrides)
     params = check_params(config, params)
+    for path, pair in (bounds or {}).items():
+        if not (isinstance(pair, (tuple, list)) and len(pair) == 2 and all(
+                isinstance(b, numbers.Real) and math.isfinite(b) for b in pair)):
+            raise ParameterError(f"bounds[{path!r}] = {pair!r}: a search needs a pair of "
+                                 "finite numbers (low, high)")
     problem = Problem(config, objective, params, bounds=bounds, constraints=constraints,
                       grid=grid)
     res = _solve(problem, solver, int(multistart), int(max_steps), float(tol), seed,
