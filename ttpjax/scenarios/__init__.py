@@ -9,6 +9,7 @@ design layer can put JAX tracers at any numeric key (``imager.f_number``) and di
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import equinox as eqx
@@ -267,3 +268,51 @@ def evaluate(scenario: Scenario, **kwargs):
     """:func:`ttpjax.evaluate` on a scenario's own target, task, atmosphere and ranges."""
     return _evaluate(scenario.imager, scenario.target, scenario.task, scenario.range_km,
                      atmosphere=scenario.atmosphere, enhancement=scenario.enhancement, **kwargs)
+
+
+def _toml_value(path, value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        if not np.isfinite(v):
+            raise ParameterError(f"{path} = {v!r}: a scenario holds finite numbers only")
+        return repr(v)
+    if isinstance(value, str):
+        return json.dumps(value)  # a JSON string is a TOML basic string
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(f"{path}[{i}]", v) for i, v in enumerate(value)) + "]"
+    raise ParameterError(f"{path}: a {type(value).__name__} cannot be written to a scenario")
+
+
+def _is_table_list(value) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+
+
+def _toml_lines(table: dict, path: str, lines: list) -> None:
+    plain = [(k, v) for k, v in table.items() if not isinstance(v, dict) and
+             not _is_table_list(v)]
+    lines += [f"{k} = {_toml_value(f'{path}.{k}' if path else k, v)}" for k, v in plain]
+    for k, v in table.items():
+        sub = f"{path}.{k}" if path else k
+        if isinstance(v, dict):
+            lines += ["", f"[{sub}]"]
+            _toml_lines(v, sub, lines)
+        elif _is_table_list(v):
+            for item in v:
+                lines += ["", f"[[{sub}]]"]
+                _toml_lines(item, sub, lines)
+
+
+def to_toml(config: dict) -> str:
+    """A scenario config as TOML text that :func:`load_config` reads back to the same config.
+
+    Floats are written with ``repr``, so every value round-trips exactly and the scenario
+    read back gives bit-identical results. Tables and lists of tables (``[[imager.h_pre]]``)
+    keep their order.
+    """
+    lines: list = []
+    _toml_lines(config, "", lines)
+    return "\n".join(lines).lstrip("\n") + "\n"
