@@ -69,11 +69,18 @@ def _emit(args, obj, text: str) -> None:
         print(text)
 
 
+def _load_config(args) -> dict:
+    """The validated config of SCENARIO with --set applied (nothing built or computed)."""
+    from . import scenarios as S
+
+    return S.load_config(args.scenario, args.set or [])
+
+
 def _load(args):
     """(validated config, built scenario) from SCENARIO and --set."""
     from . import scenarios as S
 
-    cfg = S.load_config(args.scenario, args.set or [])
+    cfg = _load_config(args)
     return cfg, S.build(cfg)
 
 
@@ -297,7 +304,7 @@ def cmd_gradient(args) -> int:
     from . import design
     from .report import format_table
 
-    cfg, _ = _load(args)
+    cfg = _load_config(args)
     params = _design_inputs(args, cfg)
     res = design.gradient(cfg, args.objective, params)
     grad, ela = dict(res["gradient"]), dict(res["elasticity"])
@@ -358,7 +365,7 @@ def cmd_optimize(args) -> int:
         raise ParameterError(f"--max-steps = {args.max_steps}: allowed: an integer >= 1")
     if args.multistart < 0:
         raise ParameterError(f"--multistart = {args.multistart}: allowed: an integer >= 0")
-    cfg, _ = _load(args)
+    cfg = _load_config(args)
     params = _design_inputs(args, cfg)
     bounds = _parse_bounds(cfg, args.bound, params)
     res = design.optimize(cfg, args.objective, params, solver=args.solver, bounds=bounds,

@@ -125,12 +125,16 @@ def read(name_or_path) -> dict:
         names = ", ".join(available())
         raise ParameterError(f"scenario {str(name_or_path)!r}: no such embedded name or file "
                              f"(embedded: {names})")
+    if path.is_dir():
+        raise ParameterError(f"scenario {str(name_or_path)!r}: is a folder, not a TOML file")
     if path.stat().st_size > MAX_FILE_BYTES:
         raise ParameterError(f"scenario file {path}: larger than {MAX_FILE_BYTES} bytes")
     try:
         text = path.read_text()
     except UnicodeDecodeError as err:
         raise ParameterError(f"scenario file {path}: not UTF-8 text ({err.reason})") from None
+    except OSError as err:
+        raise ParameterError(f"scenario file {path}: cannot be read ({err.strerror})") from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -1,0 +1,241 @@
+"""A table of the mistakes users make, through the command line and the Python API.
+
+Every command-line mistake exits 2 with one ``error:`` line on stderr that names the key
+(or option), the value and what is allowed; nothing is written to the working folder and
+nothing is compiled (the error comes before any computation). Every Python mistake raises
+``ttpjax.params.ParameterError`` (a ``ValueError``) with the same kind of message.
+"""
+
+from __future__ import annotations
+
+import jax
+import pytest
+
+from tests.test_cli import run_many
+from ttpjax import scenarios as S
+from ttpjax.cli import main
+
+GOOD_FILE = """
+name = "user"
+[imager]
+type = "generic"
+noise_psd_fL2_s_mrad2 = 1e-5
+[imager.display]
+luminance_fL = 5.0
+magnification = 10.0
+[target]
+{target}
+[task]
+v50 = 20.0
+[ranges]
+km = [1.0, 2.0]
+"""
+
+FILES = {
+    "missing.toml": GOOD_FILE.format(target="contrast = 0.2"),
+    "typo.toml": GOOD_FILE.format(target="sise_m = 3.0\ncontrast = 0.2"),
+    "syntax.toml": "name = 'x'\n[imager\n",
+    "negative.toml": GOOD_FILE.format(target="size_m = -3.0\ncontrast = 0.2"),
+    "nan.toml": GOOD_FILE.format(target="size_m = nan\ncontrast = 0.2"),
+    "binary.toml": b"\xff\xfe\x00name",
+}
+
+EV = ["evaluate", "report-4.5"]
+TH = ["evaluate", "exp25-mwir"]
+GR = ["gradient", "exp25-mwir", "--objective", "range@0.5", "--params"]
+OPT = ["optimize", "exp25-mwir", "--objective", "range@0.5", "--params", "imager.f_number"]
+SW = ["sweep", "report-4.5"]
+
+#: (id, argv, texts the error line must contain)
+CLI_MISTAKES = [
+    # scenario values, --set and files
+    ("set-unknown-key", EV + ["--set", "imager.display.luminanse_fL=5"],
+     ["imager.display.luminanse_fL", "did you mean 'luminance_fL'"]),
+    ("set-unknown-section", EV + ["--set", "imagr.f_number=2"], ["imagr"]),
+    ("set-out-of-range", EV + ["--set", "imager.display.luminance_fL=-5"],
+     ["imager.display.luminance_fL", "-5", "allowed", "fL"]),
+    ("set-wrong-type", EV + ["--set", 'target.size_m="big"'],
+     ["target.size_m", "'big'", "expected a number"]),
+    ("set-bool-for-number", EV + ["--set", "target.size_m=true"], ["target.size_m", "number"]),
+    ("set-list-for-number", EV + ["--set", "target.size_m=[1, 2]"], ["target.size_m"]),
+    ("set-nan", EV + ["--set", "target.size_m=nan"], ["target.size_m", "finite"]),
+    ("set-inf", EV + ["--set", "target.size_m=inf"], ["target.size_m", "finite"]),
+    ("set-bad-choice", EV + ["--set", "imager.observer.ctf_model=bartn"],
+     ["imager.observer.ctf_model", "did you mean 'barten'"]),
+    ("set-syntax", EV + ["--set", "imager.display.luminance_fL"], ["--set", "KEY.PATH=VALUE"]),
+    ("set-zero-size", EV + ["--set", "target.size_m=0"], ["target.size_m", "0 < value"]),
+    ("set-contrast-zero", EV + ["--set", "target.contrast=0"], ["target.contrast", "allowed"]),
+    ("set-v50-negative", EV + ["--set", "task.v50=-3"], ["task.v50", "-3"]),
+    ("set-task-preset", EV + ["--set", "task.preset=identify"], ["task.preset"]),
+    ("set-transmission", EV + ["--set", "atmosphere.transmission_per_km=1.5"],
+     ["atmosphere.transmission_per_km", "1.5", "transmits at most"]),
+    ("set-f-number", TH + ["--set", "imager.f_number=0.3"],
+     ["imager.f_number", "0.3", "0.5 <= value", "aplanatic"]),
+    ("set-negative-pitch", TH + ["--set", "imager.pitch_um=-30"],
+     ["imager.pitch_um", "-30", "um"]),
+    ("set-fill-above-one", TH + ["--set", "imager.fill_factor=1.2", "--set",
+                                 "imager.detector_um=28"], ["imager."]),
+    ("set-detector-above-pitch", TH + ["--set", "imager.detector_um=40"],
+     ["imager.detector_h_um", "40", "pitch"]),
+    ("set-integer-key-fraction", TH + ["--set", "imager.pixels_h=255.5"],
+     ["imager.pixels_h", "expected an integer"]),
+    ("set-optics-transmission", TH + ["--set", "imager.optics_transmission=1.01"],
+     ["imager.optics_transmission", "1.01", "transmits at most"]),
+    ("set-boost-below-one", TH + ["--set", "imager.boost_gain=0.5"],
+     ["imager.boost_gain", "0.5", "boost"]),
+    ("set-ranges", EV + ["--set", "ranges.num=0"], ["ranges.num", "0"]),
+    ("no-scenario", ["evaluate", "no-such-scenario"], ["no-such-scenario", "report-4.5"]),
+    ("file-missing-key", ["evaluate", "missing.toml"], ["target.size_m", "missing required key"]),
+    ("file-typo", ["evaluate", "typo.toml"], ["target.sise_m", "did you mean 'size_m'"]),
+    ("file-syntax", ["evaluate", "syntax.toml"], ["syntax.toml"]),
+    ("file-negative", ["evaluate", "negative.toml"], ["target.size_m", "-3"]),
+    ("file-nan", ["evaluate", "negative.toml".replace("negative", "nan")],
+     ["target.size_m", "finite"]),
+    ("file-binary", ["evaluate", "binary.toml"], ["binary.toml"]),
+    ("file-is-folder", ["evaluate", "folder.toml"], ["folder.toml"]),
+    # evaluate / curves options
+    ("curves-negative-range", ["curves", "report-4.5", "--range-km", "-1"],
+     ["--range-km", "-1"]),
+    ("curves-zero-range", ["curves", "report-4.5", "--range-km", "0"], ["--range-km", "0"]),
+    ("curves-plot-format", ["curves", "report-4.5", "--plot", "c.gif"], ["--plot", "c.gif"]),
+    # objectives and free parameters
+    ("objective-p-above-one", GR + ["imager.f_number", "--objective", "range@1.5"],
+     ["range@1.5", "0 < p < 1"]),
+    ("objective-negative-range", GR + ["imager.f_number", "--objective", "probability@-1"],
+     ["probability@-1", "R > 0 km", "-1"]),
+    ("objective-unknown", GR + ["imager.f_number", "--objective", "speed@2"],
+     ["'speed@2'", "probability", "mean-probability"]),
+    ("objective-bad-number", GR + ["imager.f_number", "--objective", "range@0.5.5"],
+     ["range@0.5.5", "do not parse"]),
+    ("objective-infinite", GR + ["imager.f_number", "--objective", "probability@1e400"],
+     ["probability@1e400", "finite"]),
+    ("objective-band-order", GR + ["imager.f_number", "--objective", "mean-probability@3:1"],
+     ["mean-probability@3:1", "R1 < R2"]),
+    ("objective-task", GR + ["imager.f_number", "--objective", "range@0.5[dance]"],
+     ["dance"]),
+    ("params-unknown", GR + ["imager.nosuch"], ["imager.nosuch"]),
+    ("params-typo", GR + ["imager.f_numbr"], ["imager.f_numbr", "did you mean"]),
+    ("params-integer-key", GR + ["imager.pixels_h"],
+     ["imager.pixels_h", "integer key", "not treat it as continuous"]),
+    ("params-string-key", GR + ["imager.scan"], ["imager.scan", "not a continuous"]),
+    ("params-repeated", GR + ["imager.f_number,imager.f_number"], ["repeated"]),
+    ("params-empty", GR + [","], ["--params"]),
+    ("params-name", GR + ["name"], ["name"]),
+    # searches
+    ("optimize-solver", OPT + ["--solver", "newton"],
+     ["--solver", "'newton'", "lbfgsb, projected-gradient, bfgs, lbfgs"]),
+    ("optimize-solver-typo", OPT + ["--solver", "bfgss"], ["did you mean 'bfgs'"]),
+    ("bound-below-domain", OPT + ["--bound", "imager.f_number=0:6"],
+     ["imager.f_number", "lower bound 0", "0.5 <= value", "aplanatic"]),
+    ("bound-negative", OPT + ["--bound", "imager.f_number=-1:6"],
+     ["imager.f_number", "lower bound -1"]),
+    ("bound-above-domain", OPT + ["--bound", "imager.f_number=1:5000"],
+     ["imager.f_number", "upper bound 5000"]),
+    ("bound-order", OPT + ["--bound", "imager.f_number=6:1"], ["--bound", "LOW < HIGH"]),
+    ("bound-syntax", OPT + ["--bound", "imager.f_number=1"], ["--bound"]),
+    ("bound-not-free", OPT + ["--bound", "imager.pitch_um=20:40"], ["imager.pitch_um"]),
+    ("bound-start-outside", OPT + ["--bound", "imager.f_number=3:6"],
+     ["imager.f_number", "starting value"]),
+    ("bound-invalid-corner", ["optimize", "exp25-mwir", "--objective", "range@0.5",
+                              "--params", "imager.pitch_um", "--bound",
+                              "imager.pitch_um=10:40"],
+     ["imager.pitch_um = 10", "imager.detector_h_um", "pitch"]),
+    ("optimize-max-steps", OPT + ["--max-steps", "0"], ["--max-steps", "0", "integer >= 1"]),
+    ("optimize-multistart", OPT + ["--multistart", "-1"], ["--multistart", "-1"]),
+    ("optimize-out-is-file", OPT + ["--out", "typo.toml"], ["--out", "typo.toml"]),
+    ("optimize-plot-format", OPT + ["--plot", "h.txt"], ["--plot", "h.txt"]),
+    # sweeps
+    ("sweep-key", SW + ["--grid", "imager.f_numbr=1:2:3"], ["imager.f_numbr", "unknown key"]),
+    ("sweep-range", SW + ["--grid", "target.size_m=-1:2:3"], ["target.size_m", "-1", "allowed"]),
+    ("sweep-spec", SW + ["--grid", "target.size_m=1:2"], ["--grid", "START:STOP:NUM"]),
+    ("sweep-num-zero", SW + ["--grid", "target.size_m=1:2:0"], ["--grid"]),
+    ("sweep-too-many", SW + ["--grid", "target.size_m=1:2:2000", "--grid",
+                             "target.contrast=0.1:0.5:2000"], ["--grid", "at most"]),
+    ("sweep-num-too-large", SW + ["--grid", "target.size_m=1:2:100000"],
+     ["--grid", "NUM an integer from 1 to 10000"]),
+    ("sweep-twice", SW + ["--grid", "target.size_m=1:2:3", "--grid", "target.size_m=1:3:3"],
+     ["swept twice"]),
+    ("sweep-integer-key", ["sweep", "exp25-mwir", "--grid", "imager.pixels_h=100:300:3"],
+     ["imager.pixels_h", "integer key"]),
+    ("sweep-string-key", ["sweep", "exp25-mwir", "--grid", "imager.scan=1:2:2"],
+     ["imager.scan"]),
+    ("sweep-format", SW + ["--grid", "target.size_m=1:2:3", "--out", "o.xlsx"],
+     ["--out", "o.xlsx", ".csv"]),
+    ("sweep-out-folder-missing", SW + ["--grid", "target.size_m=1:2:3", "--out",
+                                       "nowhere/o.csv"], ["--out", "nowhere"]),
+    ("sweep-plot-three-keys", SW + ["--grid", "target.size_m=1:2:2", "--grid",
+                                    "target.contrast=0.1:0.2:2", "--grid",
+                                    "task.v50=10:20:2", "--plot", "s.png"], ["--plot"]),
+    ("sweep-set", SW + ["--grid", "target.size_m=1:2:3", "--set", "target.contrast=0"],
+     ["target.contrast", "allowed"]),
+    ("sweep-cpu-devices", SW + ["--grid", "target.size_m=1:2:3", "--cpu-devices", "0"],
+     ["--cpu-devices"]),
+    ("demo-out-is-file", ["demo", "--out", "typo.toml"], ["--out", "typo.toml"]),
+]
+
+
+def _write_files(folder):
+    for name, text in FILES.items():
+        path = folder / name
+        path.write_bytes(text) if isinstance(text, bytes) else path.write_text(text)
+    (folder / "folder.toml").mkdir()
+
+
+def _check_error(case, needles, code, out, err):
+    assert code == 2, (case, code, err[-2000:])
+    assert "Traceback" not in err, (case, err)
+    lines = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1 and len(err.strip().splitlines()) == 1, (case, err)
+    for needle in needles:
+        assert needle in lines[0], (case, needle, lines[0])
+
+
+_COMPILES = []
+
+
+@pytest.fixture(scope="module")
+def compile_events():
+    """The running list of XLA backend compiles (one entry per compile), after the small
+    eager operations of building every embedded scenario have been compiled once (they are
+    set-up, not the model)."""
+    for name in S.available():
+        S.build(S.load_config(name))
+    jax.monitoring.register_event_duration_secs_listener(
+        lambda name, secs, **_: _COMPILES.append(name)
+        if name.endswith("backend_compile_duration") else None)
+    return _COMPILES
+
+
+def test_the_table_is_large_and_distinct():
+    ids = [c[0] for c in CLI_MISTAKES]
+    assert len(ids) >= 60 and len(set(ids)) == len(ids)
+
+
+@pytest.mark.parametrize("case,args,needles", CLI_MISTAKES, ids=[c[0] for c in CLI_MISTAKES])
+def test_cli_mistake(case, args, needles, tmp_path, monkeypatch, capsys, compile_events):
+    """Exit 2, one error line naming the key and value, no file written, nothing compiled."""
+    _write_files(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    n = len(compile_events)
+    code = main(args)
+    cap = capsys.readouterr()
+    _check_error(case, needles, code, cap.out, cap.err)
+    assert cap.out == "", (case, cap.out)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert len(compile_events) == n, (case, "compiled before reporting the error")
+
+
+SUBPROCESS_CASES = ("set-unknown-key", "set-f-number", "file-missing-key", "sweep-key",
+                    "objective-negative-range", "bound-below-domain")
+
+
+def test_cli_mistakes_through_the_console_script(tmp_path):
+    """The installed program itself (argument parsing, exit status, stderr)."""
+    _write_files(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    cases = [c for c in CLI_MISTAKES if c[0] in SUBPROCESS_CASES]
+    results = run_many([args for _, args, _ in cases], tmp_path)
+    for (case, _, needles), res in zip(cases, results):
+        _check_error(case, needles, res.returncode, res.stdout, res.stderr)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
