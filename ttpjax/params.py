@@ -5,15 +5,21 @@ checks a plain dict (from TOML, ``--set`` or keyword arguments) against it *befo
 computation and raises :class:`ParameterError` (a ``ValueError``) naming the key, the value
 and what is allowed. ``docs/scenarios.md`` is generated from the same tables
 (:func:`markdown_table`), so documentation and checks cannot drift.
+
+The model objects check their concrete field values against the same tables at
+construction (:func:`check_fields`, called from their ``__check_init__``): a file value and
+the object field it becomes obey one Param and fail with one message format.
 """
 
 from __future__ import annotations
 
 import difflib
 import math
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+import jax
 import numpy as np
 
 
@@ -65,6 +71,14 @@ class Param:
     @property
     def required(self) -> bool:
         return self.default is None and not self.optional
+
+    def scaled(self, factor: float, unit: str, name: str | None = None) -> Param:
+        """This Param in another unit: bounds multiplied by ``factor`` (> 0), e.g. a field
+        of view in deg as one in mrad (factor 1000 pi/180)."""
+        return dataclasses.replace(
+            self, name=name or self.name, unit=unit, default=None,
+            low=None if self.low is None else self.low * factor,
+            high=None if self.high is None else self.high * factor)
 
 
 def _fail(path, value, param: Param, why=""):
@@ -126,6 +140,103 @@ def check_value(path: str, value, param: Param):
     raise AssertionError(f"unknown Param kind {param.kind!r}")
 
 
+def _inside(a: np.ndarray, param: Param) -> np.ndarray:
+    """Elementwise: finite and inside the Param's range."""
+    ok = np.isfinite(a)
+    if param.low is not None:
+        ok &= (a > param.low) if param.low_open else (a >= param.low)
+    if param.high is not None:
+        ok &= (a < param.high) if param.high_open else (a <= param.high)
+    return ok
+
+
+def check_fields(owner: str, values: dict, params: dict) -> None:
+    """Check a model object's field values against their Params; raise ParameterError.
+
+    ``values``: field name -> value; ``params``: field name -> :class:`Param` (fields
+    without one are not checked). Messages name ``owner.field`` (``owner.field[i]`` for an
+    array element) in the format of file validation, e.g. ``Target.size_m = -3.0 m: out
+    of range; allowed: 0 < value <= 1000 (in m)``.
+
+    None (an optional field left out) and JAX tracers (values under ``jit``, ``grad``,
+    ``vmap``) pass unchecked. Python strings, bools and ints (static fields) are checked
+    as file values are (:func:`check_value`). Numbers and arrays (numpy or JAX, any shape,
+    e.g. a batch of designs) are checked elementwise: finite and inside the range; an
+    "int" Param bounds such an array but does not require whole numbers (float leaves,
+    which the design layer may relax continuously).
+    """
+    for name, value in values.items():
+        param = params.get(name)
+        if param is None:
+            continue
+        path = f"{owner}.{name}"
+        if isinstance(value, (str, bool, int, np.integer)):
+            check_value(path, value, param)
+            continue
+        a = _concrete_array(value)
+        if a is None:
+            continue
+        ok = _inside(a, param)
+        if ok.all():
+            continue
+        index = np.unravel_index(int(np.argmin(ok)), a.shape)
+        element = dataclasses.replace(param, kind="float")
+        _check_number(path + _index_text(index, a.ndim), float(a[index]), element)
+        raise AssertionError("unreachable: the element is outside the range")
+
+
+def _index_text(index, ndim) -> str:
+    return f"[{', '.join(str(i) for i in index)}]" if ndim else ""
+
+
+def _concrete_array(x):
+    """``x`` as a float numpy array, or None for None, a JAX tracer or a placeholder."""
+    if x is None or isinstance(x, jax.core.Tracer):
+        return None
+    try:
+        return np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
+def check_relation(path: str, value, other_path: str, other, holds, relation: str,
+                   unit: str = "") -> None:
+    """A cross-field check: ParameterError unless ``holds(value, other)`` elementwise.
+
+    For concrete values only (None or a JAX tracer on either side skips the check);
+    arrays broadcast. The message names both, e.g. ``ThermalImager.detector_h_um = 35.0
+    um: must be <= pitch_h_um = 30.0 um``; ``relation`` is the phrase before
+    ``other_path`` and ``unit`` the unit of both values.
+    """
+    a, b = _concrete_array(value), _concrete_array(other)
+    if a is None or b is None:
+        return
+    a, b = np.broadcast_arrays(a, b)
+    ok = np.asarray(holds(a, b), bool)
+    if ok.all():
+        return
+    index = np.unravel_index(int(np.argmin(ok)), ok.shape)
+    u = f" {unit}" if unit else ""
+    raise ParameterError(f"{path}{_index_text(index, ok.ndim)} = {float(a[index])!r}{u}: "
+                         f"must be {relation} {other_path} = {float(b[index])!r}{u}")
+
+
+def params_by_name(params, renames: dict | None = None, names=None) -> dict:
+    """Field name -> Param for :func:`check_fields`: the Param of the same name in the
+    table ``params`` (a tuple of Param or a :class:`Domain`), or for a field in
+    ``renames`` the Param it maps to (a name in the table, or a Param). ``names``: the
+    fields (default: every Param of the table); fields without a Param are left out."""
+    table = {p.name: p for p in getattr(params, "params", params)}
+    renames = renames or {}
+    out = {}
+    for name in (table if names is None else names):
+        key = renames.get(name, name)
+        p = key if isinstance(key, Param) else table.get(key)
+        if p is not None and p.kind not in ("table", "table-list"):
+            out[name] = p
+    return out
+
+
 def validate(section: dict, params: list[Param] | tuple[Param, ...], path: str = "") -> dict:
     """Validate a dict against a parameter table; return it with defaults filled in.
 
@@ -178,3 +289,10 @@ class Domain:
 
     def validate(self, section, path=""):
         return validate(section, self.params, path or self.name)
+
+    def __getitem__(self, name: str) -> Param:
+        """The Param called ``name``."""
+        for p in self.params:
+            if p.name == name:
+                return p
+        raise KeyError(f"{self.name}: no parameter {name!r}")
