@@ -27,6 +27,8 @@ class Display(eqx.Module):
     magnification: if > 0, overrides the geometry (SMAG given directly).
     spot_sigma_cm: Gaussian spot standard deviation on the display, cm (0 = ideal).
     reconstruction: pixel reconstruction ("replicate", "bilinear", "bicubic" or "none").
+    Concrete values are checked against :data:`DISPLAY_DOMAIN`, and glare must be below
+    the luminance (:func:`check_glare`); tracers pass.
     """
 
     luminance_fL: jnp.ndarray = eqx.field(converter=as_float)
@@ -38,11 +40,9 @@ class Display(eqx.Module):
     reconstruction: str = eqx.field(static=True, default="replicate")
 
     def __check_init__(self):
-        if self.reconstruction not in RECONSTRUCTIONS:
-            raise ValueError(
-                f"display.reconstruction={self.reconstruction!r}: use one of "
-                f"{', '.join(RECONSTRUCTIONS)}"
-            )
+        check_fields("Display", {name: getattr(self, name) for name in _DISPLAY_FIELDS},
+                     _DISPLAY_FIELDS)
+        check_glare("Display", self.glare_fL, self.luminance_fL)
 
     def system_magnification(self, fov_v_mrad):
         """SMAG (Eq 4.2) for a vertical field of view in mrad."""
@@ -66,7 +66,7 @@ class Display(eqx.Module):
         return out
 
 
-from .params import Domain, Param  # noqa: E402
+from .params import Domain, Param, check_fields, check_relation, params_by_name  # noqa: E402
 
 DISPLAY_DOMAIN = Domain(
     "display",
@@ -86,6 +86,16 @@ DISPLAY_DOMAIN = Domain(
               default="replicate"),
     ),
 )
+
+
+_DISPLAY_FIELDS = params_by_name(DISPLAY_DOMAIN)
+
+
+def check_glare(path: str, glare_fL, luminance_fL) -> None:
+    """ParameterError unless the glare is below the luminance (both fL; ``path`` names the
+    display, e.g. ``imager.display``); JAX tracers are not compared."""
+    check_relation(f"{path}.glare_fL", glare_fL, "luminance_fL", luminance_fL,
+                   lambda g, lum: g < lum, "below", "fL")
 
 
 def display_from_config(cfg: dict) -> Display:

@@ -36,28 +36,66 @@ from .metric import (
     band_prep,
     ttpf,
 )
+from .params import Param, check_fields, params_by_name
 from .sampling import sampling_factor, system_srr
 from .system import System, specialise
+
+#: Parameter tables of the scenario sections ``[target]`` and ``[task]``; :class:`Target`
+#: and :class:`Task` check their concrete fields against them.
+TARGET = (
+    Param("size_m", "float", "m", "square root of the target area", low=0.0, low_open=True,
+          high=1000.0),
+    Param("contrast", "float", "", "zero-range contrast C_TGT0 (Eq 6.3)", low=0.0,
+          low_open=True, high=10.0, optional=True),
+    Param("delta_t_K", "float", "K", "thermal: zero-range target Delta T", low=0.0,
+          low_open=True, high=1000.0, optional=True),
+    Param("scene_contrast_temperature_K", "float", "K", "thermal: SCN_TMP", low=0.0,
+          low_open=True, high=1000.0, optional=True),
+)
+TASK = (
+    Param("preset", "str", "", "Table 6.2 task", choices=tuple(TASK_PRESETS), optional=True),
+    Param("v50", "float", "cycles", "V50 with chance removed (instead of a preset)", low=0.0,
+          low_open=True, high=1000.0, optional=True),
+    Param("ttpf", "str", "", "TTPF variant", choices=TTPF_VARIANTS, default="default"),
+    Param("p_chance", "float", "", "chance probability (preset sets it)", low=0.0, high=1.0,
+          high_open=True, optional=True),
+    Param("mistakes", "bool", "", "apply the 0.1 mistake rate (Eq A-6)", default=False),
+)
+_TARGET_FIELDS = params_by_name(TARGET)
+_TASK_FIELDS = params_by_name(TASK)
 
 
 class Target(eqx.Module):
     """A target: size (m, square root of the viewed area) and zero-range contrast.
 
     contrast: C_TGT0 (Eq 6.3) for reflected light, or Delta T0/(2 SCN_TMP) for thermal
-    imagers (Section 9.3; see :meth:`thermal`).
+    imagers (Section 9.3; see :meth:`thermal`). Concrete values are checked against
+    :data:`TARGET` (size in (0, 1000] m, contrast in (0, 10]); tracers pass.
     """
 
     size_m: jnp.ndarray = eqx.field(converter=as_float)
     contrast: jnp.ndarray = eqx.field(converter=as_float)
 
+    def __check_init__(self):
+        check_fields("Target", {"size_m": self.size_m, "contrast": self.contrast},
+                     _TARGET_FIELDS)
+
     @classmethod
     def thermal(cls, size_m, delta_t_K, scene_contrast_temperature_K):
-        """Thermal target: C_TGT0 = Delta T0 / (2 SCN_TMP) (Section 9.3)."""
+        """Thermal target: C_TGT0 = Delta T0 / (2 SCN_TMP) (Section 9.3); Delta T0 and
+        SCN_TMP in K, each in (0, 1000]."""
+        check_fields("Target.thermal", {"delta_t_K": delta_t_K,
+                                        "scene_contrast_temperature_K":
+                                            scene_contrast_temperature_K}, _TARGET_FIELDS)
         return cls(size_m, jnp.asarray(delta_t_K, float) / (2.0 * scene_contrast_temperature_K))
 
 
 class Task(eqx.Module):
-    """A task: V50 (cycles, chance removed), TTPF variant, chance and mistake corrections."""
+    """A task: V50 (cycles, chance removed), TTPF variant, chance and mistake corrections.
+
+    Concrete values are checked against :data:`TASK` (V50 in (0, 1000] cycles, p_chance in
+    [0, 1), ttpf one of the variants, mistakes a bool); tracers pass.
+    """
 
     v50: jnp.ndarray = eqx.field(converter=as_float)
     ttpf: str = eqx.field(static=True, default="default")
@@ -65,14 +103,13 @@ class Task(eqx.Module):
     mistakes: bool = eqx.field(static=True, default=False)
 
     def __check_init__(self):
-        if self.ttpf not in TTPF_VARIANTS:
-            raise ValueError(f"task ttpf={self.ttpf!r}: use one of {', '.join(TTPF_VARIANTS)}")
+        check_fields("Task", {"v50": self.v50, "ttpf": self.ttpf, "p_chance": self.p_chance,
+                              "mistakes": self.mistakes}, _TASK_FIELDS)
 
     @classmethod
     def preset(cls, name, ttpf="default", mistakes=False):
         """A Table 6.2 task by name (see :data:`ttpjax.metric.TASK_PRESETS`)."""
-        if name not in TASK_PRESETS:
-            raise ValueError(f"task preset={name!r}: use one of {', '.join(TASK_PRESETS)}")
+        check_fields("Task.preset", {"preset": name}, _TASK_FIELDS)
         row = TASK_PRESETS[name]
         return cls(row["v50"], ttpf, row["p_chance"], mistakes)
 

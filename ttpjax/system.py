@@ -51,12 +51,19 @@ class Observer(eqx.Module):
     eyes: 1 (monocular display: CTF x sqrt(2), larger pupil) or 2.
     ctf_model: "barten" (Appendix E, (1+u/3)^2 form) or "fit-5fl" (Eqs 4.19-4.20).
     mtf_model: "appendix-e" (pupil-based, Eqs D.15-D.21) or "fit-5fl" (Eq 4.18).
+    Concrete values are checked against :data:`OBSERVER_DOMAIN` (field in (0, 180] deg);
+    tracers pass.
     """
 
     field_deg: jnp.ndarray = eqx.field(converter=as_float, default=10.0)
     eyes: int = eqx.field(static=True, default=2)
     ctf_model: str = eqx.field(static=True, default="barten")
     mtf_model: str = eqx.field(static=True, default="appendix-e")
+
+    def __check_init__(self):
+        check_fields("Observer", {"field_deg": self.field_deg, "eyes": self.eyes,
+                                  "ctf_model": self.ctf_model, "mtf_model": self.mtf_model},
+                     _OBSERVER_FIELDS)
 
 
 class NoiseSource(eqx.Module):
@@ -126,7 +133,7 @@ def specialise(system: System) -> System:
                      may_exceed_one(system.v_pre, system.v_post)))
 
 
-from .params import Domain, Param  # noqa: E402
+from .params import Domain, Param, check_fields, params_by_name  # noqa: E402
 
 OBSERVER_DOMAIN = Domain(
     "observer",
@@ -141,6 +148,9 @@ OBSERVER_DOMAIN = Domain(
               default="appendix-e"),
     ),
 )
+
+
+_OBSERVER_FIELDS = params_by_name(OBSERVER_DOMAIN)
 
 
 def observer_from_config(cfg: dict, default_field_deg=10.0) -> Observer:

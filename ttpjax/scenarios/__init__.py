@@ -16,12 +16,12 @@ import jax.numpy as jnp
 import numpy as np
 import tomllib
 
-from ..atmosphere import ENHANCEMENT_MODES, SKY_TO_GROUND, Atmosphere, ContrastEnhancement
+from ..atmosphere import ATMOSPHERE, ENHANCEMENT, SKY_TO_GROUND, Atmosphere, ContrastEnhancement
 from ..config_paths import parse_path, set_value
 from ..imagers import REGISTRY
-from ..metric import TASK_PRESETS, TTPF_VARIANTS
+from ..metric import TASK_PRESETS
 from ..params import Param, ParameterError, check_value, validate
-from ..performance import Target, Task
+from ..performance import TARGET, TASK, Target, Task
 from ..performance import evaluate as _evaluate
 
 SCENARIO_DIR = Path(__file__).parent
@@ -37,40 +37,6 @@ TOP = (
     Param("atmosphere", "table", doc="extinction and sky-to-ground ratio", default={}),
     Param("enhancement", "table", doc="contrast-enhancement mode", default={}),
     Param("ranges", "table", doc="ranges to evaluate"),
-)
-TARGET = (
-    Param("size_m", "float", "m", "square root of the target area", low=0.0, low_open=True,
-          high=1000.0),
-    Param("contrast", "float", "", "zero-range contrast C_TGT0 (Eq 6.3)", low=0.0,
-          low_open=True, high=10.0, optional=True),
-    Param("delta_t_K", "float", "K", "thermal: zero-range target Delta T", low=0.0,
-          low_open=True, high=1000.0, optional=True),
-    Param("scene_contrast_temperature_K", "float", "K", "thermal: SCN_TMP", low=0.0,
-          low_open=True, high=1000.0, optional=True),
-)
-TASK = (
-    Param("preset", "str", "", "Table 6.2 task", choices=tuple(TASK_PRESETS), optional=True),
-    Param("v50", "float", "cycles", "V50 with chance removed (instead of a preset)", low=0.0,
-          low_open=True, high=1000.0, optional=True),
-    Param("ttpf", "str", "", "TTPF variant", choices=TTPF_VARIANTS, default="default"),
-    Param("p_chance", "float", "", "chance probability (preset sets it)", low=0.0, high=1.0,
-          high_open=True, optional=True),
-    Param("mistakes", "bool", "", "apply the 0.1 mistake rate (Eq A-6)", default=False),
-)
-ATMOSPHERE = (
-    Param("transmission_per_km", "float", "", "Beer's-law transmission over 1 km", low=0.0,
-          low_open=True, high=1.0, optional=True),
-    Param("extinction_per_km", "float", "1/km", "Beer's-law coefficient beta", low=0.0,
-          high=50.0, optional=True),
-    Param("sky_to_ground", "float", "", "SGR (1 = Beer's law only)", low=0.0, low_open=True,
-          high=1000.0, optional=True),
-    Param("sky_to_ground_preset", "str", "", "Table 8.1 SGR", choices=tuple(SKY_TO_GROUND),
-          optional=True),
-)
-ENHANCEMENT = (
-    Param("mode", "str", "", "contrast enhancement", choices=ENHANCEMENT_MODES, default="none"),
-    Param("display_contrast", "float", "", "held display contrast (mode 'display', Eq 8.45)",
-          low=0.0, low_open=True, high=1.0, default=0.5),
 )
 RANGES = (
     Param("km", "float-array", "km", "explicit ranges", low=0.0, low_open=True, high=1e4,
