@@ -8,6 +8,7 @@ CPD_PER_CPMRAD = 17.453292519943295  # 1 cy/mrad = 1000*pi/180 cy/deg
 CD_M2_PER_FL = 3.426  # 1 foot-lambert in cd/m^2 (docs/model.md section 1)
 ALPHA_SQRT_HZ = 169.6  # noise-to-eye calibration alpha, sqrt(Hz) (Section 4.6)
 MRAD_PER_RAD = 1000.0
+MRAD_PER_DEG = CPD_PER_CPMRAD  # 1 deg = 1000*pi/180 mrad
 MM_PER_CM = 10.0
 UM_PER_MM = 1000.0
 UM_PER_CM = 1.0e4

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import equinox as eqx
 import jax.numpy as jnp
+import numpy as np
 
 from .. import mtf as _mtf
-from .._numerics import as_float
-from ..display import display_from_config
+from .._numerics import as_float, concrete
+from ..display import DISPLAY_DOMAIN, check_glare, display_from_config
 from ..mtf import Gaussian
 from ..params import Domain, Param, ParameterError
 from ..system import NoiseSource, Observer, System, observer_from_config
@@ -39,6 +40,14 @@ def mtf_from_config(table: dict, path: str):
         raise ParameterError(f"{path}: {err}; {kind} takes {', '.join(fields)}") from None
     except ValueError as err:
         raise ParameterError(f"{path}: {err}") from None
+
+
+def _check_magnification(path, magnification):
+    """The generic imager needs SMAG > 0: it has no field of view to derive it from."""
+    m = concrete(magnification)
+    if m is not None and not np.all(m > 0.0):
+        raise ParameterError(f"{path} = {float(np.min(m))!r}: the generic imager needs a "
+                             "magnification > 0 (it has no field of view to derive it)")
 
 
 class GenericImager(FrontEnd):
@@ -72,13 +81,20 @@ class GenericImager(FrontEnd):
             for i, table in enumerate(cfg[chain]):
                 mtf_from_config(table, f"imager.{chain}[{i}]")
         d = cfg["display"]
-        if not d["magnification"] > 0:
-            raise ParameterError("imager.display.magnification: the generic imager needs a "
-                                 "magnification > 0 (it has no field of view to derive it)")
-        if d["glare_fL"] >= d["luminance_fL"]:
-            raise ParameterError(f"imager.display.glare_fL = {d['glare_fL']}: must be below "
-                                 f"luminance_fL = {d['luminance_fL']}")
+        _check_magnification("imager.display.magnification", d["magnification"])
+        check_glare("imager.display", d["glare_fL"], d["luminance_fL"])
         return cfg
+
+    #: The display's luminance, magnification and glare are fields of this imager (and
+    #: keys of its ``[imager.display]`` table); rho is ``noise_psd_fL2_s_mrad2``.
+    FIELD_PARAMS = {"noise_psd": "noise_psd_fL2_s_mrad2",
+                    "luminance_fL": DISPLAY_DOMAIN["luminance_fL"],
+                    "magnification": DISPLAY_DOMAIN["magnification"],
+                    "glare_fL": DISPLAY_DOMAIN["glare_fL"]}
+
+    def check_consistency(self):
+        _check_magnification("GenericImager.magnification", self.magnification)
+        check_glare("GenericImager", self.glare_fL, self.luminance_fL)
 
     @classmethod
     def from_config(cls, cfg):

@@ -87,6 +87,7 @@ from .reflective import (
     COMMON_SPECTRA,
     DISPLAY_PARAM,
     E_CHARGE,
+    FIELD_PARAMS,
     GRID_PARAM,
     OBSERVER_PARAM,
     _leaf,
@@ -95,20 +96,16 @@ from .reflective import (
     check_display,
     check_grid,
     check_illumination,
-    check_leaf,
     check_spectra_lengths,
     contrast_from_currents,
     display_spec,
     glare_for_modulation,
     illumination_params,
-    nonneg,
     observer_spec,
-    positive,
     resolve_common_spectra,
     resolve_illumination,
     resolve_spectrum,
     spectral_integral,
-    unit_interval,
 )
 
 CM2_PER_FT2 = 929.0304
@@ -150,8 +147,10 @@ class _Cathode(FrontEnd):
     optics_wavelength_um: jnp.ndarray | None = _opt_leaf(default=None)
     optics_blur_mrad: jnp.ndarray = _leaf(default=0.0)
 
-    def _check_cathode(self):
-        check_grid(self, self.wavelength_um, {
+    FIELD_PARAMS: ClassVar[dict] = FIELD_PARAMS
+
+    def check_consistency(self):
+        check_grid(type(self).__name__, self.wavelength_um, {
             "illumination": self.illumination,
             "atmosphere_transmission": self.atmosphere_transmission,
             "target_reflectance": self.target_reflectance,
@@ -159,18 +158,6 @@ class _Cathode(FrontEnd):
             "cathode_response_A_W": self.cathode_response_A_W,
             "optics_transmission": self.optics_transmission,
         })
-        for name in ("illumination", "cathode_response_A_W", "illumination_scale", "ebi_fc",
-                     "optics_blur_mrad"):
-            nonneg(self, name, getattr(self, name))
-        for name in ("atmosphere_transmission", "target_reflectance", "background_reflectance",
-                     "optics_transmission"):
-            unit_interval(self, name, getattr(self, name))
-        for name in ("focal_length_cm", "f_number", "tube_mtf_beta_cy_mm", "tube_mtf_gamma"):
-            positive(self, name, getattr(self, name))
-        for name in ("responsivity_uA_lm", "optics_wavelength_um"):
-            if getattr(self, name) is not None:
-                positive(self, name, getattr(self, name))
-        check_leaf(self, "noise_factor", self.noise_factor, lambda a: a >= 1.0, "[1, inf)")
 
     def _factors(self, reflectance):
         """The spectra of Eq 8.17 as separate factors on the grid: illumination (per unit
@@ -340,16 +327,6 @@ class DirectViewI2(_Cathode):
     observer: Observer = eqx.field(default_factory=lambda: Observer(field_deg=40.0 * 0.886))
     viewing: str = eqx.field(static=True, default="binocular")
 
-    def __check_init__(self):
-        self._check_cathode()
-        for name in ("tube_gain_fL_fc", "magnification", "fov_deg"):
-            positive(self, name, getattr(self, name))
-        nonneg(self, "eyepiece_sigma_mrad", self.eyepiece_sigma_mrad)
-        nonneg(self, "brightness_limit_fL", self.brightness_limit_fL)
-        unit_interval(self, "eyepiece_transmission", self.eyepiece_transmission, open_low=True)
-        if self.viewing not in VIEWING:
-            raise ValueError(f"DirectViewI2: viewing={self.viewing!r}: use one of {VIEWING}")
-
     def binocular_factor(self):
         return 2.0 if self.viewing == "binocular" else 1.0
 
@@ -477,16 +454,6 @@ class _CCDReadout(_Cathode):
         _check_cathode_config(cfg)
         check_display(cfg)
         return cfg
-
-    def _check_ccd(self):
-        for name in ("pitch_h_um", "pitch_v_um", "columns", "rows", "frame_rate_hz",
-                     "filter_cutoff", "filter_poles"):
-            positive(self, name, getattr(self, name))
-        for name in ("read_noise_electrons", "dark_electrons", "transfers_h", "transfers_v"):
-            nonneg(self, name, getattr(self, name))
-        unit_interval(self, "fill_h", self.fill_h, open_low=True)
-        unit_interval(self, "fill_v", self.fill_v, open_low=True)
-        unit_interval(self, "cte", self.cte)
 
     def reduction(self):
         """(Kh, Kv): cathode size over CCD size (1 inside the tube)."""
@@ -647,22 +614,6 @@ class I2CCDCamera(_CCDReadout):
     phosphor_wavelength_um: jnp.ndarray = _leaf(default=0.545)
     coupling: str = eqx.field(static=True, default="fiber-taper")
 
-    def __check_init__(self):
-        self._check_cathode()
-        self._check_ccd()
-        for name in ("tube_gain_fL_fc", "reduction_h", "reduction_v", "taper_fiber_pitch_um",
-                     "phosphor_wavelength_um"):
-            positive(self, name, getattr(self, name))
-        nonneg(self, "relay_sigma_um", self.relay_sigma_um)
-        nonneg(self, "brightness_limit_fL", self.brightness_limit_fL)
-        unit_interval(self, "coupling_transmission", self.coupling_transmission, open_low=True)
-        unit_interval(self, "ccd_quantum_efficiency", self.ccd_quantum_efficiency,
-                      open_low=True)
-        if self.rccd_fc_s is not None:
-            positive(self, "rccd_fc_s", self.rccd_fc_s)
-        if self.coupling not in COUPLINGS:
-            raise ValueError(f"I2CCDCamera: coupling={self.coupling!r}: use one of {COUPLINGS}")
-
     def reduction(self):
         return self.reduction_h, self.reduction_v
 
@@ -786,11 +737,6 @@ class EBCCDCamera(_CCDReadout):
     TYPE: ClassVar[str] = "ebccd"
 
     electron_gain: jnp.ndarray = _leaf(default=150.0)
-
-    def __check_init__(self):
-        self._check_cathode()
-        self._check_ccd()
-        check_leaf(self, "electron_gain", self.electron_gain, lambda a: a >= 1.0, "[1, inf)")
 
     def ccd_noise(self) -> dict:
         """Eq 8.40 (derived, module docstring): CCD noise in cathode electrons per s per mrad^2."""

@@ -52,8 +52,7 @@ import numpy as np
 
 from .. import spectra as S
 from .._numerics import as_float
-from .._numerics import concrete as _concrete
-from ..display import Display, display_from_config
+from ..display import Display, check_glare, display_from_config
 from ..eye import eye_integration_time_s
 from ..mtf import (
     ChargeTransfer,
@@ -84,42 +83,18 @@ def _opt_leaf(**kw):
 
 
 
-def check_leaf(owner, name, value, ok, valid):
-    """ValueError naming ``name`` if a concrete value fails ``ok``; tracers are skipped."""
-    a = _concrete(value)
-    if a is not None and not bool(np.all(ok(a))):
-        shown = a.tolist() if a.size < 8 else f"[{a.size} values, min {a.min():g}, max {a.max():g}]"
-        raise ValueError(f"{type(owner).__name__}: {name}={shown!r} is outside {valid}")
-
-
-def positive(owner, name, value):
-    check_leaf(owner, name, value, lambda a: (a > 0) & np.isfinite(a), "(0, inf)")
-
-
-def nonneg(owner, name, value):
-    check_leaf(owner, name, value, lambda a: (a >= 0) & np.isfinite(a), "[0, inf)")
-
-
-def unit_interval(owner, name, value, open_low=False):
-    if open_low:
-        check_leaf(owner, name, value, lambda a: (a > 0) & (a <= 1), "(0, 1]")
-    else:
-        check_leaf(owner, name, value, lambda a: (a >= 0) & (a <= 1), "[0, 1]")
-
-
 def check_grid(owner, wavelength_um, arrays: dict):
-    """The wavelength grid is strictly increasing and positive; spectra match its length."""
+    """The spectra match the wavelength grid (at least 2 strictly increasing values, um)
+    in length; ``owner`` names the object in the ParameterError."""
     lam = np.asarray(wavelength_um, float)
-    if lam.ndim != 1 or lam.size < 2:
-        raise ValueError(f"{type(owner).__name__}: wavelength_um needs at least 2 values")
-    if not (np.all(np.diff(lam) > 0) and lam[0] > 0):
-        raise ValueError(f"{type(owner).__name__}: wavelength_um must be positive and "
-                         f"strictly increasing (um)")
+    if lam.ndim != 1 or lam.size < 2 or np.any(np.diff(lam) <= 0):
+        raise ParameterError(f"{owner}.wavelength_um = [{lam.size} values] um: must hold at "
+                             "least 2 strictly increasing wavelengths")
     for name, arr in arrays.items():
         shape = np.shape(arr)
         if shape != lam.shape:
-            raise ValueError(f"{type(owner).__name__}: {name} has shape {shape}, the "
-                             f"wavelength grid {lam.shape}")
+            raise ParameterError(f"{owner}.{name}: shape {shape}, the wavelength grid "
+                                 f"{lam.shape}")
 
 
 def spectral_integral(wavelength_um, *factors):
@@ -255,10 +230,7 @@ def check_illumination(cfg):
 
 
 def check_display(cfg):
-    d = cfg["display"]
-    if d["glare_fL"] >= d["luminance_fL"]:
-        raise ParameterError(f"imager.display.glare_fL = {d['glare_fL']}: must be below "
-                             f"luminance_fL = {d['luminance_fL']}")
+    check_glare("imager.display", cfg["display"]["glare_fL"], cfg["display"]["luminance_fL"])
 
 
 GRID_PARAM = Param("wavelength_um", "float-array", "um", "static wavelength grid, strictly "
@@ -282,6 +254,20 @@ COMMON_SPECTRA = (
     Param("optics_transmission_values", "float-array", "", "spectral C(lambda) on the grid "
           "(times optics_transmission)", low=0.0, high=1.0, optional=True, max_length=10_000),
 )
+#: Fields of the reflected-light front ends whose Param has another name: a spectrum
+#: field is bounded by the Param of its array key, the scene illumination scale by
+#: illuminance_fc (fc; 1 with an absolute spectrum) and the linear fill factors by
+#: fill_factor_h/v.
+FIELD_PARAMS = {
+    "illumination": "illumination_W_cm2_um",
+    "illumination_scale": "illuminance_fc",
+    "atmosphere_transmission": "atmosphere_transmission_values",
+    "target_reflectance": "target_reflectance_values",
+    "background_reflectance": "background_reflectance_values",
+    "optics_transmission": "optics_transmission_values",
+    "fill_h": "fill_factor_h",
+    "fill_v": "fill_factor_v",
+}
 ARRAY_KEYS = ("illumination_W_cm2_um", "atmosphere_transmission_values",
               "target_reflectance_values", "background_reflectance_values", "response_A_W",
               "optics_transmission_values")
@@ -365,8 +351,10 @@ class ReflectiveCamera(FrontEnd):
     interlace: str = eqx.field(static=True, default="none")
     temporal: str = eqx.field(static=True, default="framing")
 
-    def __check_init__(self):
-        check_grid(self, self.wavelength_um, {
+    FIELD_PARAMS: ClassVar[dict] = FIELD_PARAMS
+
+    def check_consistency(self):
+        check_grid("ReflectiveCamera", self.wavelength_um, {
             "illumination": self.illumination,
             "atmosphere_transmission": self.atmosphere_transmission,
             "target_reflectance": self.target_reflectance,
@@ -374,31 +362,6 @@ class ReflectiveCamera(FrontEnd):
             "response_A_W": self.response_A_W,
             "optics_transmission": self.optics_transmission,
         })
-        for name in ("illumination", "response_A_W", "illumination_scale"):
-            nonneg(self, name, getattr(self, name))
-        for name in ("atmosphere_transmission", "target_reflectance", "background_reflectance",
-                     "optics_transmission"):
-            unit_interval(self, name, getattr(self, name))
-        for name in ("focal_length_cm", "f_number", "pitch_h_um", "pitch_v_um", "columns",
-                     "rows", "frame_rate_hz", "filter_cutoff", "filter_poles"):
-            positive(self, name, getattr(self, name))
-        for name in ("optics_blur_mrad", "dark_electrons", "read_noise_electrons",
-                     "noise_exponent", "transfers_h", "transfers_v"):
-            nonneg(self, name, getattr(self, name))
-        if self.optics_wavelength_um is not None:
-            positive(self, "optics_wavelength_um", self.optics_wavelength_um)
-        unit_interval(self, "fill_h", self.fill_h, open_low=True)
-        unit_interval(self, "fill_v", self.fill_v, open_low=True)
-        unit_interval(self, "cte", self.cte)
-        check_leaf(self, "gain", self.gain, lambda a: a >= 1.0, "[1, inf)")
-        check_leaf(self, "frames_integrated", self.frames_integrated, lambda a: a >= 1.0,
-                   "[1, inf)")
-        if self.interlace not in INTERLACE_MODES:
-            raise ValueError(f"ReflectiveCamera: interlace={self.interlace!r}: use one of "
-                             f"{INTERLACE_MODES}")
-        if self.temporal not in TEMPORAL_MODES:
-            raise ValueError(f"ReflectiveCamera: temporal={self.temporal!r}: use one of "
-                             f"{TEMPORAL_MODES}")
 
     # ------------------------------------------------------------------ geometry
     @property

@@ -47,11 +47,11 @@ import numpy as np
 
 from .._numerics import as_float, safe_sqrt
 from ..mtf import MTF, Detector, ObscuredDiffraction, ProximityFocus, display_spot
-from ..params import Domain, Param, ParameterError
+from ..display import check_glare
+from ..params import Domain, Param
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
-from .thermal import _concrete, _require
 
 GL_SPECKLE = 24  # Gauss-Legendre nodes per piece of int_0^1 MTF_optics(nu) d nu
 
@@ -182,28 +182,12 @@ class LaserGatedImager(FrontEnd):
     target_eye_mrad: jnp.ndarray = eqx.field(converter=as_float, default=31.0)
     observer: Observer = eqx.field(default_factory=lambda: Observer(field_deg=5.152))
 
-    def __check_init__(self):
-        n = "LaserGatedImager"
-        pos = lambda a: np.isfinite(a) & (a > 0)  # noqa: E731
-        for name in ("wavelength_um", "aperture_mm", "focal_length_mm", "detector_um",
-                     "proximity_beta_cy_mrad", "proximity_gamma", "viewing_distance_cm",
-                     "luminance_fL", "magnification_per_m", "target_eye_mrad"):
-            _require(n, name, getattr(self, name), pos, "finite and > 0")
-        _require(n, "obscuration", self.obscuration, lambda a: (a >= 0) & (a < 1), "in [0, 1)")
-        _require(n, "shots", self.shots, lambda a: a >= 1, ">= 1")
-        _require(n, "speckle_contrast", self.speckle_contrast, lambda a: (a >= 0) & (a <= 1),
-                 "in [0, 1]")
-        for name in ("display_spot_h_mm", "display_spot_v_mm", "glare_fL"):
-            _require(n, name, getattr(self, name), lambda a: np.isfinite(a) & (a >= 0), ">= 0")
-        g, lum = _concrete(self.glare_fL), _concrete(self.luminance_fL)
-        if g is not None and lum is not None and not g < lum:
-            raise ValueError(f"{n}: glare_fL={float(g)!r} is invalid: must be < luminance_fL")
+    def check_consistency(self):
+        check_glare("LaserGatedImager", self.glare_fL, self.luminance_fL)
 
     @classmethod
     def check_config(cls, cfg):
-        if cfg["glare_fL"] >= cfg["luminance_fL"]:
-            raise ParameterError(f"imager.glare_fL = {cfg['glare_fL']}: must be below "
-                                 f"luminance_fL = {cfg['luminance_fL']}")
+        check_glare("imager", cfg["glare_fL"], cfg["luminance_fL"])
         return cfg
 
     @classmethod

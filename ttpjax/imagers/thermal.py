@@ -44,7 +44,6 @@ Sampling: sample pitch = pitch / Fo (mrad) in each direction (SRR, Section 7).
 
 from __future__ import annotations
 
-import math
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -63,9 +62,11 @@ from ..mtf import (
     Reconstruction,
     Tabulated,
 )
-from ..params import Domain, Param, ParameterError
+from ..display import check_glare
+from ..params import Domain, Param, ParameterError, check_relation
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
+from ..units import MRAD_PER_DEG
 from ._base import FrontEnd
 
 # Planck constants in the units of Eq 9.9: lambda in um, radiance in W cm^-2 sr^-1 um^-1.
@@ -82,14 +83,6 @@ def _opt_float(x):
     return None if x is None else as_float(x)
 
 
-
-
-def _require(owner, name, value, ok, valid):
-    """ValueError naming the parameter if a concrete value fails ``ok`` (tracers skipped)."""
-    a = _concrete(value)
-    if a is not None and not bool(np.all(ok(a))):
-        shown = a.tolist()
-        raise ValueError(f"{owner}: {name}={shown!r} is invalid: must be {valid}")
 
 
 def planck_derivative(lambda_um, temperature_K=BACKGROUND_K):
@@ -169,6 +162,58 @@ def ezoom_chain(sample_pitch_mrad, stages, interpolation):
     if stages > 0:
         out.append(Reconstruction(q, "replicate"))
     return tuple(out)
+
+
+def _check_detector(path, detector_um, pitch_path, pitch_um):
+    """The active detector no larger than the pitch (um; to 1e-12 relative)."""
+    check_relation(path, detector_um, pitch_path, pitch_um,
+                   lambda d, p: d <= p * (1 + 1e-12), "<=", "um")
+
+
+def _check_integration(path, integration_time_s, frame_rate_hz):
+    """t_int <= 1/T_CCD (Eq 9.17; to 1e-9 relative); skipped for a traced frame rate."""
+    rate = _concrete(frame_rate_hz)
+    if rate is not None:
+        check_relation(path, integration_time_s, "1/frame_rate_hz", 1.0 / rate,
+                       lambda t, frame: t <= frame * (1 + 1e-9), "<=", "s")
+
+
+def _check_response(prefix, wavelength_um, response):
+    """A relative spectral response table: at least 2 strictly increasing wavelengths (um),
+    one response value per wavelength, not all zero; traced tables are not checked."""
+    lam, s = _concrete(wavelength_um), _concrete(response)
+    if lam is not None:
+        if lam.ndim != 1 or lam.size < 2:
+            raise ParameterError(f"{prefix}wavelength_um = {lam.tolist()!r} um: need at "
+                                 "least 2 wavelengths")
+        if np.any(np.diff(lam) <= 0):
+            raise ParameterError(f"{prefix}wavelength_um = {lam.tolist()!r} um: must be "
+                                 "strictly increasing")
+    if s is not None:
+        if lam is not None and s.shape != lam.shape:
+            raise ParameterError(f"{prefix}spectral_response: {s.size} values for {lam.size} "
+                                 "wavelengths (they must match)")
+        if not np.any(s > 0):
+            raise ParameterError(f"{prefix}spectral_response: all zero")
+
+
+def _check_display_table(prefix, freq, mtf_h, mtf_v):
+    """A measured display MTF table: all three arrays or none, frequencies strictly
+    increasing, one MTF value per frequency; traced tables are not checked."""
+    given = [x is not None for x in (freq, mtf_h, mtf_v)]
+    if not any(given):
+        return
+    if not all(given):
+        raise ParameterError(f"{prefix}display_mtf_*: give display_mtf_freq_eye_cy_mrad, "
+                             "display_mtf_h and display_mtf_v together")
+    f = _concrete(freq)
+    if f is not None and np.any(np.diff(f) <= 0):
+        raise ParameterError(f"{prefix}display_mtf_freq_eye_cy_mrad: must be strictly "
+                             "increasing")
+    for name, m in (("display_mtf_h", mtf_h), ("display_mtf_v", mtf_v)):
+        if f is not None and np.shape(m) != f.shape:
+            raise ParameterError(f"{prefix}{name}: {np.size(m)} values for {f.size} "
+                                 "frequencies")
 
 
 def _p(name, kind, unit, doc, **kw):
@@ -327,63 +372,29 @@ class ThermalImager(FrontEnd):
     ezoom_stages: int = eqx.field(static=True, default=0)
     ezoom_interpolation: str = eqx.field(static=True, default="replicate")
 
+    #: Fields without a key of their name: the field of view in mrad is bounded by the
+    #: fov_*_deg Params.
+    FIELD_PARAMS = {
+        "fov_h_mrad": DOMAIN["fov_h_deg"].scaled(MRAD_PER_DEG, "mrad", "fov_h_mrad"),
+        "fov_v_mrad": DOMAIN["fov_v_deg"].scaled(MRAD_PER_DEG, "mrad", "fov_v_mrad"),
+    }
+
     # ------------------------------------------------------------------ validation
-    def __check_init__(self):
-        n = "ThermalImager"
-        if self.scan not in SCAN_MODES:
-            raise ValueError(f"{n}: scan={self.scan!r} is invalid: must be one of {SCAN_MODES}")
-        if self.ezoom_interpolation not in EZOOM_INTERPOLATIONS:
-            raise ValueError(f"{n}: ezoom_interpolation={self.ezoom_interpolation!r} is "
-                             f"invalid: must be one of {EZOOM_INTERPOLATIONS}")
-        if not (isinstance(self.ezoom_stages, int) and 0 <= self.ezoom_stages <= 4):
-            raise ValueError(f"{n}: ezoom_stages={self.ezoom_stages!r} is invalid: must be an "
-                             "integer 0..4")
-        pos = lambda a: np.isfinite(a) & (a > 0)  # noqa: E731
-        for name in ("f_number", "focal_length_cm", "dstar_cm_sqrtHz_per_W", "pitch_h_um",
-                     "pitch_v_um", "detector_h_um", "detector_v_um", "fov_h_mrad",
-                     "fov_v_mrad", "frame_rate_hz", "scn_tmp_K", "electronics_poles",
-                     "sensor_mtf_exponent"):
-            _require(n, name, getattr(self, name), pos, "finite and > 0")
-        for name in ("integration_time_s", "n_detectors", "sensor_mtf_coef",
-                     "electronics_cutoff_fraction", "diffraction_wavelength_um"):
-            _require(n, name, getattr(self, name), pos, "finite and > 0")
-        _require(n, "optics_transmission", self.optics_transmission,
-                 lambda a: (a > 0) & (a <= 1), "in (0, 1]")
-        _require(n, "scan_efficiency", self.scan_efficiency, lambda a: (a > 0) & (a <= 1),
-                 "in (0, 1]")
-        _require(n, "boost_gain", self.boost_gain, lambda a: a >= 1, ">= 1")
-        for name in ("scan_blur_um", "jitter_rms_mrad"):
-            _require(n, name, getattr(self, name), lambda a: np.isfinite(a) & (a >= 0), ">= 0")
-        for d, p in (("detector_h_um", "pitch_h_um"), ("detector_v_um", "pitch_v_um")):
-            dv, pv = _concrete(getattr(self, d)), _concrete(getattr(self, p))
-            if dv is not None and pv is not None and not dv <= pv * (1 + 1e-12):
-                raise ValueError(f"{n}: {d}={float(dv)!r} is invalid: the active detector must "
-                                 f"not exceed the pitch ({p}={float(pv)!r})")
-        lam, s = _concrete(self.wavelength_um), _concrete(self.spectral_response)
-        if lam is not None:
-            if lam.ndim != 1 or lam.size < 2:
-                raise ValueError(f"{n}: wavelength_um={lam.tolist()!r} is invalid: need at "
-                                 "least 2 wavelengths")
-            if not (np.all(lam > 0) and np.all(np.diff(lam) > 0)):
-                raise ValueError(f"{n}: wavelength_um={lam.tolist()!r} is invalid: must be "
-                                 "> 0 and strictly increasing")
-        if s is not None:
-            if lam is not None and s.shape != lam.shape:
-                raise ValueError(f"{n}: spectral_response has {s.size} values, wavelength_um "
-                                 f"{lam.size}: they must match")
-            if np.any(s < 0) or not np.any(s > 0):
-                raise ValueError(f"{n}: spectral_response={s.tolist()!r} is invalid: must be "
-                                 ">= 0 and not all 0")
-        t, fr = _concrete(self.integration_time_s), _concrete(self.frame_rate_hz)
-        if t is not None and fr is not None and t * fr > 1.0 + 1e-9:
-            raise ValueError(f"{n}: integration_time_s={float(t)!r} is invalid: must be <= "
-                             f"1/frame_rate_hz = {1.0 / float(fr)!r} s (Eq 9.17)")
+    def check_consistency(self):
+        n = "ThermalImager."
+        if not isinstance(self.ezoom_stages, int):
+            raise ParameterError(f"{n}ezoom_stages = {self.ezoom_stages!r}: expected an "
+                                 "integer")
+        for a in ("h", "v"):
+            _check_detector(f"{n}detector_{a}_um", getattr(self, f"detector_{a}_um"),
+                            f"pitch_{a}_um", getattr(self, f"pitch_{a}_um"))
+        _check_response(n, self.wavelength_um, self.spectral_response)
+        _check_integration(f"{n}integration_time_s", self.integration_time_s,
+                           self.frame_rate_hz)
         if self.scan == "parallel" and self.n_detectors is None:
-            raise ValueError(f"{n}: n_detectors is required for scan='parallel' (Eq 9.18)")
-        tables = (self.display_mtf_freq_eye_cy_mrad, self.display_mtf_h, self.display_mtf_v)
-        if any(x is not None for x in tables) and any(x is None for x in tables):
-            raise ValueError(f"{n}: display_mtf_freq_eye_cy_mrad, display_mtf_h and "
-                             "display_mtf_v must be given together")
+            raise ParameterError(f"{n}n_detectors: required for scan = 'parallel' (Eq 9.18)")
+        _check_display_table(n, self.display_mtf_freq_eye_cy_mrad, self.display_mtf_h,
+                             self.display_mtf_v)
 
     # ------------------------------------------------------------------ config
     @classmethod
@@ -393,20 +404,14 @@ class ThermalImager(FrontEnd):
 
         if ("f_number" in cfg) == ("aperture_mm" in cfg):
             fail("imager.f_number / imager.aperture_mm: give exactly one of them")
-        band = cfg["band_um"]
         if "wavelength_um" in cfg or "spectral_response" in cfg:
             if not ("wavelength_um" in cfg and "spectral_response" in cfg):
                 fail("imager.wavelength_um / imager.spectral_response: give both or neither")
-            lam, s = cfg["wavelength_um"], cfg["spectral_response"]
-            if len(lam) < 2 or len(lam) != len(s):
-                fail(f"imager.spectral_response: {len(s)} values for {len(lam)} wavelengths "
-                     "(need >= 2, equal lengths)")
-            if any(b <= a for a, b in zip(lam, lam[1:])):
-                fail(f"imager.wavelength_um = {lam!r} um: must be strictly increasing")
-            if not any(v > 0 for v in s):
-                fail("imager.spectral_response: all zero")
-        elif len(band) != 2 or not band[1] > band[0]:
-            fail(f"imager.band_um = {band!r} um: need [lo, hi] with lo < hi")
+            _check_response("imager.", cfg["wavelength_um"], cfg["spectral_response"])
+        else:
+            band = cfg["band_um"]
+            if len(band) != 2 or not band[1] > band[0]:
+                fail(f"imager.band_um = {band!r} um: need [lo, hi] with lo < hi")
         for axis in ("h", "v"):
             pitch = cfg.get(f"pitch_{axis}_um", cfg.get("pitch_um"))
             if pitch is None:
@@ -414,33 +419,18 @@ class ThermalImager(FrontEnd):
             det = cfg.get(f"detector_{axis}_um", cfg.get("detector_um"))
             if det is not None and "fill_factor" in cfg:
                 fail("imager.fill_factor: give a detector size or a fill factor, not both")
-            if det is not None and det > pitch * (1 + 1e-12):
-                fail(f"imager.detector_{axis}_um = {det!r} um: must be <= the pitch "
-                     f"({pitch!r} um)")
-        rate = cfg["frame_rate_hz"]
-        if "integration_time_s" in cfg and cfg["integration_time_s"] * rate > 1 + 1e-9:
-            fail(f"imager.integration_time_s = {cfg['integration_time_s']!r} s: must be <= "
-                 f"1/frame_rate_hz = {1.0 / rate:.6g} s (Eq 9.17)")
+            _check_detector(f"imager.detector_{axis}_um", det, "the pitch", pitch)
+        if "integration_time_s" in cfg:
+            _check_integration("imager.integration_time_s", cfg["integration_time_s"],
+                               cfg["frame_rate_hz"])
         if cfg["scan"] == "parallel":
             for key in ("n_detectors", "fov_h_deg", "fov_v_deg"):
                 if key not in cfg:
                     fail(f"imager.{key}: required for scan = 'parallel' (Eq 9.18)")
-        tables = [k for k in ("display_mtf_freq_eye_cy_mrad", "display_mtf_h", "display_mtf_v")
-                  if k in cfg]
-        if tables and len(tables) != 3:
-            fail("imager.display_mtf_*: give display_mtf_freq_eye_cy_mrad, display_mtf_h and "
-                 "display_mtf_v together")
-        if tables:
-            f = cfg["display_mtf_freq_eye_cy_mrad"]
-            if any(b <= a for a, b in zip(f, f[1:])):
-                fail("imager.display_mtf_freq_eye_cy_mrad: must be strictly increasing")
-            for k in ("display_mtf_h", "display_mtf_v"):
-                if len(cfg[k]) != len(f):
-                    fail(f"imager.{k}: {len(cfg[k])} values for {len(f)} frequencies")
-        d = cfg["display"]
-        if d["glare_fL"] >= d["luminance_fL"]:
-            fail(f"imager.display.glare_fL = {d['glare_fL']}: must be below luminance_fL = "
-                 f"{d['luminance_fL']}")
+        _check_display_table("imager.", cfg.get("display_mtf_freq_eye_cy_mrad"),
+                             cfg.get("display_mtf_h"), cfg.get("display_mtf_v"))
+        check_glare("imager.display", cfg["display"]["glare_fL"],
+                    cfg["display"]["luminance_fL"])
         return cfg
 
     @classmethod
@@ -457,7 +447,7 @@ class ThermalImager(FrontEnd):
             lam, resp = cfg["wavelength_um"], cfg["spectral_response"]
         else:
             lam, resp = cfg["band_um"], [1.0, 1.0]
-        deg = math.pi / 180.0 * 1000.0
+        deg = MRAD_PER_DEG
         fov_h = cfg["fov_h_deg"] * deg if "fov_h_deg" in cfg else (
             cfg["pixels_h"] * 0.1 * jnp.asarray(pitch["h"], float) / fo)
         fov_v = cfg["fov_v_deg"] * deg if "fov_v_deg" in cfg else (
