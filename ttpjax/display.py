@@ -40,9 +40,10 @@ class Display(eqx.Module):
     reconstruction: str = eqx.field(static=True, default="replicate")
 
     def __check_init__(self):
-        check_fields("Display", {name: getattr(self, name) for name in _DISPLAY_FIELDS},
+        values = vars(self)  # the fields, without a Module attribute lookup each
+        check_fields("Display", {name: values[name] for name in _DISPLAY_FIELDS},
                      _DISPLAY_FIELDS)
-        check_glare("Display", self.glare_fL, self.luminance_fL)
+        check_glare("Display", values["glare_fL"], values["luminance_fL"])
 
     def system_magnification(self, fov_v_mrad):
         """SMAG (Eq 4.2) for a vertical field of view in mrad."""

@@ -13,9 +13,9 @@ the object field it becomes obey one Param and fail with one message format.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import math
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -140,13 +140,13 @@ def check_value(path: str, value, param: Param):
     raise AssertionError(f"unknown Param kind {param.kind!r}")
 
 
-def _inside(a: np.ndarray, param: Param) -> np.ndarray:
-    """Elementwise: finite and inside the Param's range."""
-    ok = np.isfinite(a)
+def _inside(a, param: Param):
+    """Finite and inside the Param's range: a bool for a float, elementwise for an array."""
+    ok = np.isfinite(a) if isinstance(a, np.ndarray) else math.isfinite(a)
     if param.low is not None:
-        ok &= (a > param.low) if param.low_open else (a >= param.low)
+        ok = ok & ((a > param.low) if param.low_open else (a >= param.low))
     if param.high is not None:
-        ok &= (a < param.high) if param.high_open else (a <= param.high)
+        ok = ok & ((a < param.high) if param.high_open else (a <= param.high))
     return ok
 
 
@@ -176,12 +176,19 @@ def check_fields(owner: str, values: dict, params: dict) -> None:
         a = _concrete_array(value)
         if a is None:
             continue
-        ok = _inside(a, param)
-        if ok.all():
-            continue
-        index = np.unravel_index(int(np.argmin(ok)), a.shape)
+        if a.ndim == 0:  # plain floats: numpy on 0-d arrays costs microseconds per operation
+            a = float(a)
+            if _inside(a, param):
+                continue
+            index, at = (), ""
+        else:
+            ok = _inside(a, param)
+            if ok.all():
+                continue
+            index = np.unravel_index(int(np.argmin(ok)), a.shape)
+            at = _index_text(index, a.ndim)
         element = dataclasses.replace(param, kind="float")
-        _check_number(path + _index_text(index, a.ndim), float(a[index]), element)
+        _check_number(path + at, float(np.asarray(a)[index]), element)
         raise AssertionError("unreachable: the element is outside the range")
 
 
@@ -210,6 +217,8 @@ def check_relation(path: str, value, other_path: str, other, holds, relation: st
     """
     a, b = _concrete_array(value), _concrete_array(other)
     if a is None or b is None:
+        return
+    if a.ndim == 0 and b.ndim == 0 and holds(float(a), float(b)):
         return
     a, b = np.broadcast_arrays(a, b)
     ok = np.asarray(holds(a, b), bool)

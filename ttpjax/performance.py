@@ -109,7 +109,7 @@ class Task(eqx.Module):
     @classmethod
     def preset(cls, name, ttpf="default", mistakes=False):
         """A Table 6.2 task by name (see :data:`ttpjax.metric.TASK_PRESETS`)."""
-        check_fields("Task.preset", {"preset": name}, _TASK_FIELDS)
+        check_fields("Task", {"preset": name}, _TASK_FIELDS)
         row = TASK_PRESETS[name]
         return cls(row["v50"], ttpf, row["p_chance"], mistakes)
 

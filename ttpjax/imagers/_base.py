@@ -42,9 +42,11 @@ class FrontEnd(eqx.Module):
     range_dependent: ClassVar[bool] = False
 
     def __check_init__(self):
-        params = field_params(type(self))
-        check_fields(type(self).__name__, {n: getattr(self, n) for n in params}, params)
-        self.check_consistency()
+        cls = type(self)
+        params = field_params(cls)
+        values = vars(self)  # the fields, without a Module attribute lookup each
+        check_fields(cls.__name__, {n: values[n] for n in params}, params)
+        cls.check_consistency(self)  # unbound: a bound-method lookup builds a module
 
     def check_consistency(self) -> None:
         """Cross-field checks on concrete values (raise ttpjax.params.ParameterError)."""

@@ -46,8 +46,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._numerics import as_float, safe_sqrt
-from ..mtf import MTF, Detector, ObscuredDiffraction, ProximityFocus, display_spot
 from ..display import check_glare
+from ..mtf import MTF, Detector, ObscuredDiffraction, ProximityFocus, display_spot
 from ..params import Domain, Param
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config

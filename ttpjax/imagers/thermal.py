@@ -44,14 +44,13 @@ Sampling: sample pitch = pitch / Fo (mrad) in each direction (SRR, Section 7).
 
 from __future__ import annotations
 
-
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
 from .._numerics import as_float
 from .._numerics import concrete as _concrete
-from ..display import Display, display_from_config
+from ..display import Display, check_glare, display_from_config
 from ..mtf import (
     Boost,
     Detector,
@@ -62,7 +61,6 @@ from ..mtf import (
     Reconstruction,
     Tabulated,
 )
-from ..display import check_glare
 from ..params import Domain, Param, ParameterError, check_relation
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
