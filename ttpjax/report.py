@@ -287,6 +287,18 @@ stops the program with one message naming the key, the value and what is allowed
 
 and exit status 2. Nothing is written when the input is bad.
 
+The Python objects check their concrete field values against the same tables when they
+are constructed (`ttpjax.Target`, `Task`, `Atmosphere`, `ContrastEnhancement`, the
+`Display`, the `Observer` and every front end), with the same message naming
+`Class.field`:
+
+    Target.size_m = -3.0 m: out of range; allowed: 0 < value <= 1000 (in m)
+
+Arrays (a batch of designs) are checked elementwise; JAX tracers (values under `jit`,
+`grad` or `vmap`) are not. Values that a file's keys imply are held to their tables too
+(the observer's field from the display geometry, a thermal target's contrast
+Delta T / (2 SCN_TMP)): a file whose objects would be rejected is rejected.
+
 ## Overrides: `--set KEY.PATH=VALUE`
 
 Any value can be overridden from the command line, repeatably. The value is read as TOML

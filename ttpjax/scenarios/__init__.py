@@ -4,7 +4,10 @@
 a file, applies ``--set``-style overrides, validates every section against the parameter
 tables of :mod:`ttpjax.params` *before any computation*, and builds a :class:`Scenario`.
 ``build(config)`` builds from an already validated config without checking it, so the
-design layer can put JAX tracers at any numeric key (``imager.f_number``) and differentiate.
+design layer can put JAX tracers at any numeric key (``imager.f_number``) and differentiate;
+the objects check their concrete fields against the same tables (JAX tracers pass), and
+validation builds them once so that a value the keys imply (e.g. the observer's field from
+the display geometry) is held to its table as well.
 """
 
 from __future__ import annotations
@@ -172,6 +175,11 @@ def validate_config(raw: dict) -> dict:
         if r["stop_km"] < r["start_km"]:
             raise ParameterError(f"ranges.stop_km = {r['stop_km']}: must be >= start_km "
                                  f"= {r['start_km']}")
+    try:  # values the keys imply (a default observer field, a thermal contrast) obey the
+        build(cfg)  # tables too: the objects check them at construction
+    except ParameterError as err:
+        raise ParameterError(f"scenario: the keys imply an invalid model object: {err}") \
+            from None
     return cfg
 
 
