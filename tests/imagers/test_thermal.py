@@ -113,7 +113,9 @@ def test_parallel_scan_efficiency_matches_equivalent_staring():
 
 # ----------------------------------------------------------------------------- limits
 def test_zero_noise_recovers_eye_and_blur_only_ctf():
-    quiet = _sanity(dstar_cm_sqrtHz_per_W=1e40)
+    # D* = 1e40 is far outside the physical table (<= 1e16): the limit is set with tree_at,
+    # which does not run the construction checks
+    quiet = eqx.tree_at(lambda m: m.dstar_cm_sqrtHz_per_W, _sanity(), jnp.asarray(1e40))
     xi = jnp.array([0.3, 1.0, 2.0, 3.0])
     c = _curves(quiet.system(), xi)
     ctf_h, ctf_v = ttpjax.ctf_sys(c)
