@@ -1,10 +1,9 @@
 """A scenario written out by ttpjax (``ttpjax.scenarios.to_toml``) and read back is the same
 config, value for value, and gives bit-identical results."""
 
-import tomllib
-
 import numpy as np
 import pytest
+import tomllib
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
