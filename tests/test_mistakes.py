@@ -8,12 +8,19 @@ nothing is compiled (the error comes before any computation). Every Python mista
 
 from __future__ import annotations
 
+import math
+
 import jax
+import numpy as np
 import pytest
 
+import ttpjax
+import ttpjax.sweep
 from tests.test_cli import run_many
+from ttpjax import design
 from ttpjax import scenarios as S
 from ttpjax.cli import main
+from ttpjax.config_paths import set_value
 
 GOOD_FILE = """
 name = "user"
@@ -200,6 +207,7 @@ def compile_events():
     set-up, not the model)."""
     for name in S.available():
         S.build(S.load_config(name))
+    _thermal()
     jax.monitoring.register_event_duration_secs_listener(
         lambda name, secs, **_: _COMPILES.append(name)
         if name.endswith("backend_compile_duration") else None)
@@ -239,3 +247,73 @@ def test_cli_mistakes_through_the_console_script(tmp_path):
     for (case, _, needles), res in zip(cases, results):
         _check_error(case, needles, res.returncode, res.stdout, res.stderr)
     assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def _thermal(**change):
+    from ttpjax.display import Display
+    from ttpjax.imagers.thermal import staring_imager
+
+    kw = dict(f_number=2.0, focal_length_cm=22.0, pitch_um=30.0, dstar_cm_sqrtHz_per_W=1e11,
+              display=Display(luminance_fL=10.0, height_cm=15.0, viewing_distance_cm=38.1))
+    return staring_imager(**{**kw, **change})
+
+
+#: (id, call, texts the message must contain)
+PY_MISTAKES = [
+    ("target-negative", lambda: ttpjax.Target(size_m=-3.0, contrast=0.2),
+     ["Target.size_m = -3.0 m", "0 < value"]),
+    ("target-nan", lambda: ttpjax.Target(size_m=3.0, contrast=float("nan")),
+     ["Target.contrast", "finite"]),
+    ("target-batch", lambda: ttpjax.Target(size_m=np.array([2.0, 3.0, -1.0]), contrast=0.2),
+     ["Target.size_m[2]"]),
+    ("task-v50", lambda: ttpjax.Task(v50=-1.0), ["Task.v50"]),
+    ("task-ttpf", lambda: ttpjax.Task(v50=20.0, ttpf="nope"), ["Task.ttpf", "'default'"]),
+    ("atmosphere-transmission", lambda: ttpjax.Atmosphere.from_transmission(1.5),
+     ["transmission_per_km = 1.5", "0 < value <= 1"]),
+    ("thermal-pitch", lambda: _thermal(pitch_um=-30.0), ["ThermalImager.pitch_h_um", "-30"]),
+    ("thermal-fill", lambda: _thermal(fill_factor=1.5), ["ThermalImager.detector_h_um"]),
+    ("thermal-f-number", lambda: _thermal(f_number=0.2),
+     ["ThermalImager.f_number = 0.2", "aplanatic"]),
+    ("range-negative", lambda: ttpjax.evaluate(*_report_model(), [-1.0]), ["range_km"]),
+    ("probability-above-one", lambda: ttpjax.range_at_probability(*_report_model(), 1.5),
+     ["p=", "between 0 and 1"]),
+    ("optimize-bound-outside-domain",
+     lambda: ttpjax.optimize("exp25-mwir", "range@0.5", ["imager.f_number"],
+                             bounds={"imager.f_number": (-1.0, 6.0)}),
+     ["imager.f_number", "lower bound -1", "aplanatic"]),
+    ("optimize-bound-infinite",
+     lambda: ttpjax.optimize("exp25-mwir", "range@0.5", ["imager.f_number"],
+                             bounds={"imager.f_number": (1.0, math.inf)}),
+     ["imager.f_number", "finite"]),
+    ("gradient-integer-key",
+     lambda: design.gradient(S.load_config("exp25-mwir"), "range@0.5", ["imager.pixels_h"]),
+     ["imager.pixels_h", "integer key"]),
+    ("sweep-unknown-key",
+     lambda: ttpjax.sweep.sweep("report-4.5", {"target.sise_m": [1.0, 2.0]}, progress=False),
+     ["target.sise_m"]),
+    ("load-unknown-scenario", lambda: S.load_config("no-such"), ["no-such", "report-4.5"]),
+    ("override-out-of-range", lambda: S.load_config("report-4.5", ["target.size_m=-2"]),
+     ["target.size_m", "-2"]),
+    ("to-toml-infinite",
+     lambda: S.to_toml(set_value(S.load_config("report-4.5"), "target.size_m", math.inf)),
+     ["target.size_m = inf"]),
+]
+
+
+def _report_model():
+    sc = S.load("report-4.5")
+    return sc.imager, sc.target, sc.task
+
+
+@pytest.mark.parametrize("case,call,needles", PY_MISTAKES, ids=[c[0] for c in PY_MISTAKES])
+def test_python_mistake(case, call, needles, compile_events):
+    """A ParameterError (ValueError) whose one-line message names the value and the rule,
+    raised before the model is compiled."""
+    n = len(compile_events)
+    with pytest.raises(ValueError) as err:
+        call()
+    text = str(err.value)
+    assert "\n" not in text, (case, text)
+    for needle in needles:
+        assert needle in text, (case, needle, text)
+    assert len(compile_events) == n, (case, "compiled before reporting the error")

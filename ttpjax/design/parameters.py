@@ -113,10 +113,15 @@ class FreeParam:
         return (x - self.low) / (self.high - self.low)
 
     def from_unit(self, w):
-        """w in [0, 1] -> physical value."""
+        """w in [0, 1] -> physical value, exactly ``low`` at w = 0 and ``high`` at w = 1
+        (each half is written from its own end, so rounding never leaves the bounds)."""
+        upper = w > 0.5
         if self.transform == "log":
-            return jnp.exp(math.log(self.low) + w * math.log(self.high / self.low))
-        return self.low + w * (self.high - self.low)
+            span = math.log(self.high / self.low)
+            return jnp.where(upper, self.high * jnp.exp((w - 1.0) * span),
+                             self.low * jnp.exp(w * span))
+        span = self.high - self.low
+        return jnp.where(upper, self.high - (1.0 - w) * span, self.low + w * span)
 
 
 def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
@@ -129,8 +134,7 @@ def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
     out = []
     for path in params:
         x0 = get_value(config, path)
-        if isinstance(x0, bool) or not isinstance(x0, (int, float)):
-            raise ParameterError(f"{path} = {x0!r}: a free parameter must be a number")
+        _check_continuous(config, path, x0)
         lo, hi = bounds[path] if path in bounds else default_bounds(config, path)
         lo, hi = float(lo), float(hi)
         if not lo < hi:
@@ -257,13 +261,19 @@ def check_params(config, params) -> list:
                 "; a free parameter is a numeric key of the scenario, e.g. "
                 "imager.display.magnification or imager.h_pre[0].sigma_mrad")
             raise ParameterError(f"params: {err}{hint}") from None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"params: {p} = {value!r}: not a continuous (numeric) "
-                                 "parameter")
-        table = _param_table(cfg, parse_path(p))
-        if isinstance(value, int) or (table is not None and table.kind == "int"):
-            what = f" ({table.doc})" if table is not None and table.doc else ""
-            raise ParameterError(f"params: {p} = {value!r}: an integer key{what}; the model "
-                                 "does not treat it as continuous, so it cannot be a free "
-                                 "parameter (set its value with --set)")
+        _check_continuous(cfg, p, value, "params: ")
     return params
+
+
+def _check_continuous(config, path, value, prefix=""):
+    """A free parameter must be a float key: ParameterError for strings, bools and integer
+    keys (counts the model does not treat as continuous)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{prefix}{path} = {value!r}: not a continuous (numeric) "
+                             "parameter")
+    table = _param_table(config, parse_path(path))
+    if isinstance(value, int) or (table is not None and table.kind == "int"):
+        what = f" ({table.doc})" if table is not None and table.doc else ""
+        raise ParameterError(f"{prefix}{path} = {value!r}: an integer key{what}; the model "
+                             "does not treat it as continuous, so it cannot be a free "
+                             "parameter (set its value with --set)")
