@@ -52,6 +52,22 @@ def test_save_by_suffix(tmp_path):
     fig = plots.convergence_figure([1.0, 2.0])
     (path,) = plots.save(fig, tmp_path / "c.pdf")
     assert path.read_bytes().startswith(PDF)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.pdf"]  # no temporary file left
+
+
+def test_save_interrupted_leaves_no_file(tmp_path, monkeypatch):
+    """A figure is written whole or not at all: an interrupt mid-write leaves nothing."""
+    fig = plots.convergence_figure([1.0, 2.0])
+    real = fig.savefig
+
+    def half(path, **kw):
+        real(path, **kw)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(fig, "savefig", half)
+    with pytest.raises(KeyboardInterrupt):
+        plots.save(fig, tmp_path / "c", formats=("png",))
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_units_in_labels():

@@ -22,6 +22,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ._files import atomic_write
+
 STYLE = {
     "font.size": 10,
     "axes.titlesize": 11,
@@ -56,13 +58,15 @@ def _figure(figsize=FIGSIZE):
 def save(fig: Figure, path, formats=None) -> list[Path]:
     """Write ``fig``; ``formats=("png", "pdf")`` writes path.png and path.pdf.
 
-    Without ``formats`` the suffix of ``path`` decides (.png or .pdf). Returns the paths.
+    Without ``formats`` the suffix of ``path`` decides (.png or .pdf). Each file is written
+    whole or not at all (:func:`ttpjax._files.atomic_write`). Returns the paths.
     """
     path = Path(path)
     targets = [path.with_name(f"{path.name}.{f}") for f in formats] if formats else [path]
     with _style():
         for t in targets:
-            fig.savefig(t, format=t.suffix.lstrip(".").lower())
+            fmt = t.suffix.lstrip(".").lower()
+            atomic_write(t, lambda tmp, fmt=fmt: fig.savefig(tmp, format=fmt))
     return targets
 
 

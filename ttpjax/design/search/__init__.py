@@ -37,13 +37,13 @@ from __future__ import annotations
 import difflib
 import math
 import numbers
-from pathlib import Path
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..._files import check_dir
 from ...params import ParameterError
 from ..objectives import parse_objective
 from ..parameters import check_params, unit_of
@@ -101,7 +101,8 @@ def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, const
     objective, the task's range at P = 0.5/0.8/0.9 and P at R*) and the files written.
 
     Every input is checked before anything is compiled: an unknown solver, parameter path,
-    bound or objective raises :class:`ttpjax.params.ParameterError` (a ValueError) naming it
+    bound, objective or an ``out`` folder that cannot be written raises
+    :class:`ttpjax.params.ParameterError` (a ValueError) naming it
     and what is allowed; a starting design violating a constraint raises ValueError.
     """
     check_solver(solver)
@@ -117,9 +118,7 @@ def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, const
         raise ParameterError(f"tol={tol!r}: must be a number > 0")
     parse_objective(objective)
     if out is not None:
-        out = Path(out)
-        if out.exists() and not out.is_dir():
-            raise ParameterError(f"out = {str(out)!r}: exists and is not a folder")
+        out = check_dir(out, key="out")
     config = load_scenario(scenario, overrides)
     params = check_params(config, params)
     problem = Problem(config, objective, params, bounds=bounds, constraints=constraints,

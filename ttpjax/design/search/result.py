@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ... import plots
-from ...params import ParameterError
+from ..._files import atomic_write, check_dir, make_dir
 from ...report import dumps, optimize_table, to_jsonable
 from ..arrays import plain_config
 from ..objectives import objective_label
@@ -97,14 +97,14 @@ class OptimizeResult:
 
     def save(self, out, stem="optimize", ranges_km=None) -> list:
         """Write ``{stem}-convergence.png``, ``{stem}-p-vs-range.png`` and
-        ``{stem}-result.json`` to the folder ``out`` (created); returns the paths (also
-        kept in ``files``)."""
-        out = Path(out)
-        if out.exists() and not out.is_dir():
-            raise ParameterError(f"out = {str(out)!r}: exists and is not a folder")
-        out.mkdir(parents=True, exist_ok=True)
+        ``{stem}-result.json`` to the folder ``out`` (created), each file whole or not at
+        all (:func:`ttpjax._files.atomic_write`); returns the paths (also kept in
+        ``files``). An unwritable ``out`` raises ParameterError before anything is
+        computed."""
+        out = check_dir(out, key="out")
         if not self.summary or ranges_km is not None:
             self.summarize(ranges_km)
+        make_dir(out)
         conv = self.plot_convergence(out / f"{stem}-convergence.png",
                                      f"{self.scenario}: {self.objective}".strip(": "))
         pvr = out / f"{stem}-p-vs-range.png"
@@ -119,7 +119,8 @@ class OptimizeResult:
         plots.save(fig, pvr)
         js = out / f"{stem}-result.json"
         self.files = [conv, pvr, js]
-        js.write_text(dumps(self.to_dict(), indent=1) + "\n")
+        text = dumps(self.to_dict(), indent=1) + "\n"
+        atomic_write(js, lambda tmp: Path(tmp).write_text(text))
         return list(self.files)
 
     def plot_convergence(self, path, title=""):
