@@ -163,7 +163,8 @@ def test_optimize_input_errors_before_any_compile(tmp_path, monkeypatch):
         (dict(multistart=-1), ["multistart"]),
         (dict(scenario="no-such-scenario"), ["no-such-scenario", "report-4.5"]),
         (dict(scenario=3.5), ["expected an embedded scenario name"]),
-        (dict(out=tmp_path / "a-file"), ["not a folder"]),
+        (dict(out=tmp_path / "a-file"), ["out = ", "not a directory"]),
+        (dict(out="/proc/optx"), ["out = '/proc/optx'", "cannot write in '/proc'"]),
     ]
     (tmp_path / "a-file").write_text("x")
     for change, needles in cases:
