@@ -13,7 +13,7 @@ import ttpjax
 from ttpjax import scenarios
 from ttpjax.config_paths import set_value
 from ttpjax.params import ParameterError
-from ttpjax.sweep import full_factorial, sweep
+from ttpjax.sweep import DEFAULT_CHUNK, chunk_width, compile_sweep, full_factorial, sweep
 
 GRID = ttpjax.make_grid(128)  # a coarser grid than the default keeps compiles short
 SWEEP = {
@@ -62,6 +62,30 @@ def test_chunked_sweep_equals_direct_evaluation(config, swept):
 def test_compiles_once_across_chunks(swept):
     _, info = swept
     assert info["compiles"] == 1 and info["chunks"] > 1
+
+
+def test_chunks_handed_out_and_taken_back(config, swept):
+    """on_chunk sees every chunk as it finishes; chunks given back as done are not computed
+    again, and the result is the same to the last bit."""
+    out, _ = swept
+    keys = ("probability", "probability_measured", "n_resolved", "ttp_h", "ttp_v", "srr_h")
+    fn = compile_sweep(config, list(SWEEP), chunk_size=3, grid=GRID, outputs=keys)
+    theta = np.stack(list(SWEEP.values()), axis=1)
+    seen, calls = {}, []
+    first = fn.run(theta, on_chunk=lambda i, chunk: seen.__setitem__(i, chunk))
+    assert sorted(seen) == [0, 1, 2] and len(seen[2]["probability"]) == 1  # padding dropped
+    real = fn.compiled
+    fn.compiled = lambda params: (calls.append(1), real(params))[1]
+    again = fn.run(theta, done={0: seen[0], 2: seen[2]})
+    assert len(calls) == 1  # chunk 1 only
+    for k in keys:
+        assert np.array_equal(first[k], out[k]) and np.array_equal(again[k], out[k]), k
+    with pytest.raises(ParameterError, match=r"done chunks \[3\]: this sweep has chunks 0 to 2"):
+        fn.run(theta, done={3: seen[0]})
+    with pytest.raises(ParameterError, match=r"done chunk 2: needs 'probability' with 1 rows"):
+        fn.run(theta, done={2: seen[0]})
+    assert chunk_width(7, 3) == 3 and chunk_width(7, 3, n_devices=2) == 4
+    assert chunk_width(5, None) == 5 and chunk_width(500, None) == DEFAULT_CHUNK
 
 
 def test_full_factorial_and_errors(config):

@@ -55,8 +55,8 @@ from .params import ParameterError
 from .performance import evaluate
 from .scenarios import build, load_config, validate_config
 
-__all__ = ["DEFAULT_OUTPUTS", "PER_DESIGN", "CompiledSweep", "available_cores", "compile_sweep",
-           "full_factorial", "sweep", "use_cpu_devices"]
+__all__ = ["DEFAULT_OUTPUTS", "PER_DESIGN", "CompiledSweep", "available_cores", "chunk_width",
+           "compile_sweep", "full_factorial", "sweep", "use_cpu_devices"]
 
 #: Performance fields returned by default, each [n_designs, n_ranges].
 DEFAULT_OUTPUTS = ("probability", "probability_measured", "n_resolved", "n_sampled", "ttp_h",
@@ -137,7 +137,7 @@ class CompiledSweep:
         self.range_km = np.atleast_1d(np.asarray(range_km, dtype=np.float64))
         self.devices = tuple(devices)
         n_dev = len(self.devices)
-        self.chunk_size = int(-(-int(chunk_size) // n_dev) * n_dev)
+        self.chunk_size = _round_up(chunk_size, n_dev)
         self.grid = grid
         self.outputs = tuple(outputs)
         self.probabilities = np.asarray(probabilities, dtype=np.float64).reshape(-1)
@@ -186,11 +186,18 @@ class CompiledSweep:
             params = self.put(params)
         return self.compiled(params)
 
-    def run(self, theta, progress=False) -> dict[str, np.ndarray]:
+    def run(self, theta, progress=False, done=None, on_chunk=None) -> dict[str, np.ndarray]:
         """All designs ``theta`` [n, n_params] in chunks; a dict of numpy outputs.
 
-        The last chunk is padded with its last design; chunk i+1 is dispatched before
-        chunk i is copied back, so at most two chunks are alive at once.
+        Chunk i holds designs ``i * chunk_size`` up to ``(i + 1) * chunk_size`` (the last
+        one padded with its last design); chunk i+1 is dispatched before chunk i is copied
+        back, so at most two chunks are alive at once.
+
+        done: ``{i: outputs of chunk i}`` computed before (the dicts ``on_chunk`` was
+          given): copied into the result, not computed again.
+        on_chunk: ``on_chunk(i, outputs)`` with each chunk computed here, in order, as
+          soon as it is on the host (a dict of numpy arrays, padding dropped); e.g. to
+          save it, so that an interrupted run loses at most the chunks in flight.
         """
         theta = np.asarray(theta, dtype=np.float64).reshape(-1, len(self.paths))
         n = theta.shape[0]
@@ -201,23 +208,44 @@ class CompiledSweep:
             result.update(range_at_probability=np.empty((n, k)),
                           bracketed=np.empty((n, k), bool))
         bar = _Progress(n, progress)
+        done = dict(done or {})
+        n_chunks = -(-n // size)
+        unknown = sorted(i for i in done if not 0 <= i < n_chunks)
+        if unknown:
+            raise ParameterError(f"sweep: done chunks {unknown}: this sweep has chunks 0 to "
+                                 f"{n_chunks - 1} of {size} designs")
 
-        def chunk(start):
-            block = theta[start:start + size]
+        def bounds(i):
+            return i * size, min((i + 1) * size, n)
+
+        for i, outputs in done.items():
+            start, stop = bounds(i)
+            for k in result:
+                if k not in outputs or len(outputs[k]) != stop - start:
+                    raise ParameterError(f"sweep: done chunk {i}: needs {k!r} with "
+                                         f"{stop - start} rows")
+                result[k][start:stop] = outputs[k]
+            bar.update(stop - start)
+
+        def chunk(i):
+            block = theta[i * size:(i + 1) * size]
             if block.shape[0] < size:  # pad with the last design: same shape, same executable
                 block = np.concatenate([block, np.repeat(block[-1:], size - block.shape[0], 0)])
             return self(block)
 
-        starts = list(range(0, n, size))
-        pending = chunk(starts[0])
-        for i, start in enumerate(starts):
+        todo = [i for i in range(n_chunks) if i not in done]
+        pending = chunk(todo[0]) if todo else None
+        for j, i in enumerate(todo):
             current = pending
-            if i + 1 < len(starts):
-                pending = chunk(starts[i + 1])  # dispatched before we block on `current`
-            stop = min(start + size, n)
-            for k, v in _fetch(current).items():
-                result[k][start:stop] = v[: stop - start]
+            if j + 1 < len(todo):
+                pending = chunk(todo[j + 1])  # dispatched before we block on `current`
+            start, stop = bounds(i)
+            outputs = {k: v[: stop - start] for k, v in _fetch(current).items()}
             del current
+            for k, v in outputs.items():
+                result[k][start:stop] = v
+            if on_chunk is not None:
+                on_chunk(i, outputs)
             bar.update(stop - start)
         return result
 
@@ -320,9 +348,23 @@ def _fetch(arrays) -> dict[str, np.ndarray]:
     return {k: np.asarray(v) for k, v in arrays.items()}
 
 
+def chunk_width(n_designs: int, chunk_size=None, n_devices: int = 1) -> int:
+    """Designs per compiled call of :func:`sweep`: ``chunk_size`` (default DEFAULT_CHUNK) but
+    no more than ``n_designs``, rounded up to a multiple of ``n_devices``. Chunk i of a
+    sweep holds designs ``i * width`` to ``(i + 1) * width``."""
+    size = min(int(DEFAULT_CHUNK if chunk_size is None else chunk_size), int(n_designs))
+    return _round_up(size, n_devices)
+
+
+def _round_up(size: int, n_devices: int) -> int:
+    """``size`` rounded up to a multiple of ``n_devices`` (each device gets equal rows)."""
+    return int(-(-int(size) // n_devices) * n_devices)
+
+
 def sweep(config, grid, *, ranges_km=None, chunk_size=None, progress=True, devices=None,
           frequency_grid: FrequencyGrid | None = None, outputs=DEFAULT_OUTPUTS,
-          band_limit_h=None, band_limit_v=None, probabilities=()) -> dict[str, np.ndarray]:
+          band_limit_h=None, band_limit_v=None, probabilities=(), done=None,
+          on_chunk=None) -> dict[str, np.ndarray]:
     """Evaluate a scenario for many designs, in bounded memory, on every device.
 
     config: a validated scenario config (:func:`ttpjax.scenarios.load_config`) or a
@@ -339,6 +381,10 @@ def sweep(config, grid, *, ranges_km=None, chunk_size=None, progress=True, devic
     probabilities: also solve for the range (km) at which P (chance removed) falls to each
       of them (:func:`ttpjax.range_at_probability` on the same prepared model, in the same
       compiled call).
+    done, on_chunk: chunks computed before, and a hook called with each chunk computed now
+      (see :meth:`CompiledSweep.run`; chunk i holds designs ``i * w`` to ``(i + 1) * w``,
+      ``w`` = :func:`chunk_width`): to keep finished chunks and resume an interrupted
+      sweep.
 
     Returns a dict of numpy arrays: each output [n_designs, n_ranges] (``srr_h``/``srr_v``:
     [n_designs]), ``range_km`` [n_ranges], and each swept column [n_designs]; with
@@ -352,12 +398,11 @@ def sweep(config, grid, *, ranges_km=None, chunk_size=None, progress=True, devic
     paths = list(cols)
     theta = np.stack([cols[p] for p in paths], axis=1)
     n = theta.shape[0]
-    chunk_size = DEFAULT_CHUNK if chunk_size is None else chunk_size
-    fn = compile_sweep(config, paths, ranges_km=ranges_km, chunk_size=min(int(chunk_size), n),
+    fn = compile_sweep(config, paths, ranges_km=ranges_km, chunk_size=chunk_width(n, chunk_size),
                        devices=devices, grid=frequency_grid, outputs=outputs,
                        band_limit_h=band_limit_h, band_limit_v=band_limit_v,
                        probabilities=probabilities)
-    result = fn.run(theta, progress=progress)
+    result = fn.run(theta, progress=progress, done=done, on_chunk=on_chunk)
     result["range_km"] = fn.range_km.copy()
     for p in paths:
         result[p] = cols[p].copy()
