@@ -116,6 +116,10 @@ def test_chunk_store_round_trip_and_checks(tmp_path):
     with pytest.raises(ParameterError, match=r"^--resume: '.*r.npz.partial' holds a different "
                                              r"run \(chunk_size differs"):
         ChunkStore(store.folder, other).check(resume=True)
+    store.chunk_path(3).write_bytes(b"PK not an archive")  # changed by hand
+    with pytest.raises(ParameterError, match=r"cannot read the kept chunk .*chunk-000003.npz'"
+                                             r" \(.*\); remove that file to compute it again"):
+        store.load()
     (store.folder / "manifest.json").write_text("{")
     with pytest.raises(ParameterError, match="no readable manifest.json"):
         ChunkStore(store.folder, manifest).check(resume=True)

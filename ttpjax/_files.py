@@ -24,6 +24,7 @@ import os
 import secrets
 import shutil
 import tempfile
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -215,12 +216,18 @@ class ChunkStore:
                                  "start again, or give the command that made it")
         return n
 
-    def load(self) -> dict[int, dict[str, np.ndarray]]:
-        """Every chunk present: {index: {name: array}}."""
+    def load(self, resume_key: str = "--resume") -> dict[int, dict[str, np.ndarray]]:
+        """Every chunk present: {index: {name: array}}. A chunk file that cannot be read
+        (changed by hand) is a ParameterError naming it: removed, it is computed again."""
         out = {}
         for i in self.indices():
-            with np.load(self.chunk_path(i)) as data:
-                out[i] = {k: data[k] for k in data.files}
+            path = self.chunk_path(i)
+            try:
+                with np.load(path) as data:
+                    out[i] = {k: data[k] for k in data.files}
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:
+                raise ParameterError(f"{resume_key}: cannot read the kept chunk {str(path)!r} "
+                                     f"({err}); remove that file to compute it again") from None
         return out
 
     def save(self, index: int, arrays: dict) -> Path:

@@ -1,10 +1,15 @@
 """The ``ttpjax`` command line: evaluate, curves, gradient, optimize, sweep, demo, scenarios.
 
 Every command reads a scenario by embedded name or path, applies ``--set KEY.PATH=VALUE``
-overrides and validates everything *before* any computation; bad input prints one
-``error: ...`` line on stderr (naming the key, the value and what is allowed) and exits
-with status 2, having written nothing. ``--json`` prints exactly one JSON object on stdout
-(keys: :data:`ttpjax.report.OUTPUT_KEYS`, documented in docs/scenarios.md).
+overrides and validates everything *before* any computation, output paths included (a
+file's folder must take a new file); bad input prints one ``error: ...`` line on stderr
+(naming the key, the value and what is allowed) and exits with status 2, having written
+nothing. Every file is written whole or not at all (:func:`ttpjax._files.atomic_write`); a
+write that fails anyway is one ``error: cannot write ...`` line and status 2, an interrupt
+(Ctrl-C) status 130. ``ttpjax sweep --out`` keeps each finished chunk of designs until the
+output is complete, so ``--resume`` finishes an interrupted sweep. ``--json`` prints
+exactly one JSON object on stdout (keys: :data:`ttpjax.report.OUTPUT_KEYS`, documented in
+docs/scenarios.md).
 """
 
 from __future__ import annotations
@@ -12,13 +17,13 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
-import os
 import sys
 import time
 from pathlib import Path
 
 from . import __version__
 from ._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir, compile_cache_settings
+from ._files import ChunkStore, WriteError, atomic_write, check_dir, check_file, make_dir
 from .config_paths import get_value, set_value
 from .params import ParameterError
 
@@ -118,30 +123,19 @@ def _design_inputs(args, cfg) -> list:
         raise ParameterError(f"--params = {args.params!r}: {msg}") from None
 
 
-def _check_out_path(path: str | None, suffixes: tuple) -> Path | None:
-    """Validate an output file path before any computation (nothing is created)."""
-    if path is None:
-        return None
-    out = Path(path)
-    if out.suffix.lower() not in suffixes:
-        raise ParameterError(f"--out = {path!r}: unknown format; allowed: a file name ending "
-                             f"in {', '.join(suffixes)}")
-    if out.exists() and out.is_dir():
-        raise ParameterError(f"--out = {path!r}: is a directory")
-    if not out.parent.exists():
-        raise ParameterError(f"--out = {path!r}: directory {str(out.parent)!r} does not exist")
-    return out
+FIGURE_SUFFIXES = (".png", ".pdf")
 
 
-def _atomic_write(path: Path, writer) -> None:
-    """Write through a temporary file in the same folder, renamed on success."""
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}{path.suffix}")
-    try:
-        writer(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+def _check_out_path(path: str | None, suffixes: tuple, key: str = "--out") -> Path | None:
+    """An output file option checked before any computation (nothing is created): known
+    suffix, not a folder, its folder takes a new file (:func:`ttpjax._files.check_file`)."""
+    return None if path is None else check_file(path, suffixes, key=key)
+
+
+def _check_out_dir(path: str | None, key: str = "--out") -> Path | None:
+    """An output folder option checked before any computation (created only when writing;
+    :func:`ttpjax._files.check_dir`)."""
+    return None if path is None else check_dir(path, key=key)
 
 
 # ----------------------------------------------------------------------------- model glue
@@ -249,7 +243,7 @@ def cmd_curves(args) -> int:
     if args.range_km is not None and not (math.isfinite(args.range_km) and args.range_km > 0):
         raise ParameterError(f"--range-km = {args.range_km!r}: out of range; allowed: "
                              "0 < value (in km)")
-    out = _check_out_path(args.plot, (".png", ".pdf"))
+    out = _check_out_path(args.plot, FIGURE_SUFFIXES, "--plot")
     cfg, sc = _load(args)
     r = args.range_km if args.range_km is not None else _default_curve_range(sc)
     at_r = ctf_at_range(sc.imager, sc.target, r, **_model_kwargs(sc))
@@ -330,21 +324,11 @@ def _parse_bounds(cfg, items, params) -> dict | None:
     return bounds
 
 
-def _check_out_dir(path: str | None) -> Path | None:
-    """Validate an output folder before any computation (created only when writing)."""
-    if path is None:
-        return None
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"--out = {path!r}: exists and is not a directory")
-    return out
-
-
 def cmd_optimize(args) -> int:
     """``ttpjax optimize``: :func:`ttpjax.optimize` on a scenario, table and files."""
     from . import design
 
-    plot = _check_out_path(args.plot, (".png", ".pdf"))
+    plot = _check_out_path(args.plot, FIGURE_SUFFIXES, "--plot")
     outdir = None if args.no_save else _check_out_dir(args.out)
     try:
         design.check_solver(args.solver)
@@ -439,22 +423,48 @@ def _validate_sweep(args):
     return cfg, grid
 
 
-def _run_sweep(cfg, grid, progress=True):
+def _run_sweep(cfg, grid, progress=True, chunk_size=None, store=None):
     """Full-factorial sweep through :func:`ttpjax.sweep.sweep` (vmapped, chunked, sharded):
     P at the scenario's ranges and the range at each of PROBABILITIES, in one compiled call
-    per chunk. Returns (points [n, k], probability [n, n_ranges], range at P [n, 3],
+    per chunk of ``chunk_size`` designs. With a :class:`ttpjax._files.ChunkStore`, the
+    chunks it holds are taken from it and every chunk computed is saved into it as soon as
+    it is done. Returns (points [n, k], probability [n, n_ranges], range at P [n, 3],
     bracketed [n, 3])."""
-    import numpy as np
-
     from .sweep import sweep
 
     keys = [k for k, _ in grid]
-    mesh = np.meshgrid(*[np.asarray(v, float) for _, v in grid], indexing="ij")
-    points = np.stack([m.reshape(-1) for m in mesh], axis=1)
+    points = _sweep_points(grid)
     out = sweep(cfg, {k: points[:, j] for j, k in enumerate(keys)},
                 ranges_km=_sweep_ranges(cfg), progress=progress, outputs=("probability",),
-                probabilities=PROBABILITIES)
+                probabilities=PROBABILITIES, chunk_size=chunk_size,
+                done=None if store is None else store.load(),
+                on_chunk=None if store is None else store.save)
     return points, out["probability"], out["range_at_probability"], out["bracketed"]
+
+
+def _sweep_points(grid):
+    """The full-factorial designs [n, k] of the grid, the first key varying slowest."""
+    import numpy as np
+
+    mesh = np.meshgrid(*[np.asarray(v, float) for _, v in grid], indexing="ij")
+    return np.stack([m.reshape(-1) for m in mesh], axis=1)
+
+
+def _sweep_store(out: Path, cfg, grid, chunk_size) -> ChunkStore:
+    """Where ``ttpjax sweep --out FILE`` keeps its finished chunks: ``FILE.partial/``, with a
+    manifest of everything that decides the results (scenario after --set, grid, ranges,
+    probabilities, chunk width, version), so that --resume only continues the same sweep."""
+    import jax
+
+    from .report import to_jsonable
+    from .sweep import chunk_width
+
+    n = math.prod(len(v) for _, v in grid)
+    manifest = {"ttpjax": __version__, "command": "sweep", "scenario": cfg,
+                "grid": [[k, v] for k, v in grid], "ranges_km": _sweep_ranges(cfg),
+                "probabilities": list(PROBABILITIES), "n_designs": n,
+                "chunk_size": chunk_width(n, chunk_size, len(jax.devices()))}
+    return ChunkStore(out.with_name(out.name + ".partial"), to_jsonable(manifest))
 
 
 def _sweep_ranges(cfg):
@@ -508,7 +518,7 @@ def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
             coords=coords, attrs={"scenario": cfg["name"], "keys": ",".join(keys)})
         ds.to_netcdf(tmp)
 
-    _atomic_write(out, {".csv": write_csv, ".npz": write_npz, ".nc": write_nc}[suffix])
+    atomic_write(out, {".csv": write_csv, ".npz": write_npz, ".nc": write_nc}[suffix])
 
 
 def _split_cpu(n, program):
@@ -545,21 +555,37 @@ def cmd_sweep(args) -> int:
     except ImportError:
         pass
     out = _check_out_path(args.out, suffixes)
-    plot = _check_out_path(args.plot, (".png", ".pdf"))
+    plot = _check_out_path(args.plot, FIGURE_SUFFIXES, "--plot")
+    if args.resume and out is None:
+        raise ParameterError("--resume: needs --out FILE (the finished chunks of a sweep are "
+                             "kept in FILE.partial/)")
+    if args.chunk_size is not None and args.chunk_size < 1:
+        raise ParameterError(f"--chunk-size = {args.chunk_size}: allowed: an integer >= 1")
     cpu_devices = _split_cpu(args.cpu_devices, args.program)
     cfg, grid = _validate_sweep(args)
     if plot is not None and len(grid) > 2:
         raise ParameterError("--plot: only for sweeps of one or two keys")
     keys = [k for k, _ in grid]
+    store = None if out is None else _sweep_store(out, cfg, grid, args.chunk_size)
+    resumed = 0 if store is None else store.check(args.resume, key=f"--out = {str(out)!r}")
     t0 = time.perf_counter()
-    points, prob, r_at, ok = _run_sweep(cfg, grid, progress=not args.no_progress)
-    elapsed = time.perf_counter() - t0
+    try:
+        points, prob, r_at, ok = _run_sweep(cfg, grid, progress=not args.no_progress,
+                                            chunk_size=args.chunk_size, store=store)
+        elapsed = time.perf_counter() - t0
+        if out is not None:
+            _write_sweep(out, cfg, grid, points, prob, r_at, ok)
+    except KeyboardInterrupt:
+        if store is None:
+            raise
+        _err(("\n" if not args.no_progress else "") + _sweep_interrupted(store))
+        return 130
+    if store is not None:
+        store.remove()  # the output is complete
     r50 = np.where(ok[:, 0], r_at[:, 0], -np.inf)
     best_i = int(np.argmax(r50))
     best = {k: float(points[best_i, j]) for j, k in enumerate(keys)}
     best["range_km_at_0.5"] = float(r50[best_i]) if np.isfinite(r50[best_i]) else None
-    if out is not None:
-        _write_sweep(out, cfg, grid, points, prob, r_at, ok)
     if plot is not None:
         from . import plots
 
@@ -570,12 +596,14 @@ def cmd_sweep(args) -> int:
         plots.save(fig, plot)
     obj = {"scenario": cfg["name"], "grid": {k: v for k, v in grid},
            "n_points": int(points.shape[0]), "out": str(out) if out else None,
-           "best": best, "elapsed_s": elapsed, "cpu_devices": cpu_devices}
+           "best": best, "elapsed_s": elapsed, "cpu_devices": cpu_devices,
+           "chunks_resumed": resumed}
     if plot is not None:
         obj["plot"] = str(plot)
     shown = np.argsort(-r50)[:10]
     rows = [[*points[i], *np.where(ok[i], r_at[i], np.nan)] for i in shown]
-    text = (f"{cfg['name']}: {points.shape[0]} designs in {elapsed:.2f} s\n\n"
+    again = f" ({resumed} chunk(s) taken from {str(store.folder)!r})" if resumed else ""
+    text = (f"{cfg['name']}: {points.shape[0]} designs in {elapsed:.2f} s{again}\n\n"
             "best designs (longest range at P = 0.5):\n"
             + format_table(keys + [f"R@{p:g} km" for p in PROBABILITIES], rows))
     for f in (out, plot):
@@ -583,6 +611,18 @@ def cmd_sweep(args) -> int:
             text += f"\nwrote {f}"
     _emit(args, obj, text)
     return 0
+
+
+def _sweep_interrupted(store: ChunkStore) -> str:
+    """The one line after Ctrl-C: how many chunks are kept and how to finish. A folder
+    with no finished chunk is removed."""
+    kept, total = len(store.indices()), -(-store.manifest["n_designs"]
+                                         // store.manifest["chunk_size"])
+    if not kept:
+        store.remove()
+        return "interrupted: no chunk of designs was finished; nothing kept"
+    return (f"interrupted: {kept} of {total} chunks of designs kept in "
+            f"{str(store.folder)!r}; rerun the same command with --resume to finish")
 
 
 # ------------------------------------------------------------------ demo
@@ -611,9 +651,7 @@ def cmd_demo(args) -> int:
     from .report import format_table
 
     t0 = time.perf_counter()
-    outdir = Path(args.out)
-    if outdir.exists() and not outdir.is_dir():
-        raise ParameterError(f"--out = {args.out!r}: exists and is not a directory")
+    outdir = _check_out_dir(args.out)
     name = demo_scenario()
     setup = _DEMO_SETUPS[name]
     cfg = S.load_config(name)
@@ -662,7 +700,7 @@ def cmd_demo(args) -> int:
             res.history, title=name, ylabel=f"range at P = {p_obj:g} (km)"),
     }
     figs["convergence"].axes[0].set_xlabel("iteration (jaxopt LBFGSB)")
-    outdir.mkdir(parents=True, exist_ok=True)
+    make_dir(outdir)
     files = []
     for stem, fig in figs.items():
         files += plots.save(fig, outdir / stem, formats=("png", "pdf"))
@@ -781,7 +819,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grid", action="append", required=True, metavar="KEY=START:STOP:NUM",
                    help="a swept key and its linspace (repeatable: full factorial)")
     p.add_argument("--out", metavar="FILE",
-                   help="results: .csv, .npz (or .nc with xarray installed)")
+                   help="results: .csv, .npz (or .nc with xarray installed), written whole "
+                        "once the sweep is complete; meanwhile each finished chunk of "
+                        "designs is kept in FILE.partial/ (removed at the end), so an "
+                        "interrupted sweep loses at most the chunks in flight")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted sweep into --out FILE: the chunks kept in "
+                        "FILE.partial/ are not computed again (the same scenario, --set, "
+                        "--grid and --chunk-size are required); with no such folder the "
+                        "sweep starts afresh")
+    p.add_argument("--chunk-size", type=int, metavar="N",
+                   help="designs per compiled call and per kept chunk (default 128)")
     p.add_argument("--plot", metavar="FILE",
                    help="range at P = 0.5 over the grid, optimum marked (.png/.pdf; 1-2 keys)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -827,6 +875,17 @@ def main(argv=None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as err:  # a write that failed after the checks (disk full, ...)
+        _err(f"error: {_os_error_text(err)}")
+        return 2
+
+
+def _os_error_text(err: OSError) -> str:
+    """One line for an OSError: ttpjax._files.WriteError says it already; others name the
+    file and the reason."""
+    if isinstance(err, WriteError) or err.filename is None:
+        return str(err)
+    return f"{str(err.filename)!r}: {err.strerror}"
 
 
 if __name__ == "__main__":

@@ -117,6 +117,8 @@ OUTPUT_KEYS = {
         "elapsed_s": "wall time of the sweep, s",
         "cpu_devices": "JAX CPU devices the sweep was sharded over (--cpu-devices; default one "
                        "per core, or what JAX has when main() is called from Python)",
+        "chunks_resumed": "chunks of designs taken from an interrupted run's FILE.partial/ "
+                          "folder (--resume), not computed again (0 otherwise)",
     },
     "demo": {
         "scenario": "the embedded scenario the demo runs",
@@ -286,6 +288,31 @@ stops the program with one message naming the key, the value and what is allowed
     error: imager.display.luminance_fL = -5.0 fL: out of range; allowed: 0 < value <= 10000 (in fL)
 
 and exit status 2. Nothing is written when the input is bad.
+
+## Output files
+
+Output paths are part of the input and are checked with it, before any computation: a file
+(`sweep --out`, every `--plot`) must have a known suffix and a folder that exists and
+takes a new file, and a folder (`optimize --out`, `demo --out`) must be one that takes a
+new file or be creatable there. Otherwise, e.g.
+
+    error: --out = '/proc/s.csv': cannot write in '/proc' (No such file or directory)
+
+and exit status 2, with nothing computed and nothing created. Every file is written under
+a temporary name in its folder and renamed when it is complete, so a failed or
+interrupted run leaves no partial file: a write that fails anyway (a full disk) prints
+one line, `error: cannot write 'FILE' (reason)`, and exits with status 2; Ctrl-C exits
+with status 130.
+
+`ttpjax sweep --out FILE` keeps each finished chunk of designs (`--chunk-size`, default
+128) in a folder `FILE.partial/` (`chunk-000003.npz` files and a `manifest.json` that
+records the scenario after `--set`, the grid, the ranges, the chunk size and the ttpjax
+version) until FILE is written, whole, at the end (CSV, NPZ and NetCDF alike); the folder
+is then removed. After an interrupt, which keeps all the chunks finished so far, run the
+same command again with `--resume`: the kept chunks are not computed again and the
+results are those of an uninterrupted run. A `--resume` whose sweep differs from the
+folder's manifest, or a new run (without `--resume`) that finds the folder, is an error
+(status 2) that names the folder.
 
 ## Overrides: `--set KEY.PATH=VALUE`
 
