@@ -190,7 +190,8 @@ class ChunkStore:
     def check(self, resume: bool, key: str = "--out", resume_key: str = "--resume") -> int:
         """Before any computation: the number of chunks a run may keep (0 when the folder
         does not exist). An existing folder needs ``resume`` and a manifest equal to this
-        one (else ParameterError naming the folder and the first field that differs)."""
+        one (else ParameterError naming the folder and the first field that differs, in
+        the order of this manifest's keys)."""
         if not self.folder.exists():
             return 0
         where = str(self.folder)
@@ -208,8 +209,7 @@ class ChunkStore:
             raise ParameterError(f"{resume_key}: {where!r} has no readable {self.MANIFEST} "
                                  f"({err}); remove that folder to start again") from None
         if stored != self.manifest:
-            fields = sorted(set(stored) | set(self.manifest),
-                            key=lambda k: (k not in self.manifest, k))
+            fields = [*self.manifest, *(k for k in stored if k not in self.manifest)]
             diff = [k for k in fields if stored.get(k) != self.manifest.get(k)]
             raise ParameterError(f"{resume_key}: {where!r} holds a different run ({diff[0]} "
                                  "differs from this command's); remove that folder to "
