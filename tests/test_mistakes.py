@@ -178,6 +178,21 @@ CLI_MISTAKES = [
     ("sweep-cpu-devices", SW + ["--grid", "target.size_m=1:2:3", "--cpu-devices", "0"],
      ["--cpu-devices"]),
     ("demo-out-is-file", ["demo", "--out", "typo.toml"], ["--out", "typo.toml"]),
+    # output paths: checked before anything is computed
+    ("sweep-out-unwritable", SW + ["--grid", "target.size_m=1:2:3", "--out", "/proc/s.csv"],
+     ["--out = '/proc/s.csv'", "cannot write in '/proc'"]),
+    ("sweep-plot-unwritable", SW + ["--grid", "target.size_m=1:2:3", "--plot", "/proc/s.png"],
+     ["--plot = '/proc/s.png'", "cannot write"]),
+    ("optimize-out-unwritable", OPT + ["--out", "/proc/optx"],
+     ["--out = '/proc/optx'", "cannot write"]),
+    ("optimize-plot-unwritable", OPT + ["--plot", "/proc/h.png"], ["--plot", "/proc/h.png"]),
+    ("demo-out-unwritable", ["demo", "--out", "/proc/demo"], ["--out = '/proc/demo'"]),
+    ("curves-plot-unwritable", ["curves", "report-4.5", "--plot", "/proc/c.png"],
+     ["--plot", "/proc/c.png"]),
+    ("sweep-resume-without-out", SW + ["--grid", "target.size_m=1:2:3", "--resume"],
+     ["--resume", "--out"]),
+    ("sweep-chunk-size", SW + ["--grid", "target.size_m=1:2:3", "--chunk-size", "0"],
+     ["--chunk-size = 0"]),
 ]
 
 
