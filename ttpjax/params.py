@@ -16,10 +16,10 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
-import jax
 import numpy as np
 
 #: Reasons of the physical limits that many parameter tables share (:attr:`Param.reason`).
@@ -214,7 +214,8 @@ def _index_text(index, ndim) -> str:
 
 def _concrete_array(x):
     """``x`` as a float numpy array, or None for None, a JAX tracer or a placeholder."""
-    if x is None or isinstance(x, jax.core.Tracer):
+    jax = sys.modules.get("jax")  # a tracer exists only once JAX is imported
+    if x is None or (jax is not None and isinstance(x, jax.core.Tracer)):
         return None
     try:
         return np.asarray(x, dtype=float)
