@@ -29,6 +29,7 @@ def r45():
     return load_config("report-4.5")
 
 
+@pytest.mark.slow
 def test_value_batch_matches_value_and_objective_batch(r45):
     prob = design.Problem(r45, "probability@2.0", [MAG], bounds={MAG: (2.0, 40.0)})
     mags = np.array([4.0, 10.0, 20.0])
