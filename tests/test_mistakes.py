@@ -191,6 +191,8 @@ CLI_MISTAKES = [
      ["--plot", "/proc/c.png"]),
     ("sweep-resume-without-out", SW + ["--grid", "target.size_m=1:2:3", "--resume"],
      ["--resume", "--out"]),
+    ("dump-format", EV + ["--dump", "d.txt"], ["--dump = 'd.txt'", ".toml"]),
+    ("dump-unwritable", EV + ["--dump", "/proc/d.toml"], ["--dump = '/proc/d.toml'"]),
     ("sweep-chunk-size", SW + ["--grid", "target.size_m=1:2:3", "--chunk-size", "0"],
      ["--chunk-size = 0"]),
 ]

@@ -197,7 +197,12 @@ def cmd_evaluate(args) -> int:
     from .performance import evaluate
     from .report import format_pairs, format_table
 
+    dump = _check_out_path(args.dump, (".toml",), key="--dump")
     cfg, sc = _load(args)
+    if dump is not None:
+        from .scenarios import to_toml
+
+        atomic_write(dump, lambda tmp: Path(tmp).write_text(to_toml(cfg)))
     perf = evaluate(sc.imager, sc.target, sc.task, sc.range_km, **_model_kwargs(sc),
                     probabilities=PROBABILITIES)
     at_p = _range_dict(perf.range_at_probability, perf.bracketed)
@@ -781,6 +786,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Evaluate a scenario: probability, N, TTP, contrast and "
                                    "SRR at each range, and the range at P = 0.5, 0.8, 0.9.")
     _add_common(p)
+    p.add_argument("--dump", metavar="FILE.toml",
+                   help="also write the scenario as evaluated (--set applied, every default "
+                        "filled in) to FILE.toml; read back, it gives bit-identical results")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("curves", help="CTF_sys, MTF and noise bandwidth vs frequency",

@@ -326,6 +326,11 @@ results are those of an uninterrupted run. A `--resume` whose sweep differs from
 folder's manifest, or a new run (without `--resume`) that finds the folder, is an error
 (status 2) that names the folder.
 
+`ttpjax evaluate SCENARIO --dump FILE.toml` writes the scenario as it was evaluated, with
+the `--set` overrides applied and every default filled in
+(`ttpjax.scenarios.to_toml`); numbers are written exactly, so evaluating FILE.toml gives
+bit-identical results.
+
 ## Overrides: `--set KEY.PATH=VALUE`
 
 Any value can be overridden from the command line, repeatably. The value is read as TOML

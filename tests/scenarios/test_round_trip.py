@@ -52,3 +52,18 @@ def test_non_finite_values_are_refused():
     cfg = set_value(S.load_config("report-4.5"), "target.size_m", float("inf"))
     with pytest.raises(ValueError, match=r"target\.size_m = inf: a scenario holds finite"):
         S.to_toml(cfg)
+
+
+def test_cli_dump_reads_back_to_the_same_results(tmp_path, monkeypatch, capsys):
+    """``ttpjax evaluate --dump``: the file it writes, evaluated again, prints the same JSON."""
+    import json
+
+    from ttpjax.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["evaluate", "report-4.5", "--set", "target.size_m=4.5", "--dump", "d.toml",
+                 "--json"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    assert main(["evaluate", "d.toml", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == first
+    assert S.load_config("d.toml") == S.load_config("report-4.5", ["target.size_m=4.5"])
