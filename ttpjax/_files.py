@@ -79,10 +79,7 @@ def check_file(path, suffixes, key: str = "--out") -> Path:
     if not folder.is_dir():
         raise ParameterError(f"{key} = {str(path)!r}: directory {str(folder)!r} does not "
                              "exist")
-    err = _probe(folder)
-    if err is not None:
-        raise ParameterError(f"{key} = {str(path)!r}: cannot write in {str(folder)!r} "
-                             f"({_reason(err)})")
+    _require_writable(folder, path, key)
     return out
 
 
@@ -101,11 +98,17 @@ def check_dir(path, key: str = "--out") -> Path:
     if not existing.is_dir():
         raise ParameterError(f"{key} = {str(path)!r}: {str(existing)!r} is a file, not a "
                              "directory")
-    err = _probe(existing)
-    if err is not None:
-        raise ParameterError(f"{key} = {str(path)!r}: cannot write in {str(existing)!r} "
-                             f"({_reason(err)})")
+    _require_writable(existing, path, key)
     return out
+
+
+def _require_writable(folder: Path, path, key: str) -> None:
+    """ParameterError ``{key} = 'path': cannot write in 'folder' (reason)`` unless a trial
+    file can be made in ``folder``."""
+    err = _probe(folder)
+    if err is not None:
+        raise ParameterError(f"{key} = {str(path)!r}: cannot write in {str(folder)!r} "
+                             f"({_reason(err)})")
 
 
 def make_dir(path) -> Path:
