@@ -26,10 +26,15 @@ from ._numerics import as_float
 from .mtf import MTF
 
 
+def _kept(components: tuple[MTF, ...]) -> tuple[bool, ...]:
+    """Per component of a chain: whether it is not identically 1 (``MTF.is_identity``)."""
+    # unbound: equinox builds a module for every bound-method lookup
+    return tuple(not type(c).is_identity(c) for c in components)
+
+
 def active(components: tuple[MTF, ...]) -> tuple[MTF, ...]:
     """The components of a chain that are not identically 1 (see ``MTF.is_identity``)."""
-    # unbound: equinox builds a module for every bound-method lookup
-    return tuple(c for c in components if not type(c).is_identity(c))
+    return tuple(c for c, keep in zip(components, _kept(components)) if keep)
 
 
 def chain_mtf(components: tuple[MTF, ...], f):
@@ -115,22 +120,55 @@ def may_exceed_one(pre: tuple[MTF, ...], post: tuple[MTF, ...]) -> bool:
     return any(c.may_exceed_one for c in active(pre + post))
 
 
-def specialise(system: System) -> System:
-    """``system`` with its concrete values' structure made static, for a compiled call that
-    traces every leaf: components that are identically 1 are removed and the peak search
-    (:attr:`System.peak_search`) is decided, as the in-line trace decides them.
+#: The chains of a System, in the order of a :func:`structure`'s masks.
+CHAINS = ("h_pre", "h_post", "v_pre", "v_post")
 
-    The values must be concrete; the result computes the same curves (an identity factor
-    is exactly 1, and a chain bounded by 1 has peak gain 1).
+
+def _select(components, mask):
+    return tuple(c for c, keep in zip(components, mask, strict=True) if keep)
+
+
+def structure(system: System) -> tuple:
+    """The static structure of ``system``: which components of each chain and of each
+    noise's filters are kept (those not identically 1 for their concrete values; a traced
+    component is kept) and whether each signal chain needs the Section 4.4 peak search.
+
+    A hashable tuple ``(masks of CHAINS, noise masks, (peak H, peak V))``, decided once
+    from the values that are concrete (e.g. a design problem's fixed numbers) and applied
+    by :func:`with_structure` to every System of the same layout, whose other leaves may
+    then be traced: the structure does not depend on them.
     """
-    prune = active  # keeps the component objects, so chains that share them still do
+    masks = tuple(_kept(getattr(system, k)) for k in CHAINS)
+    noise = tuple((_kept(n.h_filters), _kept(n.v_filters)) for n in system.noise)
+    return masks, noise, (may_exceed_one(system.h_pre, system.h_post),
+                          may_exceed_one(system.v_pre, system.v_post))
+
+
+def with_structure(system: System, struct: tuple) -> System:
+    """``system`` with :func:`structure` ``struct`` applied: the components it leaves out
+    removed and the peak search fixed (:attr:`System.peak_search`). ``system`` must have
+    the layout ``struct`` was taken from (same chains, same lengths; ValueError otherwise).
+    The result computes the same curves: a removed component is identically 1, and a
+    chain bounded by 1 has peak gain 1."""
+    masks, noise, peak = struct
+    lengths = tuple(len(getattr(system, k)) for k in CHAINS)
+    if lengths != tuple(len(m) for m in masks) or len(system.noise) != len(noise):
+        raise ValueError(f"with_structure: a System with chains of {lengths} components and "
+                         f"{len(system.noise)} noise source(s) does not have the layout of "
+                         "the structure")
     return dataclasses.replace(
-        system, h_pre=prune(system.h_pre), h_post=prune(system.h_post),
-        v_pre=prune(system.v_pre), v_post=prune(system.v_post),
-        noise=tuple(NoiseSource(n.density, prune(n.h_filters), prune(n.v_filters))
-                    for n in system.noise),
-        peak_search=(may_exceed_one(system.h_pre, system.h_post),
-                     may_exceed_one(system.v_pre, system.v_post)))
+        system, **{k: _select(getattr(system, k), m) for k, m in zip(CHAINS, masks)},
+        noise=tuple(NoiseSource(n.density, _select(n.h_filters, a), _select(n.v_filters, b))
+                    for n, (a, b) in zip(system.noise, noise)),
+        peak_search=peak)
+
+
+def specialise(system: System) -> System:
+    """``system`` with the structure of its own concrete values (:func:`structure`), for a
+    compiled call that traces every leaf: components that are identically 1 are removed
+    and the peak search (:attr:`System.peak_search`) is decided, as the in-line trace
+    decides them. The values must be concrete."""
+    return with_structure(system, structure(system))
 
 
 from .params import Domain, Param, check_fields, params_by_name  # noqa: E402

@@ -6,6 +6,7 @@ compiled model.
 The tests compile only P-at-one-range models of report-4.5 or no model at all.
 """
 
+import dataclasses
 import re
 
 import jax
@@ -192,3 +193,44 @@ def test_gradient_passes_are_equal_and_padding_is_dropped(monkeypatch):
     np.testing.assert_array_equal(np.asarray(out["v"]), np.sum(np.asarray(xs) ** 2, axis=1))
     np.testing.assert_array_equal(np.asarray(out["g"]), 2.0 * np.asarray(xs))
     assert seen == [(3,)]  # one vmapped body: no separate remainder pass
+
+
+def _boost_kept(spec):
+    """Whether the Boost component of each post-noise chain survives the structure."""
+    from ttpjax.mtf import Boost
+    from ttpjax.system import CHAINS
+
+    sc = problem_module.design_scenario(
+        problem_module.design_config(jnp.asarray([2.0]), load_config("exp25-mwir"), spec),
+        dataclasses.replace(spec, structure=None))
+    system = ttpjax.performance.as_system(sc.imager)
+    masks = dict(zip(CHAINS, spec.structure[0]))
+    return [masks[k][i] for k in ("h_post", "v_post")
+            for i, c in enumerate(getattr(system, k)) if isinstance(c, Boost)]
+
+
+def test_structure_keeps_what_the_free_parameters_touch():
+    """exp25-mwir has boost gain 1 and no jitter: with the F-number free, the boost and the
+    jitter leave the traced model and no peak search is needed; with the boost gain free
+    (even at its start of 1) the boost stays and both chains get the peak search."""
+    cfg = load_config("exp25-mwir")
+    fixed = design.Problem(cfg, "range@0.5", ["imager.f_number"]).spec
+    assert _boost_kept(fixed) == [False, False] and fixed.structure[2] == (False, False)
+    free = design.Problem(cfg, "range@0.5", ["imager.boost_gain"],
+                          bounds={"imager.boost_gain": (1.0, 4.0)}).spec
+    assert free.structure[2] == (True, True)
+    masks = dict(zip(("h_pre", "h_post", "v_pre", "v_post"), free.structure[0]))
+    assert sum(masks["h_post"]) == sum(fixed.structure[0][1]) + 1
+
+
+@pytest.mark.slow
+def test_gradient_at_an_identity_start_matches_central_differences():
+    """d R50 / d boost gain at gain 1 (where the boost is identically 1 but its derivative is
+    not 0) against central differences of the objective."""
+    cfg = load_config("exp25-mwir")
+    prob = design.Problem(cfg, "range@0.5", ["imager.boost_gain"],
+                          bounds={"imager.boost_gain": (1.0, 4.0)})
+    v, g = prob.value_and_grad([1.0])
+    h = 1e-4
+    fd = (prob.value([1.0 + h]) - v) / h  # one-sided: the gain cannot go below 1
+    assert g[0] != 0.0 and g[0] == pytest.approx(fd, rel=2e-3)

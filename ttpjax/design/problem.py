@@ -34,14 +34,17 @@ from .._batching import equal_width, map_chunks, map_in_passes
 from ..config_paths import get_value, set_value
 from ..grids import FrequencyGrid
 from ..params import ParameterError
+from ..performance import as_system
 from ..scenarios import build, load_config, parse_override, validate_config
+from ..system import structure, with_structure
 from .arrays import _arrayify, plain_config
 from .constraints import Constraint, Coupling, Penalty
 from .objectives import HALF_SAMPLE, Objective, band_limits, objective_value, parse_objective
 from .parameters import _limits, check_params, free_params, normalise_for
 
 __all__ = ["BATCH_CHUNK", "GRADIENT_VMAP_WIDTH", "Problem", "Spec", "batch_map", "check_chunk",
-           "constraint_values", "design_config", "gradient_pass_width", "in_gradient_passes",
+           "constraint_values", "design_config", "design_scenario", "design_structure",
+           "gradient_pass_width", "in_gradient_passes",
            "load_scenario", "objective_batch", "penalty_value", "physical_objective"]
 
 
@@ -52,6 +55,8 @@ class Spec(eqx.Module):
     couplings, constraints and penalties are static (hashed into the jit cache key), their
     numbers are array leaves (traced). Two problems that differ only in those numbers
     (min_field_of_view(30) vs min_field_of_view(35)) share every compiled function.
+    ``structure``: the imager System's static structure (:func:`design_structure`), or None
+    for a range-dependent front end.
     """
 
     params: tuple = eqx.field(static=True)
@@ -60,6 +65,7 @@ class Spec(eqx.Module):
     constraints: tuple = ()
     penalties: tuple = ()
     grid: FrequencyGrid | None = eqx.field(static=True, default=None)
+    structure: tuple | None = eqx.field(static=True, default=None)
 
 
 def design_config(theta, config, spec: Spec):
@@ -71,10 +77,38 @@ def design_config(theta, config, spec: Spec):
     return config
 
 
+def design_scenario(cfg, spec: Spec):
+    """The scenario of a design's config (:func:`design_config`), its imager the System with
+    the problem's static structure (:func:`design_structure`) when it has one."""
+    sc = build(cfg)
+    if spec.structure is None:
+        return sc
+    return eqx.tree_at(lambda s: s.imager, sc,
+                       with_structure(as_system(sc.imager), spec.structure))
+
+
+def design_structure(config, spec: Spec, start) -> tuple | None:
+    """The static structure (:func:`ttpjax.system.structure`) of a problem's System, decided
+    once from the config's fixed numbers: the free parameters are traced, so every component
+    that depends on them is kept and only what the fixed numbers make identically 1 (a
+    jitter of 0, a boost of gain 1) leaves the traced model; the peak searches follow. None
+    for a range-dependent front end (its System changes with range)."""
+    out = []
+
+    def trace(theta):
+        imager = build(design_config(theta, plain_config(config), spec)).imager
+        out.append(None if getattr(imager, "range_dependent", False)
+                   else structure(as_system(imager)))
+        return jnp.zeros(())
+
+    jax.make_jaxpr(trace)(jnp.asarray(start, float))
+    return out[0]
+
+
 def physical_objective(theta, config, spec: Spec):
     """The maximised objective at physical values theta (differentiable)."""
-    return objective_value(build(design_config(theta, config, spec)), spec.objective,
-                           spec.grid)
+    return objective_value(design_scenario(design_config(theta, config, spec), spec),
+                           spec.objective, spec.grid)
 
 
 def constraint_values(theta, config, spec: Spec):
@@ -303,9 +337,11 @@ class Problem:
         free = _narrow_default_bounds(config, Spec(free, self.objective, tuple(couplings)),
                                       set(bounds or ()))
         self.params = free
-        self.spec = Spec(self.params, self.objective, tuple(couplings), ineqs, pens, grid)
-        self.config = config
         self.start = np.array([float(get_value(config, p)) for p in params])
+        spec = Spec(self.params, self.objective, tuple(couplings), ineqs, pens, grid)
+        self.spec = dataclasses.replace(spec, structure=design_structure(config, spec,
+                                                                         self.start))
+        self.config = config
         self._cfg = _arrayify(config)
         if any(t.band == HALF_SAMPLE for t in self.objective.terms):
             sc = build(design_config(jnp.asarray(self.start), config, self.spec))

@@ -15,9 +15,8 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ...scenarios import build
 from ..objectives import objective_value
-from ..problem import constraint_values, design_config
+from ..problem import constraint_values, design_config, design_scenario
 from . import _lagrangian
 
 STALL_STEPS = 5  # stop when the objective improved by < tol (relative) over this many steps
@@ -48,7 +47,7 @@ def unit_objective(w, args, static):
     params = spec.params
     theta = jnp.stack([p.from_unit(w[i]) for i, p in enumerate(params)])
     cfg = design_config(theta, config, spec)
-    obj = objective_value(build(cfg), spec.objective, spec.grid)
+    obj = objective_value(design_scenario(cfg, spec), spec.objective, spec.grid)
     f = -obj / scale
     if spec.penalties:
         f = f + sum(jnp.asarray(p.value(cfg), float) for p in spec.penalties) / scale
