@@ -286,7 +286,7 @@ def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch, request
         loop_traces.append(1)
         return run_one(*a, **k)
 
-    monkeypatch.setattr(_common, "build", lambda cfg: cfg)
+    monkeypatch.setattr(_common, "design_scenario", lambda cfg, spec: cfg)
     monkeypatch.setattr(_common, "objective_value", toy_objective)
     monkeypatch.setattr(search, "_run_one", counted_run_one)
     _host_model.executable.cache_clear()
