@@ -26,7 +26,7 @@ import jax.numpy as jnp
 from ..config_paths import format_path, get_value, parse_path, set_value
 from ..display import DISPLAY_DOMAIN
 from ..imagers import REGISTRY
-from ..params import ParameterError
+from ..params import Param, ParameterError
 from ..scenarios import SECTIONS
 from ..system import OBSERVER_DOMAIN
 from .arrays import plain_config
@@ -151,14 +151,14 @@ def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
 
 
 def domain_text(config, path) -> str:
-    """A parameter's physical domain in words, e.g. ``0.5 <= value <= 1000`` and the reason
-    where its table gives one."""
+    """A parameter's physical domain in words (:meth:`ttpjax.params.Param.range_text` of its
+    limits, :func:`param_limits`), e.g. ``0.5 <= value <= 1000``, with its unit and the
+    reason where its table gives one."""
     lo, hi, lo_open, hi_open = _limits(config, path)
-    low = "" if lo == -math.inf else f"{lo:g} {'<' if lo_open else '<='} "
-    high = "" if hi == math.inf else f" {'<' if hi_open else '<='} {hi:g}"
-    text = f"{low}value{high}" if low or high else "any finite number"
-    unit = unit_of(path, getattr(_param_table(config, parse_path(path)), "unit", ""))
     p = _param_table(config, parse_path(path))
+    unit = unit_of(path, p.unit if p is not None else "")
+    text = Param(path, "float", low=None if lo == -math.inf else lo, low_open=lo_open,
+                 high=None if hi == math.inf else hi, high_open=hi_open).range_text()
     return text + (f" {unit}" if unit else "") + (f" ({p.reason})" if p is not None and
                                                   p.reason else "")
 

@@ -232,12 +232,12 @@ def _why_invalid(config, spec: Spec, theta) -> str:
     return ""
 
 
-def _narrow_default_bounds(config, spec: Spec, given) -> tuple:
+def _narrow_default_bounds(config, spec: Spec, start, given) -> tuple:
     """The free parameters with each *default* bound (not in ``given``) moved towards the
     start until the design there is valid (the others at their start), so that default
     bounds respect the scenario's cross-key checks (a free pitch stays above a fixed
-    detector size). Bisection, in ln theta where the bound is positive."""
-    start = np.array([float(get_value(config, p.path)) for p in spec.params])
+    detector size). Bisection, in ln theta where the bound is positive. ``start``: the
+    starting design (1-D, order of spec.params)."""
     out = []
     for i, p in enumerate(spec.params):
         ends = []
@@ -262,7 +262,7 @@ def _narrow_default_bounds(config, spec: Spec, given) -> tuple:
     return tuple(out)
 
 
-def _check_box(config, spec: Spec):
+def _check_box(config, spec: Spec, start):
     """Every corner of the search box (finite bounds) passes the scenario's validation, with
     the couplings applied: the cross-key checks (detector <= pitch, integration time <=
     frame time...) are linear in the parameters they couple, so they then hold at every
@@ -274,7 +274,6 @@ def _check_box(config, spec: Spec):
            math.isfinite(p.high)]
     if not box:
         return
-    start = np.array([float(get_value(config, p.path)) for p in spec.params])
     sides = [(spec.params[i].low, spec.params[i].high) for i in box]
     if len(box) <= BOX_CORNERS_UP_TO:
         corners = list(itertools.product(*sides))
@@ -333,11 +332,11 @@ class Problem:
             couplings.append(c.resolved(config))
         ineqs = tuple(c for c in items if isinstance(c, Constraint))
         pens = tuple(c for c in items if isinstance(c, Penalty))
-        free = free_params(config, params, bounds)
-        free = _narrow_default_bounds(config, Spec(free, self.objective, tuple(couplings)),
-                                      set(bounds or ()))
-        self.params = free
+        free = free_params(config, params, bounds)  # checks every path names a number
         self.start = np.array([float(get_value(config, p)) for p in params])
+        self.params = _narrow_default_bounds(config, Spec(free, self.objective,
+                                                          tuple(couplings)),
+                                             self.start, set(bounds or ()))
         spec = Spec(self.params, self.objective, tuple(couplings), ineqs, pens, grid)
         self.spec = dataclasses.replace(spec, structure=design_structure(config, spec,
                                                                          self.start))
@@ -347,7 +346,7 @@ class Problem:
             sc = build(design_config(jnp.asarray(self.start), config, self.spec))
             for t in self.objective.terms:
                 band_limits(sc, t)  # an unsampled imager: ParameterError now, not in a trace
-        _check_box(config, self.spec)
+        _check_box(config, self.spec, self.start)
         if check:
             self.check_feasible(self.start, "the starting design")
 
