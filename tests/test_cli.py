@@ -128,6 +128,14 @@ def test_argparse_errors_exit_2(argv, capsys):
     assert "usage:" in capsys.readouterr().err
 
 
+def test_docs_show_the_reasons_of_physical_limits():
+    """The key tables in docs/scenarios.md carry each Param's reason next to its range."""
+    text = scenarios_markdown()
+    for reason in ("aplanatic limit", "transmits at most", "reflects at most",
+                   "lies within its pitch"):
+        assert reason in text, reason
+
+
 def test_docs_scenarios_md_is_generated():
     committed = (ROOT / "docs" / "scenarios.md").read_text()
     assert committed == scenarios_markdown(), (

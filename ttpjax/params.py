@@ -4,7 +4,7 @@ Each front end and scenario section declares a table of :class:`Param`; :func:`v
 checks a plain dict (from TOML, ``--set`` or keyword arguments) against it *before* any
 computation and raises :class:`ParameterError` (a ``ValueError``) naming the key, the value
 and what is allowed. ``docs/scenarios.md`` is generated from the same tables
-(:func:`markdown_table`), so documentation and checks cannot drift.
+(:func:`ttpjax.report.scenarios_markdown`), so documentation and checks cannot drift.
 
 The model objects check their concrete field values against the same tables at
 construction (:func:`check_fields`, called from their ``__check_init__``): a file value and
@@ -292,17 +292,6 @@ def validate(section: dict, params: list[Param] | tuple[Param, ...], path: str =
         elif param.default is not None:
             out[name] = param.default
     return out
-
-
-def markdown_table(params, title: str = "") -> str:
-    """A Markdown table of a parameter table (for docs/scenarios.md)."""
-    lines = [f"### {title}", ""] if title else []
-    lines += ["| key | type | unit | valid | default | meaning |", "|---|---|---|---|---|---|"]
-    for p in params:
-        default = "required" if p.required else ("" if p.default is None else repr(p.default))
-        valid = p.range_text() + (f" ({p.reason})" if p.reason else "")
-        lines.append(f"| `{p.name}` | {p.kind} | {p.unit} | {valid} | {default} | {p.doc} |")
-    return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)

@@ -381,9 +381,10 @@ stable; new keys may be added.
 
 
 def _valid_text(p) -> str:
+    """The valid values of a Param in words, with the physical reason of its limits."""
     if p.kind == "str" and not p.choices:
         return "a string"
-    text = p.range_text()
+    text = p.range_text() + (f" ({p.reason})" if p.reason else "")
     if p.kind == "float-array":
         return f"list of 1 to {p.max_length} numbers, each {text}"
     if p.kind == "int":
@@ -392,7 +393,8 @@ def _valid_text(p) -> str:
 
 
 def param_table(params, title: str = "") -> str:
-    """A Markdown table of a parameter table (key, type, unit, valid values, default)."""
+    """A Markdown table of a parameter table (key, type, unit, valid values and the reason
+    of their limits, default)."""
     lines = [f"### {title}", ""] if title else []
     lines += ["| key | type | unit | valid | default | meaning |", "|---|---|---|---|---|---|"]
     for p in params:
@@ -427,34 +429,32 @@ def _example() -> str:
 
 def scenarios_markdown() -> str:
     """The full text of docs/scenarios.md, from the parameter tables of the code."""
-    markdown_table = param_table
-
-    parts = [_PROSE_HEAD, _STRUCTURE, "## Keys\n", markdown_table(TOP, "Top level")]
+    parts = [_PROSE_HEAD, _STRUCTURE, "## Keys\n", param_table(TOP, "Top level")]
     parts.append("## `[imager]`\n\n`type` selects the front end: one of "
                  + ", ".join(f"`{k}`" for k in REGISTRY) + ". Its other keys:\n")
     for kind, cls in REGISTRY.items():
         doc = (cls.__doc__ or "").strip().split("\n")[0]
-        parts.append(markdown_table(cls.DOMAIN.params, f"`type = \"{kind}\"`")
+        parts.append(param_table(cls.DOMAIN.params, f"`type = \"{kind}\"`")
                      + (f"\n{doc}\n" if doc else ""))
     parts.append(_mtf_kinds_markdown())
-    parts.append(markdown_table(DISPLAY_DOMAIN.params, "`[imager.display]`"))
-    parts.append(markdown_table(OBSERVER_DOMAIN.params, "`[imager.observer]`"))
-    parts.append(markdown_table(TARGET, "`[target]`"))
-    parts.append(markdown_table(TASK, "`[task]`"))
+    parts.append(param_table(DISPLAY_DOMAIN.params, "`[imager.display]`"))
+    parts.append(param_table(OBSERVER_DOMAIN.params, "`[imager.observer]`"))
+    parts.append(param_table(TARGET, "`[target]`"))
+    parts.append(param_table(TASK, "`[task]`"))
     rows = ["| preset | V50 (cycles) | P chance | meaning |", "|---|---|---|---|"]
     rows += [f"| `{k}` | {v['v50']:g} | {v['p_chance']:.4g} | {v.get('description', '')} |"
              for k, v in TASK_PRESETS.items()]
     parts.append("Task presets (Table 6.2):\n\n" + "\n".join(rows) + "\n")
-    parts.append(markdown_table(ATMOSPHERE, "`[atmosphere]`"))
+    parts.append(param_table(ATMOSPHERE, "`[atmosphere]`"))
     rows = ["| preset | SGR |", "|---|---|"]
     rows += [f"| `{k}` | {v:g} |" for k, v in SKY_TO_GROUND.items()]
     parts.append("Sky-to-ground presets (Table 8.1):\n\n" + "\n".join(rows) + "\n")
-    parts.append(markdown_table(ENHANCEMENT, "`[enhancement]`")
+    parts.append(param_table(ENHANCEMENT, "`[enhancement]`")
                  + "\nModes: `none` (contrast gain kappa of the imager), `display` (the display "
                  "contrast is held at `display_contrast`: kappa = C_dsp / C(R), Eq 8.45), "
                  "`thermal-gain` (gain follows the atmospheric loss: C = C0 at every range, "
                  "noise scaled by exp(2 beta R)).\n")
-    parts.append(markdown_table(RANGES, "`[ranges]`"))
+    parts.append(param_table(RANGES, "`[ranges]`"))
     rows = ["| name | description |", "|---|---|"]
     rows += [f"| `{k}` | {v} |" for k, v in available().items()]
     parts.append("## Embedded scenarios\n\n" + "\n".join(rows) + "\n")

@@ -67,6 +67,7 @@ from ..params import (
     REASON_F_NUMBER,
     REASON_FILL,
     REASON_FRACTION,
+    REASON_REFLECTANCE,
     REASON_TRANSMISSION,
     Domain,
     Param,
@@ -176,14 +177,15 @@ def ccd_mtfs(pitch_h_mrad, pitch_v_mrad, fill_h, fill_v, cte, transfers_h, trans
 
 
 # ----------------------------------------------------------------- spectral parameters
-def spectrum_params(name, presets, default, unit, doc, values_key=None, high=1.0):
-    """Param pair for a spectrum: a preset name and an optional array on the grid."""
+def spectrum_params(name, presets, default, unit, doc, values_key=None, high=1.0, reason=""):
+    """Param pair for a spectrum: a preset name and an optional array on the grid (``reason``:
+    the physical reason of the array's limits, :attr:`ttpjax.params.Param.reason`)."""
     values_key = values_key or f"{name}_values"
     return (
         Param(name, "str", "", f"{doc}: preset (ILLUSTRATIVE, ttpjax.spectra)",
               choices=tuple(presets), default=default),
         Param(values_key, "float-array", unit, f"{doc} on the wavelength grid (overrides the "
-              "preset)", low=0.0, high=high, optional=True, max_length=10_000),
+              "preset)", low=0.0, high=high, optional=True, max_length=10_000, reason=reason),
     )
 
 
@@ -252,11 +254,11 @@ OBSERVER_PARAM = Param("observer", "table", "", "observer: field_deg, eyes, ctf/
 COMMON_SPECTRA = (
     *spectrum_params("atmosphere_transmission", S.TRANSMISSION_PRESETS, "unity", "",
                      "atmospheric transmission T(lambda) (zero range; range effects by "
-                     "Eq 8.41)"),
+                     "Eq 8.41)", reason=REASON_TRANSMISSION),
     *spectrum_params("target_reflectance", S.REFLECTANCE_PRESETS, "olive-paint", "",
-                     "target reflectance RT(lambda)"),
+                     "target reflectance RT(lambda)", reason=REASON_REFLECTANCE),
     *spectrum_params("background_reflectance", S.REFLECTANCE_PRESETS, "green-vegetation", "",
-                     "background reflectance RB(lambda)"),
+                     "background reflectance RB(lambda)", reason=REASON_REFLECTANCE),
     Param("optics_transmission", "float", "", "objective and filter transmission (scalar "
           "factor of C(lambda))", low=0.0, low_open=True, high=1.0, default=0.8,
           reason=REASON_TRANSMISSION),
