@@ -26,7 +26,12 @@ per concept:
 
 Units: physical values and units throughout (the units of the config keys; P
 dimensionless, ranges in km).
+
+The searches and the reference-path objectives load on first use (PEP 562): they bring
+the solvers, the figures and scipy, which a gradient or a batch of objectives never needs.
 """
+
+import importlib
 
 from ..config_paths import get_value, numeric_paths, parse_path, set_value
 from .arrays import array_config, plain_config
@@ -43,7 +48,6 @@ from .constraints import (
     max_array_size,
     min_field_of_view,
 )
-from .numpy_reference import reference_inputs, reference_objective
 from .objectives import (
     HALF_SAMPLE,
     Objective,
@@ -76,15 +80,6 @@ from .problem import (
     in_gradient_passes,
     load_scenario,
     objective_batch,
-)
-from .search import (
-    SOLVERS,
-    STATUS,
-    OptimizeResult,
-    check_solver,
-    evaluation_count,
-    grid_search,
-    optimize,
 )
 from .sensitivity import elasticities, gradient, sensitivity
 from .summary import (
@@ -160,3 +155,24 @@ __all__ = [
     "term_task",
     "unit_of",
 ]
+
+
+#: Public names of the submodules that load on first use, and their module.
+_LAZY = {
+    **dict.fromkeys(("reference_inputs", "reference_objective"), "numpy_reference"),
+    **dict.fromkeys(("SOLVERS", "STATUS", "OptimizeResult", "check_solver",
+                     "evaluation_count", "grid_search", "optimize"), "search"),
+}
+
+
+def __getattr__(name):
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
