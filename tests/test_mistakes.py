@@ -56,6 +56,13 @@ SW = ["sweep", "report-4.5"]
 #: (id, argv, texts the error line must contain)
 CLI_MISTAKES = [
     # scenario values, --set and files
+    ("show-unknown", ["scenarios", "show", "exp52-mwir"], ["exp52-mwir", "exp25-mwir"]),
+    ("init-exists", ["init", "typo", "--from", "report-4.5"], ["typo.toml", "exists", "--force"]),
+    ("init-suffix", ["init", "copy.txt", "--from", "report-4.5"], ["copy.txt", ".toml"]),
+    ("init-no-folder", ["init", "no/such/copy", "--from", "report-4.5"], ["no/such"]),
+    ("init-bad-set", ["init", "copy", "--from", "exp25-mwir", "--set", "imager.f_number=0.1"],
+     ["imager.f_number", "0.5"]),
+    ("init-unknown", ["init", "copy", "--from", "exp52-mwir"], ["exp52-mwir"]),
     ("set-unknown-key", EV + ["--set", "imager.display.luminanse_fL=5"],
      ["imager.display.luminanse_fL", "did you mean 'luminance_fL'"]),
     ("set-unknown-section", EV + ["--set", "imagr.f_number=2"], ["imagr"]),

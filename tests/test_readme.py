@@ -24,13 +24,13 @@ def _command(line: str) -> str:
     return " ".join(shlex.split(line, comments=True))
 
 
-#: The one CLI line the default run keeps (it compiles nothing); the others are slow.
-CHEAP = "ttpjax scenarios"
+#: The CLI lines the default run keeps (they compile nothing); the others are slow.
+CHEAP = {"ttpjax scenarios show exp25-mwir", "ttpjax init my-camera --from exp25-mwir"}
 
 
 def test_readme_has_the_quickstarts():
     assert len(PYTHON_BLOCKS) >= 2
-    assert CHEAP in [_command(c) for c in CLI_LINES]
+    assert CHEAP <= {_command(c) for c in CLI_LINES}
     assert len(CLI_LINES) >= 4
     assert "make demo" in README and "make test" in README and "pip install -e ." in README
     assert len(README.splitlines()) <= 150
@@ -62,7 +62,7 @@ def _run_cli(line, tmp_path):
 
 
 @pytest.mark.parametrize("line", [
-    pytest.param(c, marks=[] if _command(c) == CHEAP else [pytest.mark.slow])
+    pytest.param(c, marks=[] if _command(c) in CHEAP else [pytest.mark.slow])
     for c in CLI_LINES])
 def test_cli_line_runs(line, tmp_path):
     out = _run_cli(line, tmp_path)

@@ -1,4 +1,5 @@
-"""The ``ttpjax`` command line: evaluate, curves, gradient, optimize, sweep, demo, scenarios.
+"""The ``ttpjax`` command line: evaluate, curves, gradient, optimize, sweep, demo, scenarios,
+init.
 
 Every command reads a scenario by embedded name or path, applies ``--set KEY.PATH=VALUE``
 overrides and validates everything *before* any computation, output paths included (a
@@ -183,11 +184,49 @@ def _range_dict(r, ok, probs=PROBABILITIES):
 
 
 def cmd_scenarios(args) -> int:
+    """``ttpjax scenarios [list]``: the embedded scenarios; ``scenarios show NAME``: one."""
     from . import scenarios as S
     from .report import format_table
 
+    if getattr(args, "action", None) == "show":
+        text = _scenario_text(args)
+        _emit(args, {"scenario": args.scenario, "toml": text}, text.rstrip("\n"))
+        return 0
     names = S.available()
-    _emit(args, names, format_table(["scenario", "description"], list(names.items())))
+    _emit(args, names, format_table(["scenario", "description"], list(names.items()))
+          + "\n\nprint one: ttpjax scenarios show NAME; an editable copy: "
+            "ttpjax init FILE.toml --from NAME")
+    return 0
+
+
+def _scenario_text(args, name=None) -> str:
+    """SCENARIO as TOML: the text as written (comments kept), renamed to ``name`` if given;
+    with --set or --full the validated config, every default filled in."""
+    from . import scenarios as S
+
+    cfg = _load_config(args)  # validates the scenario and --set first
+    if args.set or args.full:
+        if name is not None:
+            cfg = {**cfg, "name": name}
+        how = f" with --set {' --set '.join(args.set)}" if args.set else ""
+        return (f"# scenario {args.scenario}{how}, every default filled in "
+                "(docs/scenarios.md lists the keys)\n" + S.to_toml(cfg))
+    text = S.source_text(args.scenario)
+    return text if name is None else S.renamed_text(text, name)
+
+
+def cmd_init(args) -> int:
+    """``ttpjax init FILE --from SCENARIO``: an editable copy of a scenario."""
+    path = Path(args.file)
+    out = _check_out_path(str(path if path.suffix else path.with_suffix(".toml")), (".toml",),
+                          key="FILE")
+    if out.exists() and not args.force:
+        raise ParameterError(f"FILE = {str(out)!r}: exists; choose another name or pass "
+                             "--force to replace it")
+    text = _scenario_text(args, name=out.stem)
+    atomic_write(out, lambda tmp: tmp.write_text(text))
+    _emit(args, {"scenario": args.scenario, "file": str(out)},
+          f"wrote {out} (a copy of {args.scenario}); edit it, then: ttpjax evaluate {out}")
     return 0
 
 
@@ -760,6 +799,11 @@ def _add_objective(p):
                    help="comma-separated scenario key paths (float values)")
 
 
+def _add_full(p):
+    p.add_argument("--full", action="store_true",
+                   help="write every key, defaults filled in (comments are not kept)")
+
+
 def _add_common(p, scenario=True):
     if scenario:
         p.add_argument("scenario", metavar="SCENARIO",
@@ -864,10 +908,35 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder for the figures (default ./ttpjax-demo/)")
     p.set_defaults(func=cmd_demo)
 
-    p = sub.add_parser("scenarios", help="list the embedded scenarios",
-                       description="The embedded scenario names and descriptions.")
+    p = sub.add_parser("scenarios", help="list the embedded scenarios, or print one",
+                       description="The embedded scenario names and descriptions; `show "
+                                   "NAME` prints one as TOML.")
     _add_common(p, scenario=False)
-    p.set_defaults(func=cmd_scenarios)
+    p.set_defaults(func=cmd_scenarios, action="list")
+    actions = p.add_subparsers(dest="action", metavar="ACTION")
+    q = actions.add_parser("list", help="the embedded scenarios (the default)")
+    _add_common(q, scenario=False)
+    q = actions.add_parser("show", help="print a scenario as TOML",
+                           description="Print SCENARIO as TOML: the file as written, "
+                                       "comments included, or with --set / --full the "
+                                       "validated config with every default filled in.")
+    _add_common(q)
+    _add_full(q)
+
+    p = sub.add_parser("init", help="write an editable copy of a scenario",
+                       description="Write FILE.toml, a copy of SCENARIO (comments kept) "
+                                   "named after FILE, to edit and run with `ttpjax "
+                                   "evaluate FILE.toml`.")
+    p.add_argument("file", metavar="FILE", help="the new scenario file (.toml added when it "
+                                                "has no suffix)")
+    p.add_argument("--from", dest="scenario", required=True, metavar="SCENARIO",
+                   help="embedded scenario name (see `ttpjax scenarios`) or a TOML file")
+    p.add_argument("--set", action="append", metavar="KEY.PATH=VALUE", default=[],
+                   help="override a value in the copy (repeatable; VALUE read as TOML)")
+    _add_full(p)
+    p.add_argument("--force", action="store_true", help="replace FILE if it exists")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.set_defaults(func=cmd_init)
     return parser
 
 

@@ -133,6 +133,14 @@ OUTPUT_KEYS = {
     "scenarios": {
         "<name>": "object keyed by embedded scenario name: its one-line description",
     },
+    "scenarios show": {
+        "scenario": "the scenario name or file",
+        "toml": "the scenario as TOML text (as printed)",
+    },
+    "init": {
+        "scenario": "the scenario copied",
+        "file": "the file written",
+    },
 }
 
 
@@ -422,9 +430,17 @@ def _mtf_kinds_markdown() -> str:
     return "\n".join(lines) + "\n"
 
 
-def _example() -> str:
-    text = (SCENARIO_DIR / "report-4.5.toml").read_text().rstrip("\n")
-    return ("## Example: `report-4.5` (embedded)\n\n```toml\n" + text + "\n```\n")
+def _embedded_scenarios() -> str:
+    """The table of embedded scenarios, then each one's file as written."""
+    rows = ["| name | description |", "|---|---|"]
+    rows += [f"| `{k}` | {v} |" for k, v in available().items()]
+    parts = ["## Embedded scenarios\n\n`ttpjax scenarios show NAME` prints one (`--full`: "
+             "every default filled in); `ttpjax init FILE.toml --from NAME` writes an "
+             "editable copy.\n\n" + "\n".join(rows) + "\n"]
+    for name in available():
+        text = (SCENARIO_DIR / f"{name}.toml").read_text().rstrip("\n")
+        parts.append(f"### `{name}`\n\n```toml\n{text}\n```\n")
+    return "\n".join(parts)
 
 
 def scenarios_markdown() -> str:
@@ -455,10 +471,7 @@ def scenarios_markdown() -> str:
                  "`thermal-gain` (gain follows the atmospheric loss: C = C0 at every range, "
                  "noise scaled by exp(2 beta R)).\n")
     parts.append(param_table(RANGES, "`[ranges]`"))
-    rows = ["| name | description |", "|---|---|"]
-    rows += [f"| `{k}` | {v} |" for k, v in available().items()]
-    parts.append("## Embedded scenarios\n\n" + "\n".join(rows) + "\n")
-    parts.append(_example())
+    parts.append(_embedded_scenarios())
     parts.append(_TAIL)
     for command, keys in OUTPUT_KEYS.items():
         rows = [f"### `ttpjax {command} --json`", "", "| key | meaning |", "|---|---|"]

@@ -13,6 +13,7 @@ the display geometry) is held to its table as well.
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import equinox as eqx
@@ -77,8 +78,8 @@ def available() -> dict[str, str]:
     return out
 
 
-def read(name_or_path) -> dict:
-    """The raw TOML dict of an embedded scenario name or a file path."""
+def _scenario_path(name_or_path) -> Path:
+    """The file of an embedded scenario name or a path, checked to be a readable size."""
     path = Path(name_or_path)
     embedded = SCENARIO_DIR / f"{name_or_path}.toml"
     if "/" not in str(name_or_path) and embedded.exists():
@@ -91,16 +92,47 @@ def read(name_or_path) -> dict:
         raise ParameterError(f"scenario {str(name_or_path)!r}: is a folder, not a TOML file")
     if path.stat().st_size > MAX_FILE_BYTES:
         raise ParameterError(f"scenario file {path}: larger than {MAX_FILE_BYTES} bytes")
+    return path
+
+
+def source_text(name_or_path) -> str:
+    """The TOML text of an embedded scenario name or a file path, as written (comments,
+    with the assumptions an embedded scenario states, kept)."""
+    path = _scenario_path(name_or_path)
     try:
-        text = path.read_text()
+        return path.read_text()
     except UnicodeDecodeError as err:
         raise ParameterError(f"scenario file {path}: not UTF-8 text ({err.reason})") from None
     except OSError as err:
         raise ParameterError(f"scenario file {path}: cannot be read ({err.strerror})") from None
+
+
+def read(name_or_path) -> dict:
+    """The raw TOML dict of an embedded scenario name or a file path."""
+    text = source_text(name_or_path)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise ParameterError(f"scenario file {path}: invalid TOML: {err}") from None
+        raise ParameterError(f"scenario file {_scenario_path(name_or_path)}: invalid TOML: "
+                             f"{err}") from None
+
+
+_NAME_LINE = re.compile(r"^name\s*=.*$", re.MULTILINE)
+_FIRST_TABLE = re.compile(r"^\[", re.MULTILINE)
+
+
+def renamed_text(text: str, name: str) -> str:
+    """Scenario TOML ``text`` with its top-level ``name`` set to ``name`` (added before the
+    first table when absent); every other line, comments included, is kept."""
+    value = f"name = {_toml_value('name', name)}"
+    table = _FIRST_TABLE.search(text)
+    cut = table.start() if table else len(text)
+    head, tail = text[:cut], text[cut:]  # top-level keys come before the first table
+    if _NAME_LINE.search(head):
+        head = _NAME_LINE.sub(lambda _: value, head, count=1)
+    else:
+        head = head.rstrip("\n") + ("\n" if head.strip() else "") + value + "\n\n"
+    return head + tail
 
 
 def parse_override(text: str) -> tuple[str, object]:
