@@ -56,6 +56,7 @@ CASES = {"noise-limited": 2e9, "blur-limited": 1e12}
 N_MAX = 1280
 N_MAX_SWEEP = [256, 384, 512, 640, 800, 960, 1024, 1280, 1600, 2048, 3072, 4096, 6144]
 FOV_MRAD = 256 * 0.1 * 30.0 / 22.0  # the Exp 25 field (34.9 mrad = 2.0 deg)
+FOV_DEG = float(np.degrees(2.0 * np.arctan(256 * 30e-4 / (2.0 * 22.0))))  # the same, exact
 D_CM = 22.0 / 2.0  # aperture held fixed
 
 FOCAL = "imager.focal_length_cm"
@@ -68,7 +69,7 @@ SQUARE = design.Coupling("square array", "imager.pixels_v", lambda get: get(PIX)
 IMPLIED_N = design.Coupling("pixels covering the FOV", PIX,
                             lambda get: FOV_MRAD * get(FOCAL) / (0.1 * get(PITCH)),
                             (FOCAL, PITCH))
-MIN_FOV = design.min_field_of_view(FOV_MRAD, pixels=PIX)
+MIN_FOV = design.min_field_of_view(FOV_DEG, pixels=PIX)
 MAX_N = design.max_array_size(N_MAX, pixels=PIX)
 if FREE_PIXELS:
     PARAMS, CONSTRAINTS = [F, PITCH, PIX], [APERTURE, SQUARE, MIN_FOV, MAX_N]

@@ -10,6 +10,7 @@ key and write nothing. The heavier commands on every scenario, and the demo, are
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import shutil
@@ -18,6 +19,7 @@ import sys
 from pathlib import Path
 
 import jax
+import numpy as np
 import pytest
 import tomllib
 
@@ -259,7 +261,6 @@ def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     assert main(["sweep", "report-4.5", "--grid", "target.size_m=2:4:3", "--cpu-devices",
                  str(n_cpu + 1), "--no-progress"]) == 2
     assert f"--cpu-devices={n_cpu + 1}: use_cpu_devices" in capsys.readouterr().err
-    import numpy as np
 
     with np.load(tmp_path / "s.npz") as d:
         assert d["probability"].shape[0] == 3
@@ -268,7 +269,6 @@ def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
 
 def _fake_result():
     """A real OptimizeResult with its summary filled in (nothing to compute)."""
-    import numpy as np
 
     from ttpjax.design import STATUS, OptimizeResult
 
@@ -403,3 +403,43 @@ def test_demo_writes_figures(tmp_path):
         assert len(data) > 2000
         assert data.startswith(PNG if f.suffix == ".png" else PDF)
     assert out["value_optimal"] >= out["value_initial"] - 1e-9
+
+
+@pytest.mark.slow
+def test_sweep_and_optimize_respect_constraint_options(tmp_path, capsys, monkeypatch):
+    """exp25-mwir over F# at a fixed 110 mm aperture (f = 11 cm x F#) with a horizontal
+    field of view of at least 1.8 deg: 2 atan(0.768 cm / 2f) >= 1.8 deg holds up to
+    F# = 2.22. The sweep sweeps the coupled focal length with F#, marks the designs past
+    that F# infeasible and stars the best feasible one; the search stops on the limit."""
+    limits = ["--fixed-aperture-mm", "110", "--min-fov-deg", "1.8"]
+    res = run("sweep", "exp25-mwir", "--grid", "imager.f_number=1.6:3.0:8", *limits,
+              "--out", "c.csv", "--json", "--no-progress", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    out = strict_json(res.stdout)
+    with (tmp_path / "c.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    f_number = np.array([float(r["imager.f_number"]) for r in rows])
+    focal = np.array([float(r["imager.focal_length_cm"]) for r in rows])
+    np.testing.assert_allclose(focal, 11.0 * f_number, rtol=1e-9)
+    fov = np.degrees(2.0 * np.arctan(0.768 / (2.0 * focal)))
+    feasible = np.array([r["feasible"] == "true" for r in rows])
+    np.testing.assert_array_equal(feasible, fov >= 1.8)
+    assert 0 < out["n_feasible"] == feasible.sum() < len(rows)
+    r50 = np.array([float(r["range_km_at_0.5"]) for r in rows])
+    best = int(np.argmax(np.where(feasible, r50, -np.inf)))
+    assert out["best"]["imager.f_number"] == pytest.approx(f_number[best])
+    assert r50[best] < r50.max()  # the unconstrained best is infeasible: a binding limit
+    # the coupled design is the scenario with both keys set
+    monkeypatch.chdir(tmp_path)
+    sets = [f"imager.f_number={float(f_number[best])!r}",
+            f"imager.focal_length_cm={float(focal[best])!r}"]
+    ev = _main_json(["evaluate", "exp25-mwir", "--set", sets[0], "--set", sets[1], "--json"],
+                    capsys)
+    assert r50[best] == pytest.approx(ev["range_km_at_probability"]["0.5"], rel=1e-6)
+    res = run("optimize", "exp25-mwir", "--objective", "range@0.5", "--params",
+              "imager.f_number", "--bound", "imager.f_number=1.2:4", *limits, "--no-save",
+              "--json", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr[-3000:]
+    opt = strict_json(res.stdout)
+    limit = 0.768 / (2.0 * np.tan(np.radians(1.8) / 2.0)) / 11.0
+    assert opt["optimal"]["imager.f_number"] == pytest.approx(limit, rel=1e-3)

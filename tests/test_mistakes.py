@@ -56,6 +56,14 @@ SW = ["sweep", "report-4.5"]
 #: (id, argv, texts the error line must contain)
 CLI_MISTAKES = [
     # scenario values, --set and files
+    ("opt-fov-range", OPT + ["--min-fov-deg", "190"], ["--min-fov-deg", "180"]),
+    ("opt-max-pixels", OPT + ["--max-pixels", "0"], ["--max-pixels", "1 <= value"]),
+    ("opt-fixed-aperture-free-focal", ["optimize", "exp25-mwir", "--objective", "range@0.5",
+                                       "--params", "imager.focal_length_cm",
+                                       "--fixed-aperture-mm", "100"],
+     ["imager.focal_length_cm", "derived"]),
+    ("sweep-fov-generic", SW + ["--grid", "imager.display.magnification=5:10:3",
+                                "--min-fov-deg", "10"], ["needs imager.pixels_h"]),
     ("show-unknown", ["scenarios", "show", "exp52-mwir"], ["exp52-mwir", "exp25-mwir"]),
     ("init-exists", ["init", "typo", "--from", "report-4.5"], ["typo.toml", "exists", "--force"]),
     ("init-suffix", ["init", "copy.txt", "--from", "report-4.5"], ["copy.txt", ".toml"]),

@@ -75,11 +75,39 @@ def _emit(args, obj, text: str) -> None:
         print(text)
 
 
+#: Constraint options of ``optimize`` and ``sweep``: option -> ``[constraints]`` key.
+CONSTRAINT_OPTIONS = {
+    "--min-fov-deg": "min_fov_h_deg",
+    "--min-fov-v-deg": "min_fov_v_deg",
+    "--fixed-aperture-mm": "fixed_aperture_mm",
+    "--max-aperture-mm": "max_aperture_mm",
+    "--max-f-number": "max_f_number",
+    "--max-pixels": "max_pixels",
+}
+
+
+def _overrides(args) -> list:
+    """--set, then the constraint options as ``constraints.KEY=VALUE`` overrides (each
+    checked against its ``[constraints]`` key's range, the option named in the error)."""
+    from .params import check_value
+    from .scenarios import CONSTRAINTS
+
+    params = {p.name: p for p in CONSTRAINTS}
+    out = list(getattr(args, "set", None) or [])
+    for option, key in CONSTRAINT_OPTIONS.items():
+        value = getattr(args, key, None)
+        if value is not None:
+            check_value(option, value, params[key])
+            out.append(f"constraints.{key}={value!r}")
+    return out
+
+
 def _load_config(args) -> dict:
-    """The validated config of SCENARIO with --set applied (nothing built or computed)."""
+    """The validated config of SCENARIO with --set (and the constraint options) applied
+    (nothing built or computed)."""
     from . import scenarios as S
 
-    return S.load_config(args.scenario, args.set or [])
+    return S.load_config(args.scenario, _overrides(args))
 
 
 def _load(args):
@@ -453,7 +481,7 @@ def _validate_sweep(args):
     from . import scenarios as S
 
     raw = S.read(args.scenario)
-    for item in args.set or ():
+    for item in _overrides(args):
         key, value = S.parse_override(item)
         raw = set_value(raw, key, value, create=True)
     cfg = S.validate_config(raw)
@@ -478,7 +506,7 @@ def _validate_sweep(args):
     return cfg, grid
 
 
-def _run_sweep(cfg, grid, progress=True, chunk_size=None, store=None):
+def _run_sweep(cfg, grid, feas, progress=True, chunk_size=None, store=None):
     """Full-factorial sweep through :func:`ttpjax.sweep.sweep` (vmapped, chunked, sharded):
     P at the scenario's ranges and the range at each of PROBABILITIES, in one compiled call
     per chunk of ``chunk_size`` designs. With a :class:`ttpjax._files.ChunkStore`, the
@@ -489,12 +517,23 @@ def _run_sweep(cfg, grid, progress=True, chunk_size=None, store=None):
 
     keys = [k for k, _ in grid]
     points = _sweep_points(grid)
-    out = sweep(cfg, {k: points[:, j] for j, k in enumerate(keys)},
+    columns = {k: points[:, j] for j, k in enumerate(keys)}
+    out = sweep(cfg, {**columns, **feas["derived"]},
                 ranges_km=_sweep_ranges(cfg), progress=progress, outputs=("probability",),
                 probabilities=PROBABILITIES, chunk_size=chunk_size,
                 done=None if store is None else store.load(),
                 on_chunk=None if store is None else store.save)
     return points, out["probability"], out["range_at_probability"], out["bracketed"]
+
+
+def _sweep_feasibility(cfg, grid) -> dict:
+    """The scenario's [constraints] at every design of the grid
+    (:func:`ttpjax.design.feasibility`): the values its couplings derive (swept with the
+    design), each constraint's g and whether the design is feasible."""
+    from .design import feasibility
+
+    points = _sweep_points(grid)
+    return feasibility(cfg, {k: points[:, j] for j, (k, _) in enumerate(grid)})
 
 
 def _sweep_points(grid):
@@ -530,10 +569,11 @@ def _sweep_ranges(cfg):
         r["start_km"], r["stop_km"], int(r["num"]))
 
 
-def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
+def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok, feas):
     import numpy as np
 
     keys = [k for k, _ in grid]
+    g_names = list(feas["g"])
     ranges = _sweep_ranges(cfg)
     r_at = np.where(ok, r_at, np.nan)
     suffix = out.suffix.lower()
@@ -543,12 +583,17 @@ def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
 
         with open(tmp, "w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(keys + [f"range_km_at_{p:g}" for p in PROBABILITIES]
-                       + [f"p_at_{x:.6g}_km" for x in ranges])
+            w.writerow(keys + list(feas["derived"]) + [f"range_km_at_{p:g}" for p in PROBABILITIES]
+                       + [f"p_at_{x:.6g}_km" for x in ranges]
+                       + (["feasible"] + [f"g: {n}" for n in g_names] if g_names else []))
             for i in range(points.shape[0]):
                 w.writerow([f"{v:.10g}" for v in points[i]]
+                           + [f"{v[i]:.10g}" for v in feas["derived"].values()]
                            + ["" if not np.isfinite(v) else f"{v:.10g}" for v in r_at[i]]
-                           + [f"{v:.10g}" for v in prob[i]])
+                           + [f"{v:.10g}" for v in prob[i]]
+                           + ([str(bool(feas["feasible"][i])).lower()]
+                              + [f"{feas['g'][n][i]:.10g}" for n in g_names]
+                              if g_names else []))
 
     shape = tuple(len(v) for _, v in grid)
 
@@ -558,6 +603,11 @@ def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
                      probabilities=np.asarray(PROBABILITIES),
                      probability=prob.reshape(shape + (ranges.size,)),
                      range_km_at_probability=r_at.reshape(shape + (len(PROBABILITIES),)),
+                     feasible=feas["feasible"].reshape(shape),
+                     constraint_names=np.asarray(g_names, dtype=str),
+                     constraint_g=np.stack([feas["g"][n].reshape(shape) for n in g_names])
+                     if g_names else np.zeros((0,) + shape),
+                     **{f"derived:{k}": v.reshape(shape) for k, v in feas["derived"].items()},
                      **{f"axis_{i}": np.asarray(v) for i, (_, v) in enumerate(grid)})
 
     def write_nc(tmp):
@@ -569,7 +619,10 @@ def _write_sweep(out: Path, cfg, grid, points, prob, r_at, ok):
         ds = xr.Dataset(
             {"probability": (dims + ["range_km"], prob.reshape(shape + (ranges.size,))),
              "range_km_at_probability": (dims + ["p"],
-                                         r_at.reshape(shape + (len(PROBABILITIES),)))},
+                                         r_at.reshape(shape + (len(PROBABILITIES),))),
+             "feasible": (dims, feas["feasible"].reshape(shape)),
+             **{f"g: {n}": (dims, feas["g"][n].reshape(shape)) for n in g_names},
+             **{k: (dims, v.reshape(shape)) for k, v in feas["derived"].items()}},
             coords=coords, attrs={"scenario": cfg["name"], "keys": ",".join(keys)})
         ds.to_netcdf(tmp)
 
@@ -618,6 +671,7 @@ def cmd_sweep(args) -> int:
         raise ParameterError(f"--chunk-size = {args.chunk_size}: allowed: an integer >= 1")
     cpu_devices = _split_cpu(args.cpu_devices, args.program)
     cfg, grid = _validate_sweep(args)
+    feas = _sweep_feasibility(cfg, grid)  # the constraints' keys checked before computing
     if plot is not None and len(grid) > 2:
         raise ParameterError("--plot: only for sweeps of one or two keys")
     keys = [k for k, _ in grid]
@@ -625,11 +679,11 @@ def cmd_sweep(args) -> int:
     resumed = 0 if store is None else store.check(args.resume, key=f"--out = {str(out)!r}")
     t0 = time.perf_counter()
     try:
-        points, prob, r_at, ok = _run_sweep(cfg, grid, progress=not args.no_progress,
+        points, prob, r_at, ok = _run_sweep(cfg, grid, feas, progress=not args.no_progress,
                                             chunk_size=args.chunk_size, store=store)
         elapsed = time.perf_counter() - t0
         if out is not None:
-            _write_sweep(out, cfg, grid, points, prob, r_at, ok)
+            _write_sweep(out, cfg, grid, points, prob, r_at, ok, feas)
     except KeyboardInterrupt:
         if store is None:
             raise
@@ -637,30 +691,41 @@ def cmd_sweep(args) -> int:
         return 130
     if store is not None:
         store.remove()  # the output is complete
-    r50 = np.where(ok[:, 0], r_at[:, 0], -np.inf)
+    feasible = feas["feasible"]
+    r50 = np.where(ok[:, 0] & feasible, r_at[:, 0], -np.inf)
     best_i = int(np.argmax(r50))
-    best = {k: float(points[best_i, j]) for j, k in enumerate(keys)}
-    best["range_km_at_0.5"] = float(r50[best_i]) if np.isfinite(r50[best_i]) else None
+    best = None
+    if np.isfinite(r50[best_i]):
+        best = {k: float(points[best_i, j]) for j, k in enumerate(keys)}
+        best.update({k: float(v[best_i]) for k, v in feas["derived"].items()})
+        best["range_km_at_0.5"] = float(r50[best_i])
     if plot is not None:
         from . import plots
 
         shape = tuple(len(v) for _, v in grid)
         z = np.where(ok[:, 0], r_at[:, 0], np.nan).reshape(shape)
         fig = plots.sweep_figure([k for k, _ in grid], [np.asarray(v) for _, v in grid], z,
-                                 zlabel="range at P = 0.5 (km)", title=cfg["name"])
+                                 zlabel="range at P = 0.5 (km)", title=cfg["name"],
+                                 feasible=feasible.reshape(shape))
         plots.save(fig, plot)
     obj = {"scenario": cfg["name"], "grid": {k: v for k, v in grid},
            "n_points": int(points.shape[0]), "out": str(out) if out else None,
            "best": best, "elapsed_s": elapsed, "cpu_devices": cpu_devices,
-           "chunks_resumed": resumed}
+           "chunks_resumed": resumed, "n_feasible": int(feasible.sum()),
+           "constraints": [c for c in feas["g"]]}
     if plot is not None:
         obj["plot"] = str(plot)
-    shown = np.argsort(-r50)[:10]
+    shown = [i for i in np.argsort(-r50)[:10] if np.isfinite(r50[i])]
     rows = [[*points[i], *np.where(ok[i], r_at[i], np.nan)] for i in shown]
     again = f" ({resumed} chunk(s) taken from {str(store.folder)!r})" if resumed else ""
-    text = (f"{cfg['name']}: {points.shape[0]} designs in {elapsed:.2f} s{again}\n\n"
-            "best designs (longest range at P = 0.5):\n"
-            + format_table(keys + [f"R@{p:g} km" for p in PROBABILITIES], rows))
+    limits = ""
+    if feas["g"]:
+        limits = (f"; {int(feasible.sum())} feasible under {', '.join(feas['g'])}"
+                  + (f" (swept with {', '.join(feas['derived'])})" if feas["derived"] else ""))
+    text = (f"{cfg['name']}: {points.shape[0]} designs in {elapsed:.2f} s{again}{limits}\n\n"
+            + ("best feasible designs (longest range at P = 0.5):\n"
+               + format_table(keys + [f"R@{p:g} km" for p in PROBABILITIES], rows)
+               if rows else "no feasible design with a range at P = 0.5 in 0.01-100 km"))
     for f in (out, plot):
         if f is not None:
             text += f"\nwrote {f}"
@@ -799,6 +864,25 @@ def _add_objective(p):
                    help="comma-separated scenario key paths (float values)")
 
 
+def _add_constraints(p, what):
+    """The constraint options (:data:`CONSTRAINT_OPTIONS`); ``what`` the command's verb."""
+    g = p.add_argument_group("constraints", f"limits the {what} respects (added to the "
+                             "scenario's [constraints] table; docs/scenarios.md)")
+    g.add_argument("--min-fov-deg", dest="min_fov_h_deg", type=float, metavar="DEG",
+                   help="horizontal full field of view at least DEG, 2 atan(pixels_h pitch "
+                        "/ 2 focal length)")
+    g.add_argument("--min-fov-v-deg", dest="min_fov_v_deg", type=float, metavar="DEG",
+                   help="vertical full field of view at least DEG (pixels_v)")
+    g.add_argument("--fixed-aperture-mm", dest="fixed_aperture_mm", type=float, metavar="D",
+                   help="aperture diameter held at D mm: the focal length follows F# x D")
+    g.add_argument("--max-aperture-mm", dest="max_aperture_mm", type=float, metavar="D",
+                   help="aperture diameter (focal length / F#) at most D mm")
+    g.add_argument("--max-f-number", dest="max_f_number", type=float, metavar="F",
+                   help="F-number at most F")
+    g.add_argument("--max-pixels", dest="max_pixels", type=int, metavar="N",
+                   help="pixels_h x pixels_v at most N")
+
+
 def _add_full(p):
     p.add_argument("--full", action="store_true",
                    help="write every key, defaults filled in (comments are not kept)")
@@ -873,6 +957,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-save", action="store_true", help="write no files to --out")
     p.add_argument("--plot", metavar="FILE",
                    help="also save the convergence history to FILE (.png/.pdf)")
+    _add_constraints(p, "search")
     p.set_defaults(func=cmd_optimize)
 
     p = sub.add_parser("sweep", help="full-factorial parameter sweep (vmap)",
@@ -898,6 +983,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.add_argument("--cpu-devices", type=int, metavar="N",
                    help="JAX CPU devices to shard the sweep over (default: one per core)")
+    _add_constraints(p, "sweep (infeasible designs marked, the best feasible one starred)")
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("demo", help="optimise an embedded MWIR design and save figures",

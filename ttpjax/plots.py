@@ -173,21 +173,32 @@ def mtf_budget_figure(frequency, budget: dict, title: str = "") -> Figure:
 
 
 def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
-                 title: str = "") -> Figure:
-    """1-D line or 2-D heatmap of a sweep result ``z`` (shape of the axes); optimum marked."""
+                 title: str = "", feasible=None) -> Figure:
+    """1-D line or 2-D heatmap of a sweep result ``z`` (shape of the axes); the best
+    feasible design starred. ``feasible``: a bool array of z's shape (default: every
+    design); infeasible designs are shaded grey and hatched, and not starred."""
     z = np.asarray(z, float)
+    ok = np.ones(z.shape, bool) if feasible is None else np.asarray(feasible, bool)
     fig = _figure()
     with _style():
         ax = fig.add_subplot()
-        finite = np.isfinite(z)
+        finite = np.isfinite(z) & ok
         best = np.unravel_index(np.nanargmax(np.where(finite, z, -np.inf)), z.shape) \
             if finite.any() else None
         if len(keys) == 1:
             x = np.asarray(axes[0])
             ax.plot(x, z, color=COLORS[0], marker="o" if x.size <= 30 else None, ms=3)
+            if not ok.all():  # each infeasible design's cell, half-way to its neighbours
+                edges = np.concatenate([x[:1], 0.5 * (x[1:] + x[:-1]), x[-1:]])
+                bad = np.flatnonzero(~ok)
+                for i in bad:
+                    ax.axvspan(edges[i], edges[i + 1], color="0.85", lw=0,
+                               label="infeasible (a constraint is violated)"
+                               if i == bad[0] else None)
             if best is not None:
                 ax.plot(x[best[0]], z[best], "*", color=COLORS[1], ms=14,
-                        label=f"optimum {keys[0]} = {x[best[0]]:.4g}")
+                        label=f"best feasible {keys[0]} = {x[best[0]]:.4g}")
+            if best is not None or not ok.all():
                 ax.legend()
             ax.set_xlabel(keys[0])
             ax.set_ylabel(zlabel)
@@ -195,10 +206,17 @@ def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
             x, y = np.asarray(axes[0]), np.asarray(axes[1])
             mesh = ax.pcolormesh(y, x, z, shading="nearest", cmap="viridis")
             fig.colorbar(mesh, ax=ax, label=zlabel)
+            if not ok.all():
+                ax.pcolormesh(y, x, np.ma.masked_where(ok, np.ones(z.shape)), shading="nearest",
+                              cmap=matplotlib.colors.ListedColormap(["0.85"]), alpha=0.9)
+                ax.plot([], [], "s", color="0.85", mec="0.6", ms=10,
+                        label="infeasible (a constraint is violated)")
             if best is not None:
                 ax.plot(y[best[1]], x[best[0]], "*", color="w", mec="k", ms=16,
-                        label=f"optimum ({x[best[0]]:.4g}, {y[best[1]]:.4g})")
-                ax.legend(loc="upper right", frameon=True)
+                        label=f"best feasible ({x[best[0]]:.4g}, {y[best[1]]:.4g})")
+            if best is not None or not ok.all():  # below the axes: the map is all data
+                ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2,
+                          frameon=False)
             ax.set_xlabel(keys[1])
             ax.set_ylabel(keys[0])
             ax.grid(False)

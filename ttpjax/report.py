@@ -27,6 +27,7 @@ from .metric import TASK_PRESETS
 from .mtf import KINDS as MTF_KINDS
 from .scenarios import (
     ATMOSPHERE,
+    CONSTRAINTS,
     ENHANCEMENT,
     RANGES,
     SCENARIO_DIR,
@@ -112,13 +113,16 @@ OUTPUT_KEYS = {
         "grid": "object: swept key -> list of its values",
         "n_points": "number of designs (product of the grid sizes)",
         "out": "file written (null if none)",
-        "best": "object: the grid point with the longest range at P = 0.5 (keys: the swept "
-                "keys, plus range_km_at_0.5)",
+        "best": "object: the feasible grid point with the longest range at P = 0.5 (keys: "
+                "the swept keys, the keys its couplings derive, range_km_at_0.5); null when "
+                "no design is feasible and in range",
         "elapsed_s": "wall time of the sweep, s",
         "cpu_devices": "JAX CPU devices the sweep was sharded over (--cpu-devices; default one "
                        "per core, or what JAX has when main() is called from Python)",
         "chunks_resumed": "chunks of designs taken from an interrupted run's FILE.partial/ "
                           "folder (--resume), not computed again (0 otherwise)",
+        "n_feasible": "designs that meet every constraint (all of them without constraints)",
+        "constraints": "names of the constraints applied ([constraints] and the options)",
     },
     "demo": {
         "scenario": "the embedded scenario the demo runs",
@@ -471,6 +475,13 @@ def scenarios_markdown() -> str:
                  "`thermal-gain` (gain follows the atmospheric loss: C = C0 at every range, "
                  "noise scaled by exp(2 beta R)).\n")
     parts.append(param_table(RANGES, "`[ranges]`"))
+    parts.append(param_table(CONSTRAINTS, "`[constraints]`")
+                 + "\nRespected by `ttpjax optimize` and `ttpjax.optimize` (a design search), and "
+                 "by `ttpjax sweep`, which marks infeasible designs (a `feasible` column and "
+                 "each constraint's g, >= 0 when met) and stars the best feasible one; "
+                 "`fixed_aperture_mm` makes the focal length follow F# (swept with it). The "
+                 "options `--min-fov-deg`, `--min-fov-v-deg`, `--fixed-aperture-mm`, "
+                 "`--max-aperture-mm`, `--max-f-number` and `--max-pixels` add to the table.\n")
     parts.append(_embedded_scenarios())
     parts.append(_TAIL)
     for command, keys in OUTPUT_KEYS.items():

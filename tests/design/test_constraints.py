@@ -12,12 +12,12 @@ from ttpjax.scenarios import load_config
 
 
 def test_constraint_violated_at_start_raises():
-    cfg = load_config("exp25-mwir")  # 256 x 30 um / 22 cm = 34.9 mrad
-    fov = design.min_field_of_view(40.0)
+    cfg = load_config("exp25-mwir")  # 2 atan(256 x 30 um / (2 x 22 cm)) = 1.9998 deg
+    fov = design.min_field_of_view(2.01)
     with pytest.raises(ValueError, match="minimum field of view"):
         design.Problem(cfg, "range@0.5", ["imager.f_number"], constraints=[fov])
     design.Problem(cfg, "range@0.5", ["imager.f_number"],
-                   constraints=[design.min_field_of_view(30.0)])
+                   constraints=[design.min_field_of_view(1.99)])
     big = set_value(cfg, "imager.detector_um", 29.0)
     with pytest.raises(ValueError, match="detector no larger than its pitch"):
         design.Problem(big, "range@0.5", ["imager.pitch_um"],
@@ -46,9 +46,85 @@ def test_constraint_numbers_are_not_part_of_the_structure():
         assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)
         leaves_a, leaves_b = jax.tree.leaves(dyn_a), jax.tree.leaves(dyn_b)
         assert leaves_a and not all(np.array_equal(x, y) for x, y in zip(leaves_a, leaves_b))
-    assert design.min_field_of_view(35.0).describe.endswith(">= 35 mrad")
+    assert design.min_field_of_view(35.0).describe.endswith(">= 35 deg")
     assert design.bound_constraint("imager.f_number", 1.5, 3.0).describe == \
         "1.5 <= imager.f_number <= 3"
-    other_path = design.min_field_of_view(30.0, pixels="imager.pixels_h")
+    other_path = design.min_field_of_view(30.0, axis="v")
     assert eqx.partition(other_path, eqx.is_array)[1] != \
         eqx.partition(design.min_field_of_view(30.0), eqx.is_array)[1]
+
+
+def test_min_field_of_view_is_the_exact_angle_in_degrees():
+    """g = 2 atan(N p / 2 f) / FOV - 1, per axis (lwir-staring: 640 x 512, 15 um, 20 cm)."""
+    cfg = load_config("lwir-staring")
+    for axis, n in (("h", 640), ("v", 512)):
+        fov = np.degrees(2.0 * np.arctan(n * 15e-4 / (2.0 * 20.0)))
+        for want in (0.5 * fov, fov, 2.0 * fov):
+            g = float(design.min_field_of_view(want, axis=axis).value(cfg))
+            assert g == pytest.approx(fov / want - 1.0, rel=1e-12, abs=1e-15), (axis, want)
+    for bad in (0.0, 180.0, -3.0):
+        with pytest.raises(ValueError, match="0 < value < 180"):
+            design.min_field_of_view(bad)
+    with pytest.raises(ValueError, match="'h' or 'v'"):
+        design.min_field_of_view(10.0, axis="x")
+
+
+def test_config_constraints_build_the_same_objects():
+    cfg = load_config("lwir-staring", ["constraints.min_fov_h_deg=2.5",
+                                       "constraints.min_fov_v_deg=2.0",
+                                       "constraints.fixed_aperture_mm=100",
+                                       "constraints.max_aperture_mm=120",
+                                       "constraints.max_f_number=4",
+                                       "constraints.max_pixels=400000"])
+    items = design.config_constraints(cfg)
+    by_name = {c.name: c for c in items}
+    assert set(by_name) == {"fixed aperture", "minimum field of view (h)",
+                            "minimum field of view (v)", "maximum aperture",
+                            "maximum F-number", "maximum pixel count"}
+    assert isinstance(by_name["fixed aperture"], design.Coupling)
+    f = 20.0  # cm; F/2 -> D = 10 cm
+    checks = {"maximum aperture": 1.0 - (f / 2.0) / 12.0,
+              "maximum F-number": 1.0 - 2.0 / 4.0,
+              "maximum pixel count": 1.0 - 640 * 512 / 400000,
+              "minimum field of view (v)":
+                  np.degrees(2 * np.arctan(512 * 15e-4 / (2 * f))) / 2.0 - 1.0}
+    for name, g in checks.items():
+        assert float(by_name[name].value(cfg)) == pytest.approx(g, rel=1e-12), name
+    coupled = by_name["fixed aperture"].apply(set_value(cfg, "imager.f_number", 1.5))
+    assert float(coupled["imager"]["focal_length_cm"]) == pytest.approx(1.5 * 10.0)
+    with pytest.raises(ValueError, match="min_fov_deg"):
+        load_config("lwir-staring", ["constraints.min_fov_deg=3"])
+
+
+def test_problem_takes_the_scenario_constraints():
+    cfg = load_config("exp25-mwir", ["constraints.fixed_aperture_mm=110",
+                                     "constraints.min_fov_h_deg=1.9"])
+    prob = design.Problem(cfg, "range@0.5", ["imager.f_number"],
+                          bounds={"imager.f_number": (1.0, 4.0)})
+    assert [c.name for c in prob.spec.couplings] == ["fixed aperture"]
+    assert [c.name for c in prob.spec.constraints] == ["minimum field of view (h)"]
+    # F/2 at D = 11 cm: f = 22 cm, the scenario's own design
+    assert prob.config_at([2.0])["imager"]["focal_length_cm"] == pytest.approx(22.0)
+    assert prob.config_at([3.0])["imager"]["focal_length_cm"] == pytest.approx(33.0)
+    with pytest.raises(ValueError, match="derived"):
+        design.Problem(cfg, "range@0.5", ["imager.focal_length_cm"])
+    generic = load_config("report-4.5", ["constraints.min_fov_h_deg=10"])
+    with pytest.raises(ValueError, match="needs imager.pixels_h"):
+        design.Problem(generic, "range@0.5", ["imager.display.magnification"])
+
+
+def test_feasibility_over_a_grid():
+    """A fixed 110 mm aperture: f = F# x 11 cm; FOV = 2 atan(0.768 cm / 2 f) >= 1.8 deg."""
+    cfg = load_config("exp25-mwir", ["constraints.fixed_aperture_mm=110",
+                                     "constraints.min_fov_h_deg=1.8"])
+    f_number = np.linspace(1.2, 3.0, 10)
+    out = design.feasibility(cfg, {"imager.f_number": f_number})
+    focal = 11.0 * f_number
+    np.testing.assert_allclose(out["derived"]["imager.focal_length_cm"], focal, rtol=1e-14)
+    fov = np.degrees(2.0 * np.arctan(0.768 / (2.0 * focal)))
+    np.testing.assert_allclose(out["g"]["minimum field of view (h)"], fov / 1.8 - 1.0,
+                               rtol=1e-12)
+    np.testing.assert_array_equal(out["feasible"], fov >= 1.8)
+    assert out["feasible"].any() and not out["feasible"].all()
+    with pytest.raises(ValueError, match="cannot also be swept"):
+        design.feasibility(cfg, {"imager.focal_length_cm": focal})

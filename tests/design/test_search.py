@@ -268,6 +268,12 @@ def test_optimize_entry_point_prints_and_writes(tmp_path, capsys):
 
 
 @pytest.mark.slow
+def _f_number_at_fov(fov_deg, aperture_cm):
+    """exp25-mwir's F# at a fixed aperture where its field of view is fov_deg: the 256 x 30
+    um array spans 0.768 cm, so the focal length is 0.768 / (2 tan(FOV / 2)) cm."""
+    return 0.768 / (2.0 * np.tan(np.radians(fov_deg) / 2.0)) / aperture_cm
+
+
 def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch, request):
     """Through ttpjax.optimize with the model replaced by a toy (maximise the focal length;
     F# free at a fixed 11 cm aperture, so the minimum-FOV constraint is active at
@@ -294,13 +300,13 @@ def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch, request
     cfg = load_config("exp25-mwir")
     counts = []
     # an objective no real test uses: the toy's traces are cached under its own key
-    for fov, d in ((30.0, 11.0), (36.0, 10.0)):
+    for fov, d in ((1.72, 11.0), (2.06, 10.0)):
         r = ttpjax.optimize(cfg, "probability@9.87654", ["imager.f_number"],
                             bounds={"imager.f_number": (0.8, 6.0)},
                             constraints=[design.fixed_aperture(d), design.min_field_of_view(fov)])
         assert r.converged, r.status
-        assert r.optimal["imager.f_number"] == pytest.approx(768.0 / (d * fov), rel=1e-3)
-        assert abs(r.constraints["minimum field of view"]) < 1e-3
+        assert r.optimal["imager.f_number"] == pytest.approx(_f_number_at_fov(fov, d), rel=1e-3)
+        assert abs(r.constraints["minimum field of view (h)"]) < 1e-3
         counts.append((len(model_traces), len(loop_traces)))
     assert counts[0][0] >= 1 and counts[0][1] >= 1
     assert counts[1] == counts[0], counts
@@ -308,14 +314,14 @@ def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch, request
 
 @pytest.mark.slow
 def test_thermal_search_with_another_fov_compiles_nothing():
-    """The real model: R50 of exp25-mwir over F# at a fixed 11 cm aperture, minimum FOV 30
-    then 33 mrad (active: F# = 768 / (11 FOV)): the first search compiles the model and
-    the search, the second, with another minimum FOV, compiles nothing (XLA backend
-    compile events counted)."""
+    """The real model: R50 of exp25-mwir over F# at a fixed 11 cm aperture, minimum FOV
+    1.72 then 1.89 deg (active: the F# of that field, :func:`_f_number_at_fov`): the first
+    search compiles the model and the search, the second, with another minimum FOV,
+    compiles nothing (XLA backend compile events counted)."""
     compiles = _backend_compiles()
     cfg = load_config("exp25-mwir")
     new = []
-    for fov in (30.0, 33.0):
+    for fov in (1.72, 1.89):
         n0 = len(compiles)
         r = ttpjax.optimize(cfg, "range@0.5", ["imager.f_number"],
                             bounds={"imager.f_number": (0.8, 6.0)}, max_steps=30,
@@ -323,5 +329,6 @@ def test_thermal_search_with_another_fov_compiles_nothing():
                                          design.min_field_of_view(fov)])
         new.append(len(compiles) - n0)
         assert r.converged, r.status
-        assert r.optimal["imager.f_number"] == pytest.approx(768.0 / (11.0 * fov), rel=1e-4)
+        assert r.optimal["imager.f_number"] == pytest.approx(_f_number_at_fov(fov, 11.0),
+                                                             rel=1e-4)
     assert new[0] > 0 and new[1] == 0, new

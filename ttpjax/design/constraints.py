@@ -3,11 +3,14 @@
 * :class:`Coupling`: a derived parameter set after the free ones (focal length = F# x D
   at a fixed aperture: :func:`fixed_aperture`; :func:`fixed_focal_length`);
 * :class:`Constraint`: an inequality g(design) >= 0, dimensionless and scaled to O(1)
-  (:func:`min_field_of_view` in mrad, :func:`detector_within_pitch`,
-  :func:`max_array_size`, :func:`max_aperture` in focal-length units,
-  :func:`bound_constraint` on any path);
+  (:func:`min_field_of_view` in degrees, :func:`detector_within_pitch`,
+  :func:`max_array_size`, :func:`max_pixels`, :func:`max_f_number`, :func:`max_aperture`
+  in focal-length units, :func:`bound_constraint` on any path);
 * :class:`Penalty`: ``weight x fn(design)`` subtracted from the maximised objective
   (:func:`aperture_penalty`, in objective units per focal-length unit).
+
+A scenario's ``[constraints]`` table (:func:`config_constraints`) and the command line's
+constraint options build the same objects.
 
 All three are equinox Modules: their *structure* (name, the function, the paths it reads,
 the text) is static and hashed into the jit cache key, their *numbers* (``values``, a
@@ -35,8 +38,9 @@ from ..config_paths import get_value, set_value
 from ..params import ParameterError
 
 __all__ = ["Constraint", "Coupling", "Penalty", "aperture_penalty", "bound_constraint",
-           "detector_within_pitch", "fixed_aperture", "fixed_focal_length", "max_aperture",
-           "max_array_size", "min_field_of_view"]
+           "config_constraints", "detector_within_pitch", "feasibility", "fixed_aperture",
+           "fixed_focal_length", "max_aperture", "max_array_size", "max_f_number", "max_pixels",
+           "min_field_of_view"]
 
 
 def _numbers(values):
@@ -198,23 +202,38 @@ def fixed_focal_length(focal_length_value=None, *, focal_length="imager.focal_le
 
 @functools.cache
 def _fov_fn(pixels, pitch, focal_length):
-    def fn(get, fov_mrad, mrad_per_unit):
-        fov = get(pixels) * get(pitch) / get(focal_length) * mrad_per_unit
-        return fov / fov_mrad - 1.0
+    def fn(get, fov_deg, pitch_per_focal_unit):
+        half = get(pixels) * get(pitch) * pitch_per_focal_unit / (2.0 * get(focal_length))
+        return jnp.degrees(2.0 * jnp.arctan(half)) / fov_deg - 1.0
 
     return fn
 
 
-def min_field_of_view(fov_mrad, *, pixels="imager.pixels_v", pitch="imager.pitch_um",
-                      focal_length="imager.focal_length_cm", mrad_per_unit=0.1,
-                      name="minimum field of view"):
-    """pixels x pitch / focal_length >= fov_mrad.
+#: The pixel-count key of each axis of a field of view.
+FOV_AXES = {"h": "imager.pixels_h", "v": "imager.pixels_v"}
 
-    ``mrad_per_unit`` converts pitch/focal length to mrad: 0.1 for um over cm.
+
+def min_field_of_view(fov_deg, *, axis="h", pixels=None, pitch="imager.pitch_um",
+                      focal_length="imager.focal_length_cm", pitch_per_focal_unit=1e-4,
+                      name=None):
+    """The full field of view along ``axis`` is at least ``fov_deg`` degrees.
+
+    Field of view = 2 atan(N p / (2 f)) (exact, not the small-angle N p / f), N the pixel
+    count of the axis (``imager.pixels_h`` for ``axis="h"``, ``imager.pixels_v`` for
+    ``"v"``, or the path ``pixels``), p the pitch and f the focal length;
+    ``pitch_per_focal_unit`` converts the pitch to focal-length units (1e-4: um to cm).
+    g = FOV / fov_deg - 1.
     """
-    return Constraint(name, _fov_fn(pixels, pitch, focal_length),
-                      f"{pixels} x {pitch} / {focal_length} >= {{0:g}} mrad",
-                      (pixels, pitch, focal_length), (fov_mrad, mrad_per_unit))
+    if axis not in FOV_AXES:
+        raise ParameterError(f"min_field_of_view(axis={axis!r}): use 'h' or 'v'")
+    if isinstance(fov_deg, numbers.Real) and not 0.0 < fov_deg < 180.0:
+        raise ParameterError(f"min_field_of_view({fov_deg!r}): a full field of view in "
+                             "degrees, 0 < value < 180")
+    pixels = pixels or FOV_AXES[axis]
+    return Constraint(name or f"minimum field of view ({axis})",
+                      _fov_fn(pixels, pitch, focal_length),
+                      f"2 atan({pixels} x {pitch} / 2 {focal_length}) >= {{0:g}} deg",
+                      (pixels, pitch, focal_length), (fov_deg, pitch_per_focal_unit))
 
 
 @functools.cache
@@ -235,8 +254,25 @@ def _array_fn(pixels):
 
 
 def max_array_size(n_max, *, pixels="imager.pixels_h", name="maximum array size"):
-    """pixels <= n_max."""
+    """pixels <= n_max (one axis)."""
     return Constraint(name, _array_fn(pixels), f"{pixels} <= {{0:g}}", (pixels,), (n_max,))
+
+
+@functools.cache
+def _pixels_fn(pixels_h, pixels_v):
+    return lambda get, n_max: 1.0 - get(pixels_h) * get(pixels_v) / n_max
+
+
+def max_pixels(n_max, *, pixels_h="imager.pixels_h", pixels_v="imager.pixels_v",
+               name="maximum pixel count"):
+    """pixels_h x pixels_v <= n_max (the detector count of the array)."""
+    return Constraint(name, _pixels_fn(pixels_h, pixels_v),
+                      f"{pixels_h} x {pixels_v} <= {{0:g}}", (pixels_h, pixels_v), (n_max,))
+
+
+def max_f_number(n_max, *, f_number="imager.f_number", name="maximum F-number"):
+    """F# <= n_max."""
+    return bound_constraint(f_number, high=n_max, name=name)
 
 
 @functools.cache
@@ -292,3 +328,79 @@ def bound_constraint(path, low=None, high=None, name=None):
     hi = "inf" if high is None else ("{1:g}" if low is not None else "{0:g}")
     return Constraint(name or f"bound on {path}", fn, f"{lo} <= {path} <= {hi}", (path,),
                       tuple(b for b in (low, high) if b is not None))
+
+
+#: Focal-length units (cm) per mm, for the ``[constraints]`` apertures given in mm.
+_CM_PER_MM = 0.1
+
+
+def config_constraints(config) -> list:
+    """The couplings and constraints of a config's ``[constraints]`` table (empty if none).
+
+    Keys (validated by :data:`ttpjax.scenarios.CONSTRAINTS`): ``min_fov_h_deg`` and
+    ``min_fov_v_deg`` (:func:`min_field_of_view`), ``fixed_aperture_mm`` (a
+    :func:`fixed_aperture` coupling: the focal length follows F#), ``max_aperture_mm``
+    (:func:`max_aperture`), ``max_f_number`` and ``max_pixels``. Apertures are converted
+    to the focal length's unit (cm).
+    """
+    table = (config or {}).get("constraints") or {}
+    makers = {
+        "fixed_aperture_mm": lambda v: fixed_aperture(v * _CM_PER_MM),
+        "min_fov_h_deg": lambda v: min_field_of_view(v, axis="h"),
+        "min_fov_v_deg": lambda v: min_field_of_view(v, axis="v"),
+        "max_aperture_mm": lambda v: max_aperture(v * _CM_PER_MM),
+        "max_f_number": max_f_number,
+        "max_pixels": max_pixels,
+    }
+    unknown = sorted(set(table) - set(makers))
+    if unknown:
+        raise ParameterError(f"constraints: unknown key(s) {', '.join(unknown)}; known: "
+                             f"{', '.join(makers)}")
+    return [makers[k](float(table[k])) for k in makers if k in table]
+
+
+def check_sources(items, config) -> None:
+    """Every path a coupling, constraint or penalty reads is a key of ``config``
+    (ParameterError naming the constraint and the path otherwise)."""
+    for c in items:
+        for path in getattr(c, "sources", ()):
+            try:
+                get_value(config, path)
+            except ParameterError:
+                raise ParameterError(f"{c.name}: needs {path}, which this scenario does not "
+                                     "have") from None
+
+
+def feasibility(config, columns, constraints=()) -> dict:
+    """Couplings and constraints at many designs at once (a sweep's grid).
+
+    ``columns``: ``{path: values [n]}``, the designs; ``constraints``: couplings and
+    inequality constraints, added to the config's ``[constraints]``
+    (:func:`config_constraints`); penalties are not constraints and are refused.
+    Returns ``dict(derived={path: [n]}, g={name: [n]}, feasible=[n] bool)``: the values the
+    couplings set at each design (e.g. the focal length at a fixed aperture, to sweep
+    with the design), each constraint's g (>= 0 feasible) with the couplings applied, and
+    whether every g >= 0.
+    """
+    items = list(constraints) + config_constraints(config)
+    if any(isinstance(c, Penalty) for c in items):
+        raise ParameterError("feasibility: a penalty is not a constraint")
+    check_sources(items, config)
+    n = len(next(iter(columns.values()))) if columns else 0
+    cfg = config
+    for path, values in columns.items():
+        cfg = set_value(cfg, path, np.asarray(values, np.float64))
+    derived = {}
+    for c in (c for c in items if isinstance(c, Coupling)):
+        c = c.resolved(config)
+        if c.target in columns:
+            raise ParameterError(f"{c.name}: {c.target} is derived and cannot also be swept")
+        cfg = c.apply(cfg)
+        derived[c.target] = np.broadcast_to(np.asarray(get_value(cfg, c.target), np.float64),
+                                            (n,)).copy()
+    g = {c.name: np.broadcast_to(np.asarray(c.value(cfg), np.float64), (n,)).copy()
+         for c in items if isinstance(c, Constraint)}
+    feasible = np.ones(n, bool)
+    for v in g.values():
+        feasible &= v >= 0.0
+    return {"derived": derived, "g": g, "feasible": feasible}

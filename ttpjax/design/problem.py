@@ -38,7 +38,7 @@ from ..performance import as_system
 from ..scenarios import build, load_config, parse_override, validate_config
 from ..system import structure, with_structure
 from .arrays import _arrayify, plain_config
-from .constraints import Constraint, Coupling, Penalty
+from .constraints import Constraint, Coupling, Penalty, check_sources, config_constraints
 from .objectives import HALF_SAMPLE, Objective, band_limits, objective_value, parse_objective
 from .parameters import _limits, check_params, free_params, normalise_for
 
@@ -298,7 +298,8 @@ class Problem:
     """A design problem: config, free parameters, objective, couplings, constraints.
 
     ``Problem(config, objective, params, bounds=None, constraints=(), grid=None)``;
-    ``constraints`` may mix :class:`Coupling`, :class:`Constraint` and :class:`Penalty`.
+    ``constraints`` may mix :class:`Coupling`, :class:`Constraint` and :class:`Penalty`;
+    the config's ``[constraints]`` table (:func:`config_constraints`) adds its own.
     The starting design is the config's values; a constraint it violates raises
     ValueError naming the constraint.
     """
@@ -319,9 +320,8 @@ class Problem:
         if other:
             raise ParameterError(f"constraints: {other!r} are not Coupling/Constraint/Penalty "
                                  "(use the named constructors in ttpjax.design)")
-        for c in items:
-            for path in getattr(c, "sources", ()):
-                get_value(config, path)  # names a missing key
+        items += config_constraints(config)
+        check_sources(items, config)
         couplings = []
         for c in (c for c in items if isinstance(c, Coupling)):
             if c.target in params:

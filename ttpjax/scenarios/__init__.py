@@ -42,6 +42,8 @@ TOP = (
     Param("atmosphere", "table", doc="extinction and sky-to-ground ratio", default={}),
     Param("enhancement", "table", doc="contrast-enhancement mode", default={}),
     Param("ranges", "table", doc="ranges to evaluate"),
+    Param("constraints", "table", doc="limits a design search or sweep must respect",
+          default={}),
 )
 RANGES = (
     Param("km", "float-array", "km", "explicit ranges", low=0.0, low_open=True, high=1e4,
@@ -52,8 +54,26 @@ RANGES = (
           optional=True),
     Param("num", "int", "", "number of ranges", low=1, high=10_000, optional=True),
 )
+#: ``[constraints]``: what a design search (``ttpjax optimize``, :func:`ttpjax.optimize`)
+#: and a sweep respect; :func:`ttpjax.design.config_constraints` builds them.
+CONSTRAINTS = (
+    Param("min_fov_h_deg", "float", "deg", "horizontal full field of view at least this: "
+          "2 atan(pixels_h pitch / (2 focal length))", low=0.0, low_open=True, high=180.0,
+          high_open=True, optional=True, reason="a full field of view is below 180 deg"),
+    Param("min_fov_v_deg", "float", "deg", "vertical full field of view at least this "
+          "(pixels_v)", low=0.0, low_open=True, high=180.0, high_open=True, optional=True,
+          reason="a full field of view is below 180 deg"),
+    Param("fixed_aperture_mm", "float", "mm", "aperture diameter held fixed: the focal "
+          "length follows F# x D", low=0.0, low_open=True, high=1e4, optional=True),
+    Param("max_aperture_mm", "float", "mm", "aperture diameter focal length / F# at most "
+          "this", low=0.0, low_open=True, high=1e4, optional=True),
+    Param("max_f_number", "float", "", "F-number at most this", low=0.5, high=1e3,
+          optional=True, reason="F# >= 0.5 is the aplanatic limit in air"),
+    Param("max_pixels", "int", "", "pixels_h x pixels_v at most this", low=1, high=10**9,
+          optional=True),
+)
 SECTIONS = {"target": TARGET, "task": TASK, "atmosphere": ATMOSPHERE,
-            "enhancement": ENHANCEMENT, "ranges": RANGES}
+            "enhancement": ENHANCEMENT, "ranges": RANGES, "constraints": CONSTRAINTS}
 
 
 class Scenario(eqx.Module):
