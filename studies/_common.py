@@ -196,3 +196,42 @@ def variant_study(out, name, scenario, variants, details, **table):
     write_variants(out, name, scenario, rows, curves, elapsed, **table)
     print(f"wrote {Path(out) / name}.png/.md/.json")
     return rows
+
+
+#: Readings of Table A1's frequency axis (cy/mrad at the eye, no viewing distance given):
+#: (key, label). "viewing-distance": at the viewing distance of the scenario's display
+#: (the scenarios' default); "15-in": at the 15 in from which the black/white display was
+#: typically viewed (Appendix A), rescaled to the scenario's distance; "none": Table A1
+#: left out of Hpost (not the report's Hpost = Helec Hdsp Heye, shown for comparison).
+TABLE_A1_READINGS = (("viewing-distance", "Table A1 at the viewing distance"),
+                     ("15-in", "Table A1 at 15 in"),
+                     ("none", "no Table A1"))
+
+
+def table_a1_overrides(cfg, reading):
+    """Scenario overrides that put a validated config's Table A1 display MTF in ``reading``
+    (a key of :data:`TABLE_A1_READINGS`).
+
+    Eye frequency scales with viewing distance D (f_eye = f_display D), so a table given
+    at eye frequencies f_15 for D = 15 in holds at f_15 D / 15 in at the scenario's D.
+    """
+    im = cfg["imager"]
+    freq = [float(f) for f in im["display_mtf_freq_eye_cy_mrad"]]
+    if reading == "viewing-distance":
+        return []
+    if reading == "15-in":
+        scale = float(im["display"]["viewing_distance_cm"]) / (15 * 2.54)
+        return [("imager.display_mtf_freq_eye_cy_mrad", [f * scale for f in freq])]
+    if reading == "none":
+        return [("imager.display_mtf_h", [1.0] * len(freq)),
+                ("imager.display_mtf_v", [1.0] * len(freq))]
+    raise ValueError(f"Table A1 reading {reading!r}: use one of "
+                     f"{[k for k, _ in TABLE_A1_READINGS]}")
+
+
+def sampling_factor_of(scenario):
+    """(SRR_H, SRR_V, sampling factor) of a built scenario's imager (Eqs 7.3-7.5)."""
+    import ttpjax
+
+    h, v = ttpjax.sampling.system_srr(scenario.imager.system())
+    return float(h), float(v), float(ttpjax.sampling.sampling_factor(h, v))

@@ -3,7 +3,10 @@
 Loads the embedded scenario ``exp25-mwir`` and overrides the e-zoom chain per Table A3 line,
 then reports the out-of-band spurious response (SRR_H, SRR_V, Eq 7.3), the sampling factor
 sqrt(1 - 0.58 SRR_H) sqrt(1 - 0.58 SRR_V) (Eq 7.5) against Table A3's printed factor, and
-P(ID) versus range. Writes studies/results/exp25_mwir.{png,md,json}.
+P(ID) versus range. The factor is shown for each reading of Table A1's frequency axis
+(docs/model.md section 9): at the controlled 18 in (the scenario's default), at the 15 in
+from which the black/white display was typically viewed, and without Table A1.
+Writes studies/results/exp25_mwir.{png,md,json}.
 
 Run: .venv/bin/python studies/exp25_mwir.py
 """
@@ -14,7 +17,7 @@ import json
 import pathlib
 
 import numpy as np
-from _common import plot_p_vs_range
+from _common import TABLE_A1_READINGS, plot_p_vs_range, sampling_factor_of, table_a1_overrides
 
 import ttpjax
 from ttpjax import scenarios
@@ -42,10 +45,14 @@ def main():
         sc = scenarios.load("exp25-mwir", over)
         perf = scenarios.evaluate(sc)
         factor = float(ttpjax.sampling.sampling_factor(perf.srr_h[0], perf.srr_v[0]))
+        cfg = scenarios.load_config("exp25-mwir", over)
+        by_reading = {key: sampling_factor_of(scenarios.load(
+            "exp25-mwir", over + table_a1_overrides(cfg, key)))[2]
+            for key, _ in TABLE_A1_READINGS}
         rows.append({"line": line, "interpolation": interp, "zoom": 2**stages,
                      "magnification": smag, "srr_h": float(perf.srr_h[0]),
                      "srr_v": float(perf.srr_v[0]), "sampling_factor": factor,
-                     "table_a3": table,
+                     "table_a3": table, "sampling_factor_by_table_a1_reading": by_reading,
                      "p_model": [float(v) for v in perf.probability],
                      "p_measured": [float(v) for v in perf.probability_measured],
                      "n_resolved": [float(v) for v in perf.n_resolved]})
@@ -67,6 +74,18 @@ def main():
         lines.append(f"| {r['line']} | {r['interpolation']} | {r['zoom']} | "
                      f"{r['magnification']:g} | {r['srr_h']:.3f} | {r['srr_v']:.3f} | "
                      f"{r['sampling_factor']:.3f} | {r['table_a3']:.2f} |")
+    lines += ["", "Sampling factor by reading of Table A1's axis (cy/mrad at the eye; "
+              "docs/model.md section 9; the first is the scenario's default):", "",
+              "| line | " + " | ".join(lab for _, lab in TABLE_A1_READINGS) + " | Table A3 |",
+              "|---|" + "---|" * (len(TABLE_A1_READINGS) + 1)]
+    for r in rows:
+        lines.append(f"| {r['line']} | " + " | ".join(
+            f"{r['sampling_factor_by_table_a1_reading'][k]:.3f}" for k, _ in TABLE_A1_READINGS)
+            + f" | {r['table_a3']:.2f} |")
+    for key, lab in TABLE_A1_READINGS:
+        dev = max(abs(r["sampling_factor_by_table_a1_reading"][key] - r["table_a3"])
+                  for r in rows)
+        lines.append(f"\n{lab}: largest |model - Table A3| {dev:.3f}.")
     lines += ["", "P(ID) (model, chance removed) vs range (km):", "",
               "| line | " + " | ".join(f"{x:g}" for x in ranges) + " |",
               "|---|" + "---|" * len(ranges)]
