@@ -138,3 +138,18 @@ def test_package_sampling_factor_never_passes_the_bound(bound):
             ProximityFocus(1e6 / pitch, 2.0), Tabulated([0.0, 1.0], [1.0, 1.0]))
     nearly_flat = float(_package_srr(flat, post, pitch))
     assert nearly_flat == pytest.approx(sup, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_exp36_small_fill_pre_sample_mtf_is_in_the_bounds_class():
+    """The 1 um detector of Experiment 36 (with diffraction and Eq A-2) has a pre-sample
+    magnitude that does not increase on [0, 4.5 nu], both axes: the bound applies to it."""
+    from ttpjax.scenarios import load
+    from ttpjax.system import chain_mtf
+
+    imager = load("exp36-mwir", [("imager.fill_factor", 0.04)]).imager
+    system = imager.system()
+    for chain, pitch in zip((system.h_pre, system.v_pre), imager.sample_pitch_mrad()):
+        f = np.linspace(0.0, 4.5, 4501) / float(pitch)
+        mag = np.abs(np.asarray(chain_mtf(chain, f)))
+        assert mag[0] == pytest.approx(1.0) and np.all(np.diff(mag) <= 1e-12)
