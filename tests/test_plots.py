@@ -76,3 +76,87 @@ def test_units_in_labels():
     assert "cy/mrad" in figs["ctf"].axes[0].get_xlabel()
     assert "cy/mrad" in figs["mtf_budget"].axes[0].get_xlabel()
     assert "23.3" in figs["p_vs_range"].axes[0].get_title()
+
+
+def _legend_texts(ax):
+    legend = ax.get_legend()
+    return [t.get_text() for t in legend.get_texts()] if legend else []
+
+
+def test_range_at_level_interpolates_the_first_crossing():
+    r = np.array([1.0, 2.0, 3.0, 4.0])
+    assert plots.range_at_level(r, [1.0, 0.8, 0.4, 0.1], 0.5) == pytest.approx(2.75)
+    assert plots.range_at_level(r, [0.4, 0.3, 0.2, 0.1], 0.5) is None  # starts below
+    assert plots.range_at_level(r, [0.9, 0.8, 0.7, 0.6], 0.5) is None  # never reaches it
+
+
+def test_probability_figure_marks_r50_r80_r90():
+    """P = 1 / (1 + (R / R0)^3): R at P = q is R0 (1/q - 1)^(1/3)."""
+    r = np.linspace(0.05, 12.0, 400)
+    fig = plots.probability_figure({"design": (r, 1 / (1 + (r / 2.7) ** 3))})
+    ax = fig.axes[0]
+    (label,) = _legend_texts(ax)
+    assert label.startswith("design: R50 2.7") and "R80" in label and "R90" in label
+    marks = {ln.get_marker(): (ln.get_xdata()[0], ln.get_ydata()[0]) for ln in ax.lines
+             if ln.get_marker() in plots.RANGE_MARKS.values()}
+    for q, m in plots.RANGE_MARKS.items():
+        x, y = marks[m]
+        assert y == q and x == pytest.approx(2.7 * (1 / q - 1) ** (1 / 3), rel=1e-3)
+
+
+def test_ctf_figure_shows_each_direction_and_the_half_sample_frequency():
+    f = np.linspace(0.01, 8.0, 400)
+    ctf = 0.003 * np.exp(0.5 * f)
+    fig = plots.ctf_figure(f, ctf, 1.3 * ctf, 0.05, ctf_eye=0.003 + 0 * f,
+                           half_sample=(3.0, 2.5))
+    ax = fig.axes[0]
+    texts = _legend_texts(ax)
+    for want in ("TTP band H", "TTP band V", "half-sample H 3 cy/mrad",
+                 "half-sample V 2.5 cy/mrad", "eye CTF (at f / SMAG)", "target contrast 0.05"):
+        assert want in texts, (want, texts)
+    hatches = {c.get_label(): c.get_hatch() for c in ax.collections}
+    assert hatches["TTP band H"] and hatches["TTP band V"]
+    assert hatches["TTP band H"] != hatches["TTP band V"]
+    verticals = {round(float(ln.get_xdata()[0]), 6) for ln in ax.lines
+                 if ln.get_label().startswith("half-sample")}
+    assert verticals == {3.0, 2.5}
+    assert ax.get_legend().get_bbox_to_anchor().x0 > ax.bbox.x1 - 1  # beside the axes
+
+
+def test_mtf_budget_figure_names_the_components_in_both_directions():
+    f = np.linspace(0.0, 10.0, 100)
+    h = {"pre: optics": np.exp(-0.02 * f**2), "post: display": np.exp(-0.05 * f),
+         "post: unity": np.ones_like(f), "system x eye": np.exp(-0.07 * f**2)}
+    v = {**h, "pre: optics": np.exp(-0.03 * f**2)}
+    fig = plots.mtf_budget_figure(f, h, title="t", budget_v=v)
+    assert [ax.get_title() for ax in fig.axes] == ["horizontal MTF budget",
+                                                   "vertical MTF budget"]
+    for ax in fig.axes:
+        assert _legend_texts(ax) == ["pre: optics", "post: display", "system x eye"]
+
+
+def test_sweep_map_has_iso_lines_shading_and_the_best_feasible_star():
+    x, y = np.linspace(1, 4, 7), np.linspace(10, 30, 5)
+    z = -(x[:, None] - 2.5) ** 2 - 0.01 * (y[None, :] - 20) ** 2
+    feasible = x[:, None] + 0 * y[None, :] < 2.4  # the unconstrained best (2.5, 20) is not
+    fig = plots.sweep_figure(["a", "b"], [x, y], z, feasible=feasible,
+                             labels=["alpha (um)", "beta (cm)"])
+    ax = fig.axes[0]
+    assert (ax.get_ylabel(), ax.get_xlabel()) == ("alpha (um)", "beta (cm)")
+    assert any(type(c).__name__.endswith("ContourSet") for c in ax.collections)
+    assert ax.texts and all(float(t.get_text()) < 0 for t in ax.texts)  # their z labels
+    texts = _legend_texts(ax)
+    assert any(t.startswith("infeasible") for t in texts)
+    (star,) = [ln for ln in ax.lines if ln.get_marker() == "*"]
+    i, j = np.unravel_index(np.argmax(np.where(feasible, z, -np.inf)), z.shape)
+    assert (star.get_xdata()[0], star.get_ydata()[0]) == (y[j], x[i])
+    assert x[i] < 2.4
+
+
+def test_tornado_bars_carry_their_values_and_the_design():
+    fig = plots.tornado_figure({"p.a": 0.62, "p.b": -0.3}, labels={"p.a": "aperture (cm)"},
+                               design={"p.a": 11.0, "p.b": 2.0}, objective="at R = 4 km")
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["p.b = 2", "aperture (cm) = 11"]
+    assert sorted(t.get_text() for t in ax.texts) == ["+0.62", "-0.3"]
+    assert "at R = 4 km" in ax.get_title()

@@ -320,7 +320,7 @@ def _default_curve_range(sc) -> float:
 def cmd_curves(args) -> int:
     import numpy as np
 
-    from .curves import ctf_at_range
+    from .curves import ctf_at_range, half_sample_frequencies
     from .report import format_table
 
     if args.range_km is not None and not (math.isfinite(args.range_km) and args.range_km > 0):
@@ -350,7 +350,8 @@ def cmd_curves(args) -> int:
 
         plots.save(plots.ctf_figure(f, np.asarray(ctf_h), np.asarray(ctf_v), float(c),
                                     ctf_eye=np.asarray(curves.ctf_eye),
-                                    title=f"{sc.name}, R = {r:.3g} km"), out)
+                                    title=f"{sc.name}, R = {r:.3g} km",
+                                    half_sample=half_sample_frequencies(sc.imager, r)), out)
     # the readable table: ~24 log-spaced rows where the system still responds
     visible = np.nonzero(np.minimum(np.asarray(ctf_h), np.asarray(ctf_v)) < 1.0)[0]
     lo, hi = (visible[0], visible[-1]) if visible.size else (0, f.size - 1)
@@ -704,9 +705,12 @@ def cmd_sweep(args) -> int:
 
         shape = tuple(len(v) for _, v in grid)
         z = np.where(ok[:, 0], r_at[:, 0], np.nan).reshape(shape)
+        from .design import param_label
+
         fig = plots.sweep_figure([k for k, _ in grid], [np.asarray(v) for _, v in grid], z,
                                  zlabel="range at P = 0.5 (km)", title=cfg["name"],
-                                 feasible=feasible.reshape(shape))
+                                 feasible=feasible.reshape(shape),
+                                 labels=[f"{param_label(cfg, k)} [{k}]" for k, _ in grid])
         plots.save(fig, plot)
     obj = {"scenario": cfg["name"], "grid": {k: v for k, v in grid},
            "n_points": int(points.shape[0]), "out": str(out) if out else None,
@@ -767,7 +771,7 @@ def cmd_demo(args) -> int:
 
     from . import design, plots
     from . import scenarios as S
-    from .curves import ctf_at_range, mtf_budget
+    from .curves import ctf_at_range, half_sample_frequencies, mtf_budget
     from .report import format_table
 
     t0 = time.perf_counter()
@@ -801,7 +805,7 @@ def cmd_demo(args) -> int:
     at_r = ctf_at_range(sc1.imager, sc1.target, r_star, **_model_kwargs(sc1))
     curves, ctf_h, ctf_v, c = at_r.curves, at_r.ctf_sys_h, at_r.ctf_sys_v, at_r.contrast
     f = np.asarray(curves.frequency)
-    budget = mtf_budget(sc1.imager, r_star, f)
+    budget = {d: mtf_budget(sc1.imager, r_star, f, direction=d) for d in ("h", "v")}
     task = f"{_task_name(cfg)}, V50 = {float(sc0.task.v50):g} cycles"
     curve = summary["curve"]
     r = np.asarray(curve["range_km"])
@@ -812,10 +816,15 @@ def cmd_demo(args) -> int:
             task=task, title=name),
         "ctf_vs_contrast": plots.ctf_figure(
             f, np.asarray(ctf_h), np.asarray(ctf_v), float(c), ctf_eye=np.asarray(curves.ctf_eye),
-            title=f"{name} (optimised) at R = {r_star:.3g} km (P = {p_obj:g})"),
-        "mtf_budget": plots.mtf_budget_figure(f, budget, title=f"{name} (optimised)"),
+            title=f"{name} (optimised) at R = {r_star:.3g} km (P = {p_obj:g})",
+            half_sample=half_sample_frequencies(sc1.imager, r_star)),
+        "mtf_budget": plots.mtf_budget_figure(f, budget["h"], title=f"{name} (optimised)",
+                                              budget_v=budget["v"]),
         "tornado": plots.tornado_figure(
-            ela, title=f"{name}: elasticity of the range at P = {p_obj:g}"),
+            ela, title=f"{name}: elasticity of the range at P = {p_obj:g}",
+            labels={p: design.param_label(cfg1, p) for p in ela},
+            design={p: design.get_value(cfg1, p) for p in ela},
+            objective=f"at the optimised design, R = {r_star:.3g} km"),
         "convergence": plots.convergence_figure(
             res.history, title=name, ylabel=f"range at P = {p_obj:g} (km)"),
     }

@@ -100,23 +100,38 @@ def component_name(component) -> str:
     return f"{kind} ({', '.join(params[:2])})" if params else kind
 
 
-def mtf_budget(imager, range_km, frequency) -> dict[str, np.ndarray]:
-    """Each horizontal component's MTF, the eye's and the product, at ``frequency``.
+def half_sample_frequencies(imager, range_km=1.0):
+    """(H, V) half-sample frequencies 0.5 / sample pitch, cy/mrad object space, of a
+    sampled imager's System at ``range_km``; None for an unsampled one."""
+    system = system_at(imager, range_km)
+    pitches = (system.sample_pitch_h_mrad, system.sample_pitch_v_mrad)
+    if any(p is None for p in pitches):
+        return None
+    return tuple(0.5 / float(np.asarray(p, float)) for p in pitches)
+
+
+def mtf_budget(imager, range_km, frequency, direction="h") -> dict[str, np.ndarray]:
+    """Each component's MTF in one direction, the eye's and the product, at ``frequency``.
 
     Args:
         imager: a System or a front end.
         range_km: the range, km (only a range-dependent front end depends on it).
         frequency: object-space frequencies, cy/mrad.
+        direction: ``"h"`` (the horizontal chains) or ``"v"`` (the vertical ones).
 
     Returns:
         ``{label: MTF(frequency)}``: ``"pre: ..."`` and ``"post: ..."`` per component of
-        the horizontal chains (repeated labels get primes), ``"eye (at f / SMAG)"`` and
+        that direction's chains (repeated labels get primes), ``"eye (at f / SMAG)"`` and
         ``"system x eye"``.
     """
+    if direction not in ("h", "v"):
+        raise ValueError(f"mtf_budget(direction={direction!r}): use 'h' or 'v'")
     system = system_at(imager, range_km)
     f = jnp.asarray(frequency, float)
     out, total = {}, np.ones(f.shape)
-    for where, chain in (("pre", system.h_pre), ("post", system.h_post)):
+    chains = ((system.h_pre, system.h_post) if direction == "h"
+              else (system.v_pre, system.v_post))
+    for where, chain in zip(("pre", "post"), chains):
         for comp in chain:
             label = f"{where}: {component_name(comp)}"
             while label in out:

@@ -5,12 +5,14 @@ Every function returns a :class:`matplotlib.figure.Figure` with labelled axes an
 :class:`~matplotlib.backends.backend_agg.FigureCanvasAgg` directly, so they work headless
 and never touch the user's interactive backend.
 
-* :func:`probability_figure`: P vs range, one curve per design, the V50 task named.
-* :func:`ctf_figure`: CTF_sys H and V against the target contrast line, TTP band shaded.
-* :func:`mtf_budget_figure`: MTF of each component and the product.
-* :func:`sweep_figure`: 1-D line or 2-D heatmap of a sweep, optimum marked.
+* :func:`probability_figure`: P vs range, one curve per design, R50/R80/R90 marked.
+* :func:`ctf_figure`: CTF_sys H and V against the target contrast line, each direction's
+  TTP band hatched in its colour, the half-sample frequencies marked.
+* :func:`mtf_budget_figure`: MTF of each named component and the product, H and V.
+* :func:`sweep_figure`: 1-D line or 2-D map of a sweep with iso-lines, infeasible designs
+  shaded, the best feasible one starred.
 * :func:`convergence_figure`: objective vs iteration.
-* :func:`tornado_figure`: elasticities, largest first.
+* :func:`tornado_figure`: elasticities with their values, largest first, at a design.
 """
 
 from __future__ import annotations
@@ -70,34 +72,58 @@ def save(fig: Figure, path, formats=None) -> list[Path]:
     return targets
 
 
+#: The probabilities whose ranges :func:`probability_figure` marks, and their markers.
+RANGE_MARKS = {0.5: "o", 0.8: "s", 0.9: "^"}
+
+
+def range_at_level(range_km, probability, level):
+    """The first range (km) where a sampled P(R) falls to ``level`` (linear between the
+    samples), or None when the samples do not cross it."""
+    r, p = np.asarray(range_km, float), np.asarray(probability, float)
+    below = np.nonzero(p < level)[0]
+    if below.size == 0 or below[0] == 0:
+        return None
+    i = below[0]
+    return float(r[i - 1] + (r[i] - r[i - 1]) * (p[i - 1] - level) / (p[i - 1] - p[i]))
+
+
 def probability_figure(curves: dict, task: str = "", title: str = "",
                        measured: dict | None = None,
                        ylabel: str = "probability of task performance",
-                       marks: dict | None = None) -> Figure:
+                       marks: dict | None = None, levels=tuple(RANGE_MARKS)) -> Figure:
     """P vs range: ``curves = {label: (range_km, probability)}``; the task named in the title.
 
-    ``measured``: curves with chance put back, dashed; ``marks``: {label: range km or None},
-    a dotted vertical line in that curve's colour (e.g. its R50).
+    Each curve's ranges at the probabilities ``levels`` (R50, R80, R90 by default; read
+    off the plotted samples) are marked and listed in its legend entry. ``measured``:
+    curves with chance put back, dashed; ``marks``: {label: range km or None}, a dotted
+    vertical line in that curve's colour (e.g. an exact R50).
     """
     fig = _figure()
     with _style():
         ax = fig.add_subplot()
         for i, (label, (r, p)) in enumerate(curves.items()):
-            ax.plot(r, p, color=COLORS[i % len(COLORS)], label=label)
+            color = COLORS[i % len(COLORS)]
+            found = [(q, range_at_level(r, p, q)) for q in levels]
+            found = [(q, x) for q, x in found if x is not None]
+            ranges = ", ".join(f"R{round(100 * q)} {x:.3g}" for q, x in found)
+            ax.plot(r, p, color=color, label=f"{label}: {ranges} km" if ranges else label)
+            for q, x in found:
+                ax.plot(x, q, RANGE_MARKS.get(q, "o"), color=color, mfc="white", mew=1.4,
+                        ms=6, zorder=3)
             mark = (marks or {}).get(label)
             if mark is not None:
-                ax.axvline(mark, color=COLORS[i % len(COLORS)], lw=0.8, ls=":")
+                ax.axvline(mark, color=color, lw=0.8, ls=":")
         for i, (label, (r, p)) in enumerate((measured or {}).items()):
             ax.plot(r, p, color=COLORS[i % len(COLORS)], ls="--", lw=1.2,
                     label=f"{label} (with chance)")
-        ax.axhline(0.5, color="0.5", lw=0.8, ls=":")
+        for q in levels:
+            ax.axhline(q, color="0.6", lw=0.7, ls=":")
         ax.set_xlabel("range (km)")
         ax.set_ylabel(ylabel)
         ax.set_ylim(0.0, 1.02)
         ax.set_xlim(left=0.0)
         ax.set_title(" - ".join(t for t in (title, task) if t))
-        if len(curves) > 1 or measured:
-            ax.legend()
+        ax.legend(loc="upper right")
     return fig
 
 
@@ -107,20 +133,28 @@ def _band(f, ctf, c):
 
 
 def ctf_figure(frequency, ctf_h, ctf_v, target_contrast: float, ctf_eye=None,
-               title: str = "") -> Figure:
-    """CTF_sys H and V (log scale) with the target contrast line and the TTP band shaded."""
+               title: str = "", half_sample=None) -> Figure:
+    """CTF_sys H and V (log scale) with the target contrast line and each direction's TTP
+    band shaded in its own colour and hatch; ``half_sample``: the half-sample frequency
+    (cy/mrad; one value, or (H, V)) marked per direction. The legend sits beside the axes."""
     f = np.asarray(frequency)
     clip = 10.0 * max(1.0, target_contrast)  # CTF_sys reaches e^700 past the cutoff
     ctf_h, ctf_v = (np.minimum(np.asarray(x, float), clip) for x in (ctf_h, ctf_v))
-    fig = _figure()
+    halves = (None, None) if half_sample is None else tuple(
+        np.broadcast_to(np.asarray(half_sample, float), (2,)))
+    fig = _figure((7.8, 4.2))
     with _style():
         ax = fig.add_subplot()
-        for ctf, label, color in ((ctf_h, "CTF$_{sys}$ H", COLORS[0]),
-                                  (ctf_v, "CTF$_{sys}$ V", COLORS[1])):
-            ax.plot(f, ctf, color=color, label=label)
+        for ctf, name, color, hatch, half in ((ctf_h, "H", COLORS[0], "///", halves[0]),
+                                              (ctf_v, "V", COLORS[1], "\\\\\\", halves[1])):
+            ax.plot(f, ctf, color=color, label=f"CTF$_{{sys}}$ {name}")
             band = _band(f, ctf, target_contrast)
-            ax.fill_between(f, ctf, target_contrast, where=band, color=color, alpha=0.15,
-                            lw=0, label=f"TTP band {label.split()[-1]}")
+            ax.fill_between(f, ctf, target_contrast, where=band, facecolor="none",
+                            edgecolor=color, hatch=hatch, lw=0, alpha=0.6,
+                            label=f"TTP band {name}")
+            if half is not None:
+                ax.axvline(half, color=color, lw=1.0, ls="-.",
+                           label=f"half-sample {name} {half:.3g} cy/mrad")
         if ctf_eye is not None:
             ax.plot(f, np.asarray(ctf_eye), color="0.45", lw=1.0, ls="--",
                     label="eye CTF (at f / SMAG)")
@@ -128,56 +162,70 @@ def ctf_figure(frequency, ctf_h, ctf_v, target_contrast: float, ctf_eye=None,
                    label=f"target contrast {target_contrast:.3g}")
         visible = np.nonzero(np.minimum(ctf_h, ctf_v) < max(1.0, target_contrast))[0]
         if visible.size:
-            ax.set_xlim(0.0, f[visible[-1]] * 1.15)
+            right = f[visible[-1]] * 1.15
+            right = max([right] + [1.05 * h for h in halves if h is not None])
+            ax.set_xlim(0.0, right)
         ax.set_yscale("log")
         lo = np.nanmin(np.minimum(ctf_h, ctf_v)[visible]) if visible.size else 1e-3
         ax.set_ylim(max(lo * 0.5, 1e-5), 1.5)
         ax.set_xlabel("spatial frequency (cy/mrad, object space)")
         ax.set_ylabel("contrast threshold / contrast")
         ax.set_title(title)
-        ax.legend(loc="best")
-    return fig
-
-
-def mtf_budget_figure(frequency, budget: dict, title: str = "") -> Figure:
-    """MTF of each component (``budget = {label: mtf}``); the last entry (the total) heavy.
-
-    Components that are 1 at every frequency are left out; the legend sits beside the axes.
-    """
-    f = np.asarray(frequency)
-    items = list(budget.items())
-    total_label, total = items[-1] if items else ("", np.zeros_like(f))
-    parts = [(k, np.asarray(m, float)) for k, m in items[:-1]
-             if np.nanmax(np.abs(np.asarray(m, float) - 1.0)) > 1e-9]
-    cmap = matplotlib.colormaps["tab10" if len(parts) <= 10 else "tab20"]
-    fig = _figure((8.4, 4.2))
-    with _style():
-        ax = fig.add_subplot()
-        for i, (label, m) in enumerate(parts):
-            ax.plot(f, m, label=label, color=cmap(i % cmap.N), lw=1.3,
-                    ls=("--", "-.", ":")[i % 3])
-        ax.plot(f, np.asarray(total), label=total_label, color="k", lw=2.4)
-        above = np.nonzero(np.abs(np.asarray(total)) > 0.01)[0]
-        if above.size:
-            ax.set_xlim(0.0, f[above[-1]] * 1.1)
-            shown = f <= f[above[-1]] * 1.1
-        else:
-            shown = np.ones(f.shape, bool)
-        top = max([1.0] + [float(np.nanmax(m[shown])) for _, m in parts])
-        ax.set_ylim(-0.05, 1.08 * top)
-        ax.set_xlabel("spatial frequency (cy/mrad, object space)")
-        ax.set_ylabel("MTF")
-        ax.set_title(f"{title}: horizontal MTF budget" if title else "horizontal MTF budget")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     return fig
 
 
+def _budget_axes(ax, f, budget, cmap_name="tab10"):
+    """One direction's budget on ``ax``: the components (identities left out) and the
+    total (the last entry) heavy; returns the legend handles' count."""
+    items = list(budget.items())
+    total_label, total = items[-1] if items else ("", np.zeros_like(f))
+    parts = [(k, np.asarray(m, float)) for k, m in items[:-1]
+             if np.nanmax(np.abs(np.asarray(m, float) - 1.0)) > 1e-9]
+    cmap = matplotlib.colormaps[cmap_name if len(parts) <= 10 else "tab20"]
+    for i, (label, m) in enumerate(parts):
+        ax.plot(f, m, label=label, color=cmap(i % cmap.N), lw=1.3, ls=("--", "-.", ":")[i % 3])
+    ax.plot(f, np.asarray(total), label=total_label, color="k", lw=2.4)
+    above = np.nonzero(np.abs(np.asarray(total)) > 0.01)[0]
+    if above.size:
+        ax.set_xlim(0.0, f[above[-1]] * 1.1)
+        shown = f <= f[above[-1]] * 1.1
+    else:
+        shown = np.ones(f.shape, bool)
+    top = max([1.0] + [float(np.nanmax(m[shown])) for _, m in parts])
+    ax.set_ylim(-0.05, 1.08 * top)
+    ax.set_xlabel("spatial frequency (cy/mrad, object space)")
+    ax.set_ylabel("MTF")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=7)
+
+
+def mtf_budget_figure(frequency, budget: dict, title: str = "", budget_v=None) -> Figure:
+    """MTF of each named component (``budget = {label: mtf}``, the last entry the total,
+    drawn heavy); with ``budget_v`` the vertical budget in a second panel.
+
+    Components that are 1 at every frequency are left out.
+    """
+    f = np.asarray(frequency)
+    panels = [("horizontal", budget)] + ([("vertical", budget_v)] if budget_v else [])
+    fig = _figure((6.4 * len(panels), 5.6))
+    with _style():
+        axes = fig.subplots(1, len(panels), squeeze=False)[0]
+        for ax, (name, b) in zip(axes, panels):
+            _budget_axes(ax, f, b)
+            ax.set_title(f"{name} MTF budget")
+        if title:
+            fig.suptitle(title)
+    return fig
+
+
 def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
-                 title: str = "", feasible=None) -> Figure:
-    """1-D line or 2-D heatmap of a sweep result ``z`` (shape of the axes); the best
-    feasible design starred. ``feasible``: a bool array of z's shape (default: every
-    design); infeasible designs are shaded grey and hatched, and not starred."""
+                 title: str = "", feasible=None, labels=None) -> Figure:
+    """1-D line or 2-D map of a sweep result ``z`` (shape of the axes) with labelled
+    iso-lines of z; the best feasible design starred. ``feasible``: a bool array of z's
+    shape (default: every design); infeasible designs are shaded grey and not starred.
+    ``labels``: the axis labels (default the keys), e.g. words with units."""
     z = np.asarray(z, float)
+    labels = list(labels) if labels is not None else list(keys)
     ok = np.ones(z.shape, bool) if feasible is None else np.asarray(feasible, bool)
     fig = _figure()
     with _style():
@@ -200,12 +248,16 @@ def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
                         label=f"best feasible {keys[0]} = {x[best[0]]:.4g}")
             if best is not None or not ok.all():
                 ax.legend()
-            ax.set_xlabel(keys[0])
+            ax.set_xlabel(labels[0])
             ax.set_ylabel(zlabel)
         else:
             x, y = np.asarray(axes[0]), np.asarray(axes[1])
             mesh = ax.pcolormesh(y, x, z, shading="nearest", cmap="viridis")
             fig.colorbar(mesh, ax=ax, label=zlabel)
+            if min(z.shape) >= 2 and np.isfinite(z).sum() >= 4 \
+                    and np.nanmax(z) > np.nanmin(z):
+                lines = ax.contour(y, x, z, levels=6, colors="w", linewidths=0.8)
+                ax.clabel(lines, fmt="%.3g", fontsize=7)
             if not ok.all():
                 ax.pcolormesh(y, x, np.ma.masked_where(ok, np.ones(z.shape)), shading="nearest",
                               cmap=matplotlib.colors.ListedColormap(["0.85"]), alpha=0.9)
@@ -217,8 +269,8 @@ def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
             if best is not None or not ok.all():  # below the axes: the map is all data
                 ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2,
                           frameon=False)
-            ax.set_xlabel(keys[1])
-            ax.set_ylabel(keys[0])
+            ax.set_xlabel(labels[1])
+            ax.set_ylabel(labels[0])
             ax.grid(False)
         ax.set_title(title)
     return fig
@@ -252,21 +304,37 @@ def convergence_figure(history, title: str = "", ylabel: str = "objective",
     return fig
 
 
-def tornado_figure(elasticity: dict, title: str = "") -> Figure:
-    """Horizontal bars of elasticities ((dJ/J)/(dp/p)), largest magnitude on top."""
+def tornado_figure(elasticity: dict, title: str = "", labels=None, design=None,
+                   objective: str = "") -> Figure:
+    """Horizontal bars of elasticities ((dJ/J)/(dp/p)), largest magnitude on top, each
+    with its value.
+
+    ``labels``: {key: words with units} for the tick labels (default the keys);
+    ``design``: {key: value} of the design the elasticities are taken at, shown with each
+    label; ``objective``: the objective's value there, in the subtitle.
+    """
     items = sorted(((k, float(v)) for k, v in elasticity.items() if np.isfinite(v)),
                    key=lambda kv: abs(kv[1]))
-    fig = _figure((6.4, 0.6 + 0.38 * max(len(items), 2)))
+    fig = _figure((8.4, 0.9 + 0.38 * max(len(items), 2)))
     with _style():
         ax = fig.add_subplot()
-        names = [k for k, _ in items]
+        names = []
+        for k, _ in items:
+            name = (labels or {}).get(k, k)
+            if design and k in design:
+                name += f" = {design[k]:.4g}"
+            names.append(name)
         vals = np.array([v for _, v in items])
         colors = [COLORS[0] if v >= 0 else COLORS[1] for v in vals]
-        ax.barh(np.arange(len(items)), vals, color=colors)
+        bars = ax.barh(np.arange(len(items)), vals, color=colors)
+        ax.bar_label(bars, labels=[f"{v:+.3g}" for v in vals], padding=3, fontsize=8)
+        span = float(np.max(np.abs(vals))) if vals.size else 1.0
+        ax.set_xlim(min(0.0, float(vals.min(initial=0.0))) - 0.4 * span,
+                    max(0.0, float(vals.max(initial=0.0))) + 0.4 * span)
         ax.set_yticks(np.arange(len(items)), names)
         ax.axvline(0.0, color="k", lw=0.8)
         ax.set_xlabel("elasticity (% change of objective per % change of parameter)")
-        ax.set_ylabel("parameter (scenario key)")
-        ax.set_title(title)
+        ax.set_ylabel("parameter at the design")
+        ax.set_title("\n".join(t for t in (title, objective) if t))
         ax.grid(axis="y", visible=False)
     return fig

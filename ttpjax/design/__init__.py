@@ -67,6 +67,7 @@ from .parameters import (
     check_params,
     default_bounds,
     free_params,
+    param_label,
     param_limits,
     unit_of,
 )
@@ -147,6 +148,7 @@ __all__ = [
     "objective_label",
     "objective_value",
     "optimize",
+    "param_label",
     "param_limits",
     "parse_objective",
     "parse_path",

@@ -19,6 +19,7 @@ A Gaussian given in the scenario by ``coef_mrad2`` (exp(-coef f^2)) can be freed
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import jax.numpy as jnp
@@ -238,6 +239,17 @@ def unit_of(path: str, unit: str = "") -> str:
         if isinstance(leaf, str) and leaf.endswith(suffix):
             return u
     return ""
+
+
+def param_label(config, path: str) -> str:
+    """A parameter in words with its unit, for a figure: its Param's description without a
+    trailing parenthesis, then the unit (``"detector pitch (um)"``); the path itself when
+    no table describes it."""
+    par = _param_table(config, parse_path(path))
+    words = re.sub(r"\s*\([^()]*\)\s*$", "", par.doc).strip() if par is not None else ""
+    if not words:
+        return path
+    return f"{words} ({par.unit})" if par.unit else words
 
 
 def check_params(config, params) -> list:
