@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import ttpjax
+from tests.data.make_golden_values import AS_STORED  # lrg-speckle: the geometric metric
 from ttpjax import scenarios
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "golden_values.json").read_text())
@@ -29,7 +30,7 @@ NAMES = [n if n in DEFAULT else pytest.param(n, marks=pytest.mark.slow)
 @pytest.mark.parametrize("name", NAMES)
 def test_scenario_matches_golden_table(name):
     row = GOLDEN["scenarios"][name]
-    sc = scenarios.load(name)
+    sc = scenarios.load(name, AS_STORED.get(name, []))
     np.testing.assert_allclose(np.asarray(sc.range_km), row["range_km"], rtol=0, atol=0)
     perf = scenarios.evaluate(sc)
     for key in GOLDEN["outputs"]:

@@ -211,6 +211,7 @@ def cmd_evaluate(args) -> int:
         "description": sc.description,
         "task": _task_name(cfg),
         "v50": float(sc.task.v50),
+        "metric_direction": sc.task.direction,
         "ranges_km": perf.range_km,
         "probability": perf.probability,
         "probability_measured": perf.probability_measured,
@@ -226,7 +227,7 @@ def cmd_evaluate(args) -> int:
     head = format_pairs([
         ("scenario", f"{sc.name}: {sc.description}"),
         ("task", f"{_task_name(cfg)} (V50 {float(sc.task.v50):g} cycles, TTPF "
-                 f"{sc.task.ttpf})"),
+                 f"{sc.task.ttpf}, {sc.task.direction} metric)"),
         *[(f"range at P = {k}", "not crossed in 0.01-100 km" if v is None else f"{v:.4g} km")
           for k, v in at_p.items()],
     ])

@@ -2,7 +2,8 @@
 
 Pipeline (Sections 6.1, 8.5.3, 9.3.3): at each range R (km) the apparent contrast and
 contrast-enhancement state give CTF_sys; the TTP metric in both directions gives
-N_resolved = size sqrt(TTP_H TTP_V) / R (Eq 6.5/8.48/9.21), sampling artifacts reduce it
+N_resolved = size sqrt(TTP_H TTP_V) / R (Eq 6.5/8.48/9.21; a task may take the horizontal
+direction alone, ``Task.direction``), sampling artifacts reduce it
 to N_sampled (Eq 7.5), and the TTPF gives P (Eqs 6.6-6.7). Everything that does not
 depend on range is computed once per design.
 
@@ -40,6 +41,12 @@ from .params import REASON_PROBABILITY, Param, check_fields, params_by_name
 from .sampling import sampling_factor, system_srr
 from .system import System, specialise
 
+#: How a task combines the two directions' metrics into N_resolved and N_J: "geometric",
+#: sqrt(H V) (Eq 6.10, every chapter of the report), or "horizontal", the horizontal metric
+#: alone, as Appendix D computes it (Eq D.23 integrates the one CTF of Eq D.6, whose
+#: perceptual filter is horizontal). No part of the report uses the vertical metric alone.
+METRIC_DIRECTIONS = ("geometric", "horizontal")
+
 #: Parameter tables of the scenario sections ``[target]`` and ``[task]``; :class:`Target`
 #: and :class:`Task` check their concrete fields against them.
 TARGET = (
@@ -60,6 +67,9 @@ TASK = (
     Param("p_chance", "float", "", "chance probability (preset sets it)", low=0.0, high=1.0,
           high_open=True, optional=True, reason=REASON_PROBABILITY),
     Param("mistakes", "bool", "", "apply the 0.1 mistake rate (Eq A-6)", default=False),
+    Param("direction", "str", "", "metric direction: geometric sqrt(TTP_H TTP_V) (Eq 6.10) or "
+          "horizontal TTP_H alone (Eq D.23)", choices=METRIC_DIRECTIONS,
+          default="geometric"),
 )
 _TARGET_FIELDS = params_by_name(TARGET)
 _TASK_FIELDS = params_by_name(TASK)
@@ -91,36 +101,46 @@ class Target(eqx.Module):
 
 
 class Task(eqx.Module):
-    """A task: V50 (cycles, chance removed), TTPF variant, chance and mistake corrections.
+    """A task: V50 (cycles, chance removed), TTPF variant, chance and mistake corrections,
+    and the metric direction.
 
-    Concrete values are checked against :data:`TASK` (V50 in (0, 1000] cycles, p_chance in
-    [0, 1), ttpf one of the variants, mistakes a bool); tracers pass.
+    direction: how N_resolved and N_J combine the directions (:data:`METRIC_DIRECTIONS`):
+    "geometric" sqrt(TTP_H TTP_V) (Eq 6.10, the default) or "horizontal" TTP_H alone
+    (Appendix D, Eq D.23). Concrete values are checked against :data:`TASK` (V50 in
+    (0, 1000] cycles, p_chance in [0, 1), ttpf one of the variants, mistakes a bool,
+    direction one of the directions); tracers pass.
     """
 
     v50: jnp.ndarray = eqx.field(converter=as_float)
     ttpf: str = eqx.field(static=True, default="default")
     p_chance: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     mistakes: bool = eqx.field(static=True, default=False)
+    direction: str = eqx.field(static=True, default="geometric")
 
     def __check_init__(self):
         check_fields("Task", {"v50": self.v50, "ttpf": self.ttpf, "p_chance": self.p_chance,
-                              "mistakes": self.mistakes}, _TASK_FIELDS)
+                              "mistakes": self.mistakes, "direction": self.direction},
+                     _TASK_FIELDS)
 
     @classmethod
-    def preset(cls, name, ttpf="default", mistakes=False):
+    def preset(cls, name, ttpf="default", mistakes=False, direction="geometric"):
         """A Table 6.2 task by name (see :data:`ttpjax.metric.TASK_PRESETS`)."""
         check_fields("Task", {"preset": name}, _TASK_FIELDS)
         row = TASK_PRESETS[name]
-        return cls(row["v50"], ttpf, row["p_chance"], mistakes)
+        return cls(row["v50"], ttpf, row["p_chance"], mistakes, direction)
 
     @classmethod
-    def variant(cls, ttpf, p_chance=0.0, mistakes=False):
+    def variant(cls, ttpf, p_chance=0.0, mistakes=False, direction="geometric"):
         """A task at the V50 (or N50) that a TTPF variant was fitted with."""
-        return cls(VARIANT_V50[ttpf], ttpf, p_chance, mistakes)
+        return cls(VARIANT_V50[ttpf], ttpf, p_chance, mistakes, direction)
 
 
 class Performance(eqx.Module):
-    """Results over ranges (arrays with the shape of ``range_km``)."""
+    """Results over ranges (arrays with the shape of ``range_km``).
+
+    ``ttp`` (cy/mrad) and ``n_johnson`` follow the task's direction (:func:`directional`);
+    ``ttp_h`` and ``ttp_v`` are always both directions' metrics.
+    """
 
     range_km: jnp.ndarray
     contrast: jnp.ndarray
@@ -196,6 +216,18 @@ def _bands(preps, log_c, smag, grid, limits):
     return ttp[0], f_j[0], ttp[1], f_j[1]
 
 
+def directional(h, v, direction):
+    """The metric of a task's direction from its horizontal and vertical parts (TTP in
+    cy/mrad, or the Johnson cutoffs): sqrt(h v) for "geometric" (Eq 6.10), h for
+    "horizontal" (Eq D.23). Any other direction is a ValueError."""
+    if direction == "geometric":
+        return safe_sqrt(h * v)
+    if direction == "horizontal":
+        return h
+    raise ValueError(f"task direction {direction!r}: must be one of "
+                     f"{', '.join(repr(d) for d in METRIC_DIRECTIONS)}")
+
+
 def _at_ranges(terms, target, task, range_km, atmosphere, enhancement, grid, limits):
     curves, srr, preps = terms
     c, kappa, noise_scale = enhancement.apply(
@@ -217,11 +249,11 @@ def _at_ranges(terms, target, task, range_km, atmosphere, enhancement, grid, lim
             curves.log_eye_h, curves.noise_h, curves.log_eye_v, curves.noise_v, curves.gain,
             curves.magnification, log_c, kappa, noise_scale,
         )
-    ttp = safe_sqrt(ttp_h * ttp_v)
+    ttp = directional(ttp_h, ttp_v, task.direction)
     n_res = target.size_m * ttp / range_km
     srr_h, srr_v = (jnp.broadcast_to(x, range_km.shape) for x in srr)
     n_samp = n_res * sampling_factor(srr_h, srr_v)
-    n_j = target.size_m * safe_sqrt(fj_h * fj_v) / range_km
+    n_j = target.size_m * directional(fj_h, fj_v, task.direction) / range_km
     p = ttpf(n_j if task.ttpf == "johnson" else n_samp, task.v50, task.ttpf)
     return Performance(
         range_km=range_km,

@@ -24,12 +24,17 @@ OUTPUTS = ("probability", "probability_measured", "ttp_h", "ttp_v", "n_resolved"
            "srr_h", "srr_v")
 #: Probabilities whose range (km) is kept (the root of P(R) = p, chance removed).
 PROBABILITIES = (0.5, 0.8, 0.9)
+#: Overrides that keep a scenario's row at the configuration the table was made with.
+#: lrg-speckle takes Appendix D's horizontal metric (Eq D.23, task.direction =
+#: "horizontal"); its row holds the geometric-mean metric of Eq 6.10, the tasks' default
+#: direction, which the scenario still computes with this override.
+AS_STORED = {"lrg-speckle": ["task.direction='geometric'"]}
 
 
 def golden_values() -> dict:
     table = {}
     for name in scenarios.available():
-        sc = scenarios.load(name)
+        sc = scenarios.load(name, AS_STORED.get(name, []))
         perf = scenarios.evaluate(sc)
         row = {"range_km": np.asarray(sc.range_km).tolist()}
         row.update({k: np.asarray(getattr(perf, k)).tolist() for k in OUTPUTS})

@@ -59,7 +59,7 @@ def reference_inputs(scenario):
     enhancement = {"mode": scenario.enhancement.mode,
                    "display_contrast": f(scenario.enhancement.display_contrast)}
     task = {"v50": f(scenario.task.v50), "ttpf": scenario.task.ttpf, "p_chance": 0.0,
-            "mistakes": False}
+            "mistakes": False, "direction": scenario.task.direction}
     return spec, target, atmosphere, enhancement, task
 
 

@@ -212,8 +212,9 @@ def term_task(term: Term, default: Task) -> Task:
     if term.task is None:
         return default
     if term.task.startswith("v50="):
-        return Task(float(term.task[4:]), default.ttpf, 0.0, default.mistakes)
-    return Task.preset(term.task, default.ttpf, default.mistakes)
+        return Task(float(term.task[4:]), default.ttpf, 0.0, default.mistakes,
+                    default.direction)
+    return Task.preset(term.task, default.ttpf, default.mistakes, default.direction)
 
 
 def band_limits(scenario, term: Term):

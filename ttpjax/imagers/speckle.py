@@ -35,8 +35,9 @@ sensor: a fixed target size of 31/(0.01028 * 1000) = 3.0156 m at every range, so
 N = size TTP / R = 31 mrad * TTP_eye (Eq D.23). The report gives no target contrast; the
 study states what it assumes. TTPF: Eq D.24 (``Task(v50=28, ttpf="appendix-d")``).
 
-Eq D.23 is written for one direction; the core's N uses sqrt(TTP_H TTP_V) (Eq 6.10). The
-horizontal-only metric is ``size * ttp_h / R`` from the same :class:`Performance`.
+Eq D.23 integrates the one CTF of Eq D.6, whose perceptual filter is horizontal: the
+horizontal metric, ``Task(..., direction="horizontal")`` (the ``lrg-speckle`` scenario's),
+N = size TTP_H / R; a task's default direction is Eq 6.10's sqrt(TTP_H TTP_V).
 """
 
 from __future__ import annotations

@@ -675,17 +675,35 @@ def _conditions(sysm, target, atmosphere, enhancement, R):
     raise ValueError(f"unknown enhancement mode {mode!r}")
 
 
+#: The metric directions of a task (docs/model.md section 4): "geometric" sqrt(H V)
+#: (Eq 6.10) or "horizontal", H alone (Eq D.23).
+DIRECTIONS = ("geometric", "horizontal")
+
+
+def directional(h, v, direction="geometric"):
+    """A task's metric from the horizontal and vertical ones: sqrt(h v) for "geometric"
+    (Eq 6.10), h for "horizontal" (Eq D.23); ValueError for any other direction."""
+    if direction == "geometric":
+        return math.sqrt(h * v)
+    if direction == "horizontal":
+        return h
+    raise ValueError(f"task direction {direction!r}: must be one of "
+                     f"{', '.join(repr(d) for d in DIRECTIONS)}")
+
+
 def _perf_one(sysm, target, atmosphere, enhancement, task, R):
+    direction = task.get("direction", "geometric") or "geometric"
+    directional(1.0, 1.0, direction)  # an unknown direction fails before any quadrature
     C, kappa, s = _conditions(sysm, target, atmosphere, enhancement, R)
     size = float(target["size_m"])
     th = sysm.ttp_h(C, kappa=kappa, noise_scale=s)
     tv = sysm.ttp_v(C, kappa=kappa, noise_scale=s)
     fh = sysm.johnson_h(C, kappa=kappa, noise_scale=s)
     fv = sysm.johnson_v(C, kappa=kappa, noise_scale=s)
-    ttp = math.sqrt(th * tv)
+    ttp = directional(th, tv, direction)
     n_res = size * ttp / R
     n_samp = n_res * sysm.sampling_factor()
-    n_j = size * math.sqrt(fh * fv) / R
+    n_j = size * directional(fh, fv, direction) / R
     variant = task.get("ttpf", "default") or "default"
     v50 = float(task["v50"])
     p = ttpf(n_j, "johnson", v50) if variant == "johnson" else ttpf(n_samp, variant, v50)
@@ -705,7 +723,8 @@ def performance(system_spec, target, atmosphere, enhancement, task, ranges_km):
     system_spec: system spec dict (or a ReferenceSystem, reused with its caches); target
     {"size_m", "contrast"}; atmosphere {"extinction_per_km", "sky_to_ground"}; enhancement
     {"mode": "none" | "display" | "thermal-gain", "display_contrast"}; task {"v50", "ttpf",
-    "p_chance", "mistakes"}; ranges_km: range(s), km.
+    "p_chance", "mistakes", "direction"} (direction "geometric", the default, or
+    "horizontal"); ranges_km: range(s), km.
 
     Returns a dict of numpy arrays over ranges: contrast, kappa, ttp_h, ttp_v, ttp (cy/mrad),
     n_resolved, n_sampled, n_johnson (cycles on target), srr_h, srr_v, probability.

@@ -201,9 +201,10 @@ def build(cfg: dict) -> Scenario:
     k = cfg["task"]
     if "preset" in k:
         row = TASK_PRESETS[k["preset"]]
-        task = Task(row["v50"], k["ttpf"], k.get("p_chance", row["p_chance"]), k["mistakes"])
+        task = Task(row["v50"], k["ttpf"], k.get("p_chance", row["p_chance"]), k["mistakes"],
+                    k["direction"])
     else:
-        task = Task(k["v50"], k["ttpf"], k.get("p_chance", 0.0), k["mistakes"])
+        task = Task(k["v50"], k["ttpf"], k.get("p_chance", 0.0), k["mistakes"], k["direction"])
     a = cfg["atmosphere"]
     sgr = a.get("sky_to_ground", SKY_TO_GROUND.get(a.get("sky_to_ground_preset"), 1.0))
     if "transmission_per_km" in a:
