@@ -3,6 +3,8 @@
 See :mod:`ttpjax.reference.model` (system CTF, TTP, Johnson, SRR, performance) and
 :mod:`ttpjax.reference.eye` (human vision). Component MTFs come from
 :mod:`ttpjax.reference.mtf` (``from_spec``), imported lazily when a system is built.
+:mod:`ttpjax.reference.speckle_eye_space` writes Appendix D in eye space, in the report's
+own variables, instead of through the object-space system.
 """
 
 from .eye import (
