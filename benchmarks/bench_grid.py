@@ -31,7 +31,7 @@ def reference_inputs(sc):
            "sky_to_ground": f(sc.atmosphere.sky_to_ground)}
     enh = {"mode": sc.enhancement.mode, "display_contrast": f(sc.enhancement.display_contrast)}
     task = {"v50": f(sc.task.v50), "ttpf": sc.task.ttpf, "p_chance": f(sc.task.p_chance),
-            "mistakes": bool(sc.task.mistakes)}
+            "mistakes": bool(sc.task.mistakes), "direction": sc.task.direction}
     return spec, target, atm, enh, task
 
 

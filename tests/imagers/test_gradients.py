@@ -215,7 +215,7 @@ def reference_conditions(scenario):
             {"mode": scenario.enhancement.mode,
              "display_contrast": f(scenario.enhancement.display_contrast)},
             {"v50": f(scenario.task.v50), "ttpf": scenario.task.ttpf, "p_chance": 0.0,
-             "mistakes": False})
+             "mistakes": False, "direction": scenario.task.direction})
 
 
 def reference_performance(config, ranges, v50=None):
