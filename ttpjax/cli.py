@@ -443,6 +443,7 @@ def cmd_optimize(args) -> int:
            "evaluations": int(res.evaluations), "history": res.history,
            "range_km_initial": summary["range_km_initial"],
            "range_km_optimal": summary["range_km_optimal"],
+           "constraints": res.constraints, "shadow_prices": res.shadow_prices,
            "files": [str(f) for f in files]}
     if res.spread:
         obj["spread"] = res.spread

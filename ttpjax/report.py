@@ -102,6 +102,11 @@ OUTPUT_KEYS = {
                             "the starting design's model probability falls to that value, "
                             "null when not crossed within 0.01-100 km",
         "range_km_optimal": "the same for the optimised design",
+        "constraints": "object: constraint name -> g at the optimum (>= 0 met; empty without "
+                       "constraints)",
+        "shadow_prices": "object: constraint name -> {value, unit}: d objective* / d limit "
+                         "at the optimum (km of R50 per degree of minimum field of view...; "
+                         "0 when not active), null for a constraint without a limit",
         "files": "list of the files written (--out: convergence and P-vs-range plots and "
                  "the result JSON; --plot)",
         "spread": "with --multistart only: object with the number of starts n, the best "
@@ -252,7 +257,12 @@ def optimize_table(result) -> str:
             label = f"  P at R* = {s['r_star_km']:.4g} km ({s['r_star']})"
             lines.append(f"{label:48s} {'-':>8s} {p0:12.6g} {p1:12.6g}")
     for name, g in result.constraints.items():
-        lines.append(f"constraint {name}: g = {g:.4g} ({'ok' if g >= -1e-6 else 'VIOLATED'})")
+        state = "VIOLATED" if g < -1e-6 else ("active" if g < 1e-4 else "ok")
+        line = f"constraint {name}: g = {g:.4g} ({state})"
+        price = (result.shadow_prices or {}).get(name)
+        if price is not None:
+            line += f"; shadow price {price['value']:.4g} {price['unit']}".rstrip()
+        lines.append(line)
     if result.spread:
         sp = result.spread
         lines.append(f"multistart ({sp['n']} starts): best {sp['max']:.6g}, worst "

@@ -1,6 +1,8 @@
 """Couplings, constraints and penalties (ttpjax.design.constraints): a start that violates a
 constraint, and constraint numbers as traced leaves (not part of the compiled structure)."""
 
+import math
+
 import equinox as eqx
 import jax
 import numpy as np
@@ -128,3 +130,16 @@ def test_feasibility_over_a_grid():
     assert out["feasible"].any() and not out["feasible"].all()
     with pytest.raises(ValueError, match="cannot also be swept"):
         design.feasibility(cfg, {"imager.focal_length_cm": focal})
+
+
+def test_limit_derivatives_are_dg_d_limit():
+    """dg/d(limit) of each constructor, analytic: g = FOV/c - 1 -> -FOV/c^2; g = 1 - N/c ->
+    N/c^2; a constraint without a limit has none."""
+    cfg = load_config("lwir-staring")  # 640 x 512, 15 um, 20 cm, F/2
+    fov = float(np.degrees(2 * np.arctan(640 * 15e-4 / 40.0)))
+    assert design.min_field_of_view(3.0).limit_derivative(cfg) == \
+        pytest.approx(-fov / 9.0, rel=1e-12)
+    assert design.max_pixels(4e5).limit_derivative(cfg) == \
+        pytest.approx(640 * 512 / 4e5**2, rel=1e-12)
+    assert design.max_f_number(4.0).limit_derivative(cfg) == pytest.approx(2.0 / 16.0)
+    assert math.isnan(design.detector_within_pitch().limit_derivative(cfg))

@@ -320,7 +320,7 @@ def test_thermal_search_with_another_fov_compiles_nothing():
     compiles nothing (XLA backend compile events counted)."""
     compiles = _backend_compiles()
     cfg = load_config("exp25-mwir")
-    new = []
+    new, results = [], []
     for fov in (1.72, 1.89):
         n0 = len(compiles)
         r = ttpjax.optimize(cfg, "range@0.5", ["imager.f_number"],
@@ -331,4 +331,15 @@ def test_thermal_search_with_another_fov_compiles_nothing():
         assert r.converged, r.status
         assert r.optimal["imager.f_number"] == pytest.approx(_f_number_at_fov(fov, 11.0),
                                                              rel=1e-4)
+        results.append((fov, r))
     assert new[0] > 0 and new[1] == 0, new
+    # the shadow price of the active limit against the chain rule along the boundary:
+    # dR50*/dFOV = dR50/dF# (at the fixed aperture) x dF#/dFOV of the boundary design
+    fov, r = results[0]
+    g = design.gradient(r.config, "range@0.5", ["imager.f_number"],
+                        constraints=[design.fixed_aperture(11.0)])["gradient"]
+    h = 1e-4
+    df_dfov = (_f_number_at_fov(fov + h, 11.0) - _f_number_at_fov(fov - h, 11.0)) / (2 * h)
+    price = r.shadow_prices["minimum field of view (h)"]
+    assert price["unit"] == "km per deg"
+    assert price["value"] == pytest.approx(g["imager.f_number"] * df_dfov, rel=2e-3)

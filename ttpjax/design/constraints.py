@@ -121,11 +121,13 @@ class Constraint(eqx.Module):
     template: str = eqx.field(static=True)
     sources: tuple = eqx.field(static=True)
     values: tuple
+    unit: str = eqx.field(static=True)
 
-    def __init__(self, name, fn, describe="", sources=(), values=()):
+    def __init__(self, name, fn, describe="", sources=(), values=(), unit=""):
         self.name, self.fn, self.template = name, fn, describe
         self.sources = tuple(sources)
         self.values = _numbers(values)
+        self.unit = unit
 
     @property
     def describe(self) -> str:
@@ -133,6 +135,17 @@ class Constraint(eqx.Module):
 
     def value(self, config):
         return self.fn(_getter(config), *self.values)
+
+    def limit_derivative(self, config) -> float:
+        """dg / d(limit) at ``config``, the limit being ``values[0]`` (in :attr:`unit`);
+        NaN for a constraint without numbers. With the search's multiplier it gives the
+        shadow price of the limit (:func:`ttpjax.design.optimize`)."""
+        if not self.values:
+            return math.nan
+        get = _getter(config)
+        rest = self.values[1:]
+        return float(jax.grad(lambda c: jnp.asarray(self.fn(get, c, *rest), float))(
+            jnp.asarray(self.values[0], float)))
 
 
 class Penalty(eqx.Module):
@@ -233,7 +246,7 @@ def min_field_of_view(fov_deg, *, axis="h", pixels=None, pitch="imager.pitch_um"
     return Constraint(name or f"minimum field of view ({axis})",
                       _fov_fn(pixels, pitch, focal_length),
                       f"2 atan({pixels} x {pitch} / 2 {focal_length}) >= {{0:g}} deg",
-                      (pixels, pitch, focal_length), (fov_deg, pitch_per_focal_unit))
+                      (pixels, pitch, focal_length), (fov_deg, pitch_per_focal_unit), unit="deg")
 
 
 @functools.cache
@@ -255,7 +268,8 @@ def _array_fn(pixels):
 
 def max_array_size(n_max, *, pixels="imager.pixels_h", name="maximum array size"):
     """pixels <= n_max (one axis)."""
-    return Constraint(name, _array_fn(pixels), f"{pixels} <= {{0:g}}", (pixels,), (n_max,))
+    return Constraint(name, _array_fn(pixels), f"{pixels} <= {{0:g}}", (pixels,), (n_max,),
+                      unit="pixel")
 
 
 @functools.cache
@@ -267,7 +281,8 @@ def max_pixels(n_max, *, pixels_h="imager.pixels_h", pixels_v="imager.pixels_v",
                name="maximum pixel count"):
     """pixels_h x pixels_v <= n_max (the detector count of the array)."""
     return Constraint(name, _pixels_fn(pixels_h, pixels_v),
-                      f"{pixels_h} x {pixels_v} <= {{0:g}}", (pixels_h, pixels_v), (n_max,))
+                      f"{pixels_h} x {pixels_v} <= {{0:g}}", (pixels_h, pixels_v), (n_max,),
+                      unit="pixel")
 
 
 def max_f_number(n_max, *, f_number="imager.f_number", name="maximum F-number"):
@@ -285,7 +300,7 @@ def max_aperture(diameter_max, *, f_number="imager.f_number",
     """Aperture D = focal_length / F# <= diameter_max (weight/size proxy; focal-length units)."""
     return Constraint(name, _max_aperture_fn(f_number, focal_length),
                       f"{focal_length} / {f_number} <= {{0:g}}", (f_number, focal_length),
-                      (diameter_max,))
+                      (diameter_max,), unit="focal-length unit")
 
 
 @functools.cache
@@ -318,7 +333,7 @@ def _bound_fn(path, low_sign, high_sign):
     return fn
 
 
-def bound_constraint(path, low=None, high=None, name=None):
+def bound_constraint(path, low=None, high=None, name=None, unit=""):
     """A general bound on any path (e.g. a derived focal length): low <= value <= high."""
     if low is None and high is None:
         raise ParameterError(f"bound_constraint({path!r}): give low, high or both")
@@ -327,7 +342,7 @@ def bound_constraint(path, low=None, high=None, name=None):
     lo = "-inf" if low is None else "{0:g}"
     hi = "inf" if high is None else ("{1:g}" if low is not None else "{0:g}")
     return Constraint(name or f"bound on {path}", fn, f"{lo} <= {path} <= {hi}", (path,),
-                      tuple(b for b in (low, high) if b is not None))
+                      tuple(b for b in (low, high) if b is not None), unit=unit)
 
 
 #: Focal-length units (cm) per mm, for the ``[constraints]`` apertures given in mm.

@@ -224,6 +224,8 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
     )
     if n_c:
         res.constraints = {c.name: float(g_end[best][j]) for j, c in enumerate(spec.constraints)}
+        res.multipliers, res.shadow_prices = _shadow_prices(
+            spec.constraints, np.asarray(lam[best]) * scale, res.config, res.unit)
     if w.shape[0] > 1:
         res.starts = [{"value": float(vals[i]), "converged": bool(done[i]),
                        "design": {p: float(np.asarray(problem.from_unit(w[i]))[j])
@@ -235,6 +237,21 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
                       "design_std": {p: float(np.std([s["design"][p] for s in res.starts]))
                                      for p in paths}}
     return res
+
+
+def _shadow_prices(constraints, multipliers, config, unit):
+    """Each constraint's multiplier (objective units per unit of g) and the shadow price of
+    its limit, d objective* / d limit = multiplier x dg/d(limit) at the optimum (the
+    envelope theorem; 0 for a constraint that is not active), in ``unit`` per the limit's
+    unit; None when the constraint has no limit."""
+    mult, prices = {}, {}
+    for c, m in zip(constraints, multipliers):
+        mult[c.name] = float(m)
+        d = c.limit_derivative(config)
+        prices[c.name] = None if not math.isfinite(d) else {
+            "value": float(m) * d,
+            "unit": f"{unit or 'objective'} per {c.unit}" if c.unit else (unit or "")}
+    return mult, prices
 
 
 @eqx.filter_jit

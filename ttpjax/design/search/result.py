@@ -35,9 +35,12 @@ class OptimizeResult:
     units) per iteration;
     evaluations: objective+gradient evaluations; starts: per-start optimal values and
     designs (multistart); spread: min/max/std of the optimal objective over starts;
-    constraints: {name: g} at the optimum (>= 0 feasible); config_initial / config: the
-    whole validated scenario config at the start and at the optimum; summary: the task
-    performance before/after (:meth:`summarize`); files: what ``out=`` wrote.
+    constraints: {name: g} at the optimum (>= 0 feasible); multipliers: {name: the
+    augmented Lagrangian's multiplier, objective units per unit of g}; shadow_prices:
+    {name: {"value", "unit"}}, d objective* / d limit (e.g. km of R50 per degree of
+    minimum field of view; 0 when not active, None without a limit); config_initial /
+    config: the whole validated scenario config at the start and at the optimum; summary:
+    the task performance before/after (:meth:`summarize`); files: what ``out=`` wrote.
     """
 
     initial: dict
@@ -57,6 +60,8 @@ class OptimizeResult:
     starts: list = field(default_factory=list)
     spread: dict = field(default_factory=dict)
     constraints: dict = field(default_factory=dict)
+    multipliers: dict = field(default_factory=dict)
+    shadow_prices: dict = field(default_factory=dict)
     config: dict = field(default_factory=dict)
     config_initial: dict = field(default_factory=dict)
     status: str = ""
@@ -91,7 +96,8 @@ class OptimizeResult:
         keys = ("scenario", "objective", "unit", "solver", "initial", "optimal",
                 "value_initial", "value_optimal", "iterations", "converged", "status",
                 "grad_norm",
-                "evaluations", "history", "units", "bounds", "constraints", "spread",
+                "evaluations", "history", "units", "bounds", "constraints", "multipliers",
+                "shadow_prices", "spread",
                 "starts", "summary", "files")
         return to_jsonable({k: getattr(self, k) for k in keys})
 
