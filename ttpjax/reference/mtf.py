@@ -13,12 +13,27 @@ written independently of :mod:`ttpjax.mtf` (which must not be imported: it pulls
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy import integrate
 
 
 def _abs(f):
+    if isinstance(f, float):  # the quadrature integrands' scalar path (_Chain.scalar)
+        return abs(f)
     return np.abs(np.asarray(f, dtype=float))
+
+
+def _sinc(x):
+    """sin(pi x) / (pi x), 1 at 0: np.sinc, with a math fast path for a Python float (the
+    adaptive quadratures evaluate the chains one abscissa at a time)."""
+    if isinstance(x, float):
+        if x == 0.0:
+            return 1.0
+        y = math.pi * x
+        return math.sin(y) / y
+    return np.sinc(x)
 
 
 def _gaussian(s):
@@ -28,12 +43,12 @@ def _gaussian(s):
 
 def _detector(s):
     w = float(s["width_mrad"])
-    return lambda f: np.sinc(_abs(f) * w)
+    return lambda f: _sinc(_abs(f) * w)
 
 
 def _sample_hold(s):
     p = float(s["pitch_mrad"])
-    return lambda f: np.sinc(_abs(f) * p)
+    return lambda f: _sinc(_abs(f) * p)
 
 
 def _diffraction(s):
@@ -147,9 +162,9 @@ def _reconstruction(s):
     method = s["method"]
     p = float(s["pitch_mrad"])
     if method == "replicate":
-        return lambda f: np.sinc(_abs(f) * p)
+        return lambda f: _sinc(_abs(f) * p)
     if method == "bilinear":
-        return lambda f: np.sinc(_abs(f) * p) ** 2
+        return lambda f: _sinc(_abs(f) * p) ** 2
     if method == "bicubic":
         vec = np.vectorize(_keys_transform, otypes=[float])
         return lambda f: vec(_abs(f) * p)
