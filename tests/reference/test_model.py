@@ -433,3 +433,35 @@ def test_reference_loads_without_jax_by_file_path():
                          cwd="/", timeout=120)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "ok"
+
+
+def test_component_scalar_paths_equal_array_paths():
+    """The one-abscissa (scalar float) paths of the reference MTFs that the quadrature
+    integrands take (math sinc, math disc overlap) give the array paths' values."""
+    from ttpjax.reference.mtf import from_spec
+
+    f = np.concatenate([[0.0], np.geomspace(1e-3, 200.0, 301)])
+    for spec in ({"kind": "detector", "width_mrad": 0.075},
+                 {"kind": "obscured_diffraction", "wavelength_um": 1.57, "aperture_mm": 125.0,
+                  "obscuration": 0.3125},
+                 {"kind": "obscured_diffraction", "wavelength_um": 4.0, "aperture_mm": 100.0,
+                  "obscuration": 0.0}):
+        m = from_spec(spec)
+        scalar = np.array([float(m(float(x))) for x in f])
+        np.testing.assert_allclose(scalar, m(f), rtol=1e-13, atol=1e-15, err_msg=spec["kind"])
+
+
+def test_range_at_probability_of_a_range_dependent_system(noisy):
+    """A callable range -> system (the laser range-gated imager's per-range system) gives
+    the fixed system's range when it returns that system at every range."""
+    task = {"v50": 20.0, "ttpf": "default", "p_chance": 0.0, "mistakes": False}
+    target, atm = {"size_m": 3.0, "contrast": 0.2}, {"extinction_per_km": 0.1}
+    r_fixed = range_at_probability(noisy, target, atm, None, task, 0.5)
+    seen = []
+
+    def at(r):
+        seen.append(r)
+        return noisy
+
+    assert range_at_probability(at, target, atm, None, task, 0.5) == r_fixed
+    assert len(set(seen)) > 3  # asked at every range of the solve

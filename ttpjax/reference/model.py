@@ -723,15 +723,25 @@ def range_at_probability(system_spec, target, atmosphere, enhancement, task, p,
 
     The bracket is found by doubling/halving from 1 km within [r_min_km, r_max_km]; returns
     nan if p is outside (P_chance, 1 - mistakes), the range of the chance/mistake-corrected
-    TTPF, or if P - p does not change sign within the limits."""
-    sysm = _as_system(system_spec)
+    TTPF, or if P - p does not change sign within the limits. ``system_spec`` may be a
+    callable range_km -> system spec (or ReferenceSystem), for a range-dependent imager
+    (the laser range-gated system, Appendix D)."""
+    if callable(system_spec):
+        def system_at(r):
+            return _as_system(system_spec(r))
+    else:
+        fixed = _as_system(system_spec)
+
+        def system_at(r):
+            return fixed
     p_lo = float(chance_correct(0.0, task.get("p_chance", 0.0), task.get("mistakes", 0.0)))
     p_hi = float(chance_correct(1.0, task.get("p_chance", 0.0), task.get("mistakes", 0.0)))
     if not p_lo < p < p_hi:  # outside the range of the corrected TTPF: no root
         return math.nan
 
     def h(u):
-        return _perf_one(sysm, target, atmosphere, enhancement, task, math.exp(u))[
+        r = math.exp(u)
+        return _perf_one(system_at(r), target, atmosphere, enhancement, task, r)[
             "probability"] - p
 
     lo_lim, hi_lim = math.log(r_min_km), math.log(r_max_km)

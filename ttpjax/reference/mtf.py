@@ -20,14 +20,12 @@ from scipy import integrate
 
 
 def _abs(f):
-    if isinstance(f, float):  # the quadrature integrands' scalar path (_Chain.scalar)
-        return abs(f)
     return np.abs(np.asarray(f, dtype=float))
 
 
 def _sinc(x):
-    """sin(pi x) / (pi x), 1 at 0: np.sinc, with a math fast path for a Python float (the
-    adaptive quadratures evaluate the chains one abscissa at a time)."""
+    """sin(pi x) / (pi x), 1 at 0: np.sinc, with a math fast path for a scalar float
+    (Python or numpy: the adaptive quadratures evaluate the chains one abscissa at a time)."""
     if isinstance(x, float):
         if x == 0.0:
             return 1.0
@@ -65,7 +63,17 @@ def _diffraction(s):
 
 
 def _overlap(r1, r2, d):
-    """Area common to two discs of radii r1, r2 whose centres are d apart (d array)."""
+    """Area common to two discs of radii r1, r2 whose centres are d apart (d array, or a
+    scalar float: the quadrature integrands' one-abscissa path, in math)."""
+    if isinstance(d, float):
+        if r1 <= 0.0 or r2 <= 0.0 or not d < r1 + r2:
+            return 0.0
+        if d <= abs(r1 - r2):
+            return math.pi * min(r1, r2) ** 2
+        k = (-d + r1 + r2) * (d + r1 - r2) * (d - r1 + r2) * (d + r1 + r2)
+        root = math.sqrt(max(k, 0.0))
+        return (r1**2 * math.atan2(root, d**2 + r1**2 - r2**2)
+                + r2**2 * math.atan2(root, d**2 + r2**2 - r1**2) - 0.5 * root)
     d = np.asarray(d, dtype=float)
     out = np.zeros_like(d)
     if r1 <= 0.0 or r2 <= 0.0:
@@ -91,6 +99,10 @@ def _obscured_diffraction(s):
 
     def m(f):
         fa = _abs(f)
+        if fa.ndim == 0:
+            d = 2.0 * float(fa) / f0
+            auto = _overlap(1.0, 1.0, d) - 2.0 * _overlap(1.0, eps, d) + _overlap(eps, eps, d)
+            return np.float64(auto / (np.pi * (1.0 - eps**2)))
         d = (2.0 * fa / f0).ravel()
         auto = _overlap(1.0, 1.0, d) - 2.0 * _overlap(1.0, eps, d) + _overlap(eps, eps, d)
         return (auto / (np.pi * (1.0 - eps**2))).reshape(fa.shape)
