@@ -2,8 +2,10 @@
 
 For checks of the JAX objectives and their gradients against an independent
 implementation (finite differences of the reference path): :func:`reference_inputs`
-turns a built scenario into the reference path's plain dicts, :func:`reference_objective`
-evaluates an objective string with them (P, or km for range terms, chance removed).
+turns a built scenario into the reference path's plain dicts, :func:`reference_system_at`
+gives its reference system at a range (per range for a range-dependent front end),
+:func:`reference_objective` evaluates an objective string with them (P, or km for range
+terms, chance removed).
 """
 
 from __future__ import annotations
@@ -19,7 +21,8 @@ from ..system import system_spec
 from .arrays import plain_config
 from .objectives import MEAN_NODES, parse_objective, term_task
 
-__all__ = ["reference_inputs", "reference_objective"]
+__all__ = ["reference_conditions", "reference_inputs", "reference_objective",
+           "reference_system_at"]
 
 
 def reference_inputs(scenario):
@@ -37,8 +40,8 @@ def reference_inputs(scenario):
     if getattr(imager, "range_dependent", False):
         raise ParameterError(
             f"reference objective: the {getattr(domain, 'name', type(imager).__name__)} front "
-            "end is range dependent; build its reference system per range (e.g. "
-            "ttpjax.reference.imagers_thermal.laser_gated_system_spec(spec, range_km))")
+            "end is range dependent; its reference system is built per range "
+            "(reference_system_at)")
     if domain is not None and hasattr(imager, "spec"):
         name = domain.name.replace("-", "_")  # "i2-ccd" -> i2_ccd_system_spec
         for mod in ("imagers", f"imagers_{name}", "imagers_reflective", "imagers_thermal"):
@@ -52,6 +55,12 @@ def reference_inputs(scenario):
                 break
     if spec is None:
         spec = system_spec(imager.system() if hasattr(imager, "system") else imager)
+    return (spec, *reference_conditions(scenario))
+
+
+def reference_conditions(scenario):
+    """(target, atmosphere, enhancement, task) plain dicts for ttpjax.reference; the task
+    with chance removed (p_chance 0, no mistakes), as in the objectives."""
     f = float
     target = {"size_m": f(scenario.target.size_m), "contrast": f(scenario.target.contrast)}
     atmosphere = {"extinction_per_km": f(scenario.atmosphere.extinction_per_km),
@@ -60,7 +69,27 @@ def reference_inputs(scenario):
                    "display_contrast": f(scenario.enhancement.display_contrast)}
     task = {"v50": f(scenario.task.v50), "ttpf": scenario.task.ttpf, "p_chance": 0.0,
             "mistakes": False}
-    return spec, target, atmosphere, enhancement, task
+    return target, atmosphere, enhancement, task
+
+
+def reference_system_at(scenario):
+    """range_km -> ReferenceSystem of a scenario's imager: one shared system for a
+    range-independent front end (:func:`reference_inputs`), built per range for the laser
+    range-gated imager (``imagers_thermal.laser_gated_system_spec``, Appendix D, with its
+    speckle noise component from ``imagers_thermal.mtf_factory``)."""
+    imager = scenario.imager
+    if getattr(imager, "range_dependent", False):
+        from ..reference import imagers_thermal
+
+        spec = imager.spec()
+
+        def at(range_km):
+            return reference.ReferenceSystem(
+                imagers_thermal.laser_gated_system_spec(spec, float(range_km)),
+                mtf_factory=imagers_thermal.mtf_factory)
+        return at
+    system = reference.ReferenceSystem(reference_inputs(scenario)[0])
+    return lambda range_km: system
 
 
 def reference_objective(config, objective, task_override=None):
@@ -75,8 +104,8 @@ def reference_objective(config, objective, task_override=None):
             raise ParameterError(f"reference objective: term {t.label()!r} has a band limit, "
                                  "which ttpjax.reference.performance does not take")
     sc = build(plain_config(config))
-    spec, target, atm, enh, task = reference_inputs(sc)
-    system = reference.ReferenceSystem(spec)
+    target, atm, enh, task = reference_conditions(sc)
+    system_at = reference_system_at(sc)
     total = 0.0
     for t in obj.terms:
         tk = task
@@ -84,13 +113,15 @@ def reference_objective(config, objective, task_override=None):
             tt = term_task(t, sc.task)
             tk = dict(task, v50=float(tt.v50))
         if t.kind == "probability":
-            v = float(reference.performance(system, target, atm, enh, tk, [t.a])["probability"][0])
+            v = float(reference.performance(system_at(t.a), target, atm, enh, tk,
+                                            [t.a])["probability"][0])
         elif t.kind == "range":
-            v = reference.range_at_probability(system, target, atm, enh, tk, t.a)
+            v = reference.range_at_probability(system_at, target, atm, enh, tk, t.a)
         else:
             x, w = np.polynomial.legendre.leggauss(MEAN_NODES)
             r = 0.5 * (t.a + t.b) + 0.5 * (t.b - t.a) * x
-            p = reference.performance(system, target, atm, enh, tk, r)["probability"]
-            v = 0.5 * float(np.sum(w * p))
+            p = [reference.performance(system_at(ri), target, atm, enh, tk, [ri])[
+                "probability"][0] for ri in r]
+            v = 0.5 * float(np.sum(w * np.asarray(p)))
         total += t.weight * v
     return total

@@ -31,9 +31,9 @@ from ..scenarios import SECTIONS
 from ..system import OBSERVER_DOMAIN
 from .arrays import plain_config
 
-__all__ = ["DEFAULT_SPAN", "FreeParam", "KEY_LIMITS", "MTF_FIELD_LIMITS", "check_bounds_in_domain",
-           "check_params", "default_bounds", "domain_text", "free_params", "normalise_for",
-           "param_limits", "unit_of"]
+__all__ = ["DEFAULT_SPAN", "FreeParam", "KEY_LIMITS", "MTF_FIELD_LIMITS", "TIED_KEYS",
+           "check_bounds_in_domain", "check_params", "default_bounds", "domain_text",
+           "free_params", "normalise_for", "param_limits", "set_free_value", "unit_of"]
 
 
 #: Physical limits of MTF component fields (path leaf name -> (low, high)).
@@ -52,6 +52,15 @@ KEY_LIMITS = {
 }
 
 DEFAULT_SPAN = 10.0  # default bounds: start / 10 .. start x 10, inside the Param limits
+
+#: Keys that hold one model quantity twice (path -> the other key): a free parameter sets
+#: both. SCN_TMP (Section 9.2) divides the thermal noise (imager.scn_tmp_K, Eqs 9.11-9.12)
+#: and the target contrast Delta T / (2 SCN_TMP) (target.scene_contrast_temperature_K,
+#: Section 9.3); the scenario validation requires the two to be equal.
+TIED_KEYS = {
+    "imager.scn_tmp_K": "target.scene_contrast_temperature_K",
+    "target.scene_contrast_temperature_K": "imager.scn_tmp_K",
+}
 
 
 def _param_table(config, toks):
@@ -124,8 +133,40 @@ class FreeParam:
         return jnp.where(upper, self.high - (1.0 - w) * span, self.low + w * span)
 
 
+def _tied(path):
+    """The key tied to ``path`` (:data:`TIED_KEYS`, paths compared in bracket form), or None."""
+    return TIED_KEYS.get(format_path(parse_path(path)))
+
+
+def set_free_value(config, path, value):
+    """``config`` with a free parameter set to ``value``, and the key tied to it
+    (:data:`TIED_KEYS`) where the config has that key (a thermal target given by its
+    contrast has no scene_contrast_temperature_K)."""
+    config = set_value(config, path, value)
+    tied = _tied(path)
+    if tied is not None:
+        try:
+            get_value(config, tied)
+        except ParameterError:
+            return config
+        config = set_value(config, tied, value)
+    return config
+
+
+def _check_ties(params, prefix=""):
+    """Two keys of one quantity (:data:`TIED_KEYS`) cannot both be free."""
+    names = {format_path(parse_path(p)) for p in params if isinstance(p, str)}
+    for p in sorted(names):
+        tied = TIED_KEYS.get(p)
+        if tied in names and p < tied:
+            raise ParameterError(f"{prefix}{p} and {tied} are both free: they are one "
+                                 "quantity (SCN_TMP, Section 9.2), set together; free one")
+
+
 def free_params(config, params, bounds=None) -> tuple[FreeParam, ...]:
-    """FreeParam records for ``params`` (paths), with ``bounds`` {path: (lo, hi)} overrides."""
+    """FreeParam records for ``params`` (paths), with ``bounds`` {path: (lo, hi)} overrides.
+    Two keys of one quantity (:data:`TIED_KEYS`) cannot both be free."""
+    _check_ties(params)
     bounds = dict(bounds or {})
     unknown = set(bounds) - set(params)
     if unknown:
@@ -252,6 +293,7 @@ def check_params(config, params) -> list:
                              "['imager.f_number']")
     if len(set(params)) != len(params):
         raise ParameterError(f"params {params}: a parameter is repeated")
+    _check_ties(params, "params: ")
     cfg = normalise_for(plain_config(config), [p for p in params if isinstance(p, str)])
     for p in params:
         try:

@@ -40,7 +40,7 @@ from ..system import structure, with_structure
 from .arrays import _arrayify, plain_config
 from .constraints import Constraint, Coupling, Penalty
 from .objectives import HALF_SAMPLE, Objective, band_limits, objective_value, parse_objective
-from .parameters import _limits, check_params, free_params, normalise_for
+from .parameters import _limits, check_params, free_params, normalise_for, set_free_value
 
 __all__ = ["BATCH_CHUNK", "GRADIENT_VMAP_WIDTH", "Problem", "Spec", "batch_map", "check_chunk",
            "constraint_values", "design_config", "design_scenario", "design_structure",
@@ -69,9 +69,11 @@ class Spec(eqx.Module):
 
 
 def design_config(theta, config, spec: Spec):
-    """Config with physical values ``theta`` (1-D, order of spec.params) and couplings applied."""
+    """Config with physical values ``theta`` (1-D, order of spec.params) and couplings applied;
+    a key tied to a free parameter (:data:`~ttpjax.design.parameters.TIED_KEYS`, SCN_TMP)
+    follows it."""
     for i, p in enumerate(spec.params):
-        config = set_value(config, p.path, theta[i])
+        config = set_free_value(config, p.path, theta[i])
     for c in spec.couplings:
         config = c.apply(config)
     return config
