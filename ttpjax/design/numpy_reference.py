@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import reference
 from ..params import ParameterError
+from ..reference import imagers_thermal
 from ..scenarios import build
 from ..system import system_spec
 from .arrays import plain_config
@@ -79,8 +80,6 @@ def reference_system_at(scenario):
     speckle noise component from ``imagers_thermal.mtf_factory``)."""
     imager = scenario.imager
     if getattr(imager, "range_dependent", False):
-        from ..reference import imagers_thermal
-
         spec = imager.spec()
 
         def at(range_km):
