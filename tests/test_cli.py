@@ -233,6 +233,9 @@ def test_sweep_called_from_python_leaves_the_device_count_alone(tmp_path):
     assert res.stdout.split()[-2:] == ["0", "1"]
 
 
+# slow: compiles the sweep with its R columns; the sweep CLI's files and resume are
+# checked in the default run by tests/test_cli_outputs.py
+@pytest.mark.slow
 def test_sweep_csv_npz_and_plot(tmp_path, capsys, monkeypatch):
     grid = ["--grid", "imager.display.magnification=6:14:3", "--grid", "target.size_m=2:4:2"]
     res = run("sweep", "report-4.5", *grid, "--out", "s.csv", "--plot", "s.png", "--json",

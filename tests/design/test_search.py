@@ -235,6 +235,8 @@ def test_result_table_json_and_files(tmp_path):
     assert data["files"][-1].endswith("t-result.json") and data["history"][-1] == 3.1234
 
 
+# slow: compiles a real search; the toy searches above check the solvers by default
+@pytest.mark.slow
 def test_optimize_entry_point_prints_and_writes(tmp_path, capsys):
     """ttpjax.optimize on a TOML path with out= and verbose=True: one compiled problem
     (P at 2 km of report-4.5 over the display magnification)."""

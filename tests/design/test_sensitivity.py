@@ -46,6 +46,9 @@ def _random_points(start, n, seed, spread=0.15):
     return [start * np.exp(rng.uniform(-spread, spread, start.shape)) for _ in range(n)]
 
 
+# slow: the reference-gradient registry's default subset (tests/design/
+# test_reference_gradients.py) checks a generic gradient against the reference by default
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore:reference quad:scipy.integrate.IntegrationWarning")
 def test_gradient_probability_matches_reference_fd(tight_reference):
     """jax.grad of P(2 km) (report-4.5, sampled generic imager) against 4th-order central
