@@ -397,7 +397,7 @@ def test_demo_writes_figures(tmp_path):
     assert res.returncode == 0, res.stderr[-3000:]
     out = strict_json(res.stdout)
     assert set(OUTPUT_KEYS["demo"]) <= set(out)
-    assert out["elapsed_s"] < 120.0
+    assert out["elapsed_s"] > 0.0  # its speed is benchmarks/bench_cli.py's, not a test's
     stems = {"p_vs_range", "ctf_vs_contrast", "mtf_budget", "tornado", "convergence"}
     files = [Path(f) for f in out["files"]]
     assert {f.stem for f in files} == stems

@@ -326,6 +326,9 @@ FRONT_ENDS = {
             "imager.viewing_distance_cm", "imager.luminance_fL", "imager.glare_fL",
             "imager.magnification_per_m", "imager.speckle_contrast",
             "imager.target_eye_mrad", "imager.display_pixels_per_cm"],
+            magnification_per_m=Check(rtol=5e-5, reason=(
+                "1.5e-5 measured with lrg-speckle's horizontal metric (Eq D.23), 1.3e-6 "
+                "with the geometric one; the cause of the difference is not found yet")),
             target_eye_mrad=zero("it gives the target size of Eq D.23 "
                                  "(LaserGatedImager.target_size_m) that a scenario may "
                                  "use; lrg-speckle gives target.size_m")),

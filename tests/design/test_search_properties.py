@@ -28,7 +28,7 @@ def searches(draw):
     p_lo = draw(st.floats(28.0, 40.0))  # >= the detector: every design is valid
     p_hi = draw(st.floats(p_lo + 1.0, 60.0))
     f0, p0 = draw(st.floats(f_lo, f_hi)), draw(st.floats(p_lo, p_hi))
-    fov_start = 256 * 0.1 * p0 / 22.0  # mrad
+    fov_start = math.degrees(2.0 * math.atan(256 * 1e-4 * p0 / (2.0 * 22.0)))  # deg
     fov = draw(st.floats(0.5 * fov_start, fov_start))
     cfg = set_value(set_value(CFG, PARAMS[0], f0), PARAMS[1], p0)
     return (draw(st.sampled_from(SOLVERS)), {PARAMS[0]: (f_lo, f_hi), PARAMS[1]: (p_lo, p_hi)},
@@ -50,4 +50,4 @@ def test_any_search_stays_inside_its_domain_and_constraints(case):
     for path, (lo, hi) in bounds.items():
         assert lo <= res.optimal[path] <= hi, (path, res.optimal[path], lo, hi)
     assert math.isfinite(res.value_optimal) and res.value_optimal > 0.0
-    assert res.constraints["minimum field of view"] >= -1e-4, res.constraints
+    assert res.constraints["minimum field of view (h)"] >= -1e-4, res.constraints
