@@ -225,7 +225,7 @@ def format_pairs(pairs) -> str:
 # ----------------------------------------------------------------------------- docs
 
 def optimize_table(result) -> str:
-    """The before/after table of a design search (a :class:`ttpjax.design.OptimizeResult`):
+    """The before/after table of a design search (a :class:`ttpjax.design.search.OptimizeResult`):
     parameters (units, bounds), objective, task performance (its ``summary``, when made),
     constraints and the multistart spread."""
     status = result.status or ("converged" if result.converged else "NOT converged")

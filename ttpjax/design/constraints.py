@@ -139,7 +139,7 @@ class Constraint(eqx.Module):
     def limit_derivative(self, config) -> float:
         """dg / d(limit) at ``config``, the limit being ``values[0]`` (in :attr:`unit`);
         NaN for a constraint without numbers. With the search's multiplier it gives the
-        shadow price of the limit (:func:`ttpjax.design.optimize`)."""
+        shadow price of the limit (:func:`ttpjax.design.search.optimize`)."""
         if not self.values:
             return math.nan
         get = _getter(config)

@@ -30,7 +30,7 @@ class OptimizeResult:
     initial / optimal: {path: value} (the optimal physical design); value_initial /
     value_optimal: the objective (P, or km for range objectives); iterations; converged
     (a convergence test passed) and status (which one, or "max_steps reached", see
-    :data:`ttpjax.design.STATUS`); solver; grad_norm: norm of the projected gradient of
+    :data:`ttpjax.design.search.STATUS`); solver; grad_norm: norm of the projected gradient of
     the normalised objective on the unit box at the optimum; history: objective (physical
     units) per iteration;
     evaluations: objective+gradient evaluations; starts: per-start optimal values and
