@@ -229,6 +229,18 @@ def table_a1_overrides(cfg, reading):
                      f"{[k for k, _ in TABLE_A1_READINGS]}")
 
 
+def table_a1_reading_rows(rows) -> list[str]:
+    """Markdown table lines: each row's sampling factor per Table A1 reading
+    (``sampling_factor_by_table_a1_reading``) next to its Table A3 value."""
+    lines = ["| line | " + " | ".join(lab for _, lab in TABLE_A1_READINGS) + " | Table A3 |",
+             "|---|" + "---|" * (len(TABLE_A1_READINGS) + 1)]
+    for r in rows:
+        lines.append(f"| {r['line']} | " + " | ".join(
+            f"{r['sampling_factor_by_table_a1_reading'][k]:.3f}" for k, _ in TABLE_A1_READINGS)
+            + f" | {r['table_a3']:.2f} |")
+    return lines
+
+
 def sampling_factor_of(scenario):
     """(SRR_H, SRR_V, sampling factor) of a built scenario's imager (Eqs 7.3-7.5)."""
     import ttpjax

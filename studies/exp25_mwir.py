@@ -17,7 +17,13 @@ import json
 import pathlib
 
 import numpy as np
-from _common import TABLE_A1_READINGS, plot_p_vs_range, sampling_factor_of, table_a1_overrides
+from _common import (
+    TABLE_A1_READINGS,
+    plot_p_vs_range,
+    sampling_factor_of,
+    table_a1_overrides,
+    table_a1_reading_rows,
+)
 
 import ttpjax
 from ttpjax import scenarios
@@ -75,13 +81,8 @@ def main():
                      f"{r['magnification']:g} | {r['srr_h']:.3f} | {r['srr_v']:.3f} | "
                      f"{r['sampling_factor']:.3f} | {r['table_a3']:.2f} |")
     lines += ["", "Sampling factor by reading of Table A1's axis (cy/mrad at the eye; "
-              "docs/model.md section 9; the first is the scenario's default):", "",
-              "| line | " + " | ".join(lab for _, lab in TABLE_A1_READINGS) + " | Table A3 |",
-              "|---|" + "---|" * (len(TABLE_A1_READINGS) + 1)]
-    for r in rows:
-        lines.append(f"| {r['line']} | " + " | ".join(
-            f"{r['sampling_factor_by_table_a1_reading'][k]:.3f}" for k, _ in TABLE_A1_READINGS)
-            + f" | {r['table_a3']:.2f} |")
+              "docs/model.md section 9; the first is the scenario's default):", ""]
+    lines += table_a1_reading_rows(rows)
     for key, lab in TABLE_A1_READINGS:
         dev = max(abs(r["sampling_factor_by_table_a1_reading"][key] - r["table_a3"])
                   for r in rows)

@@ -23,7 +23,13 @@ import pathlib
 
 import jax.numpy as jnp
 import numpy as np
-from _common import TABLE_A1_READINGS, plot_p_vs_range, sampling_factor_of, table_a1_overrides
+from _common import (
+    TABLE_A1_READINGS,
+    plot_p_vs_range,
+    sampling_factor_of,
+    table_a1_overrides,
+    table_a1_reading_rows,
+)
 
 import ttpjax
 from ttpjax import scenarios
@@ -141,13 +147,8 @@ def main():
         md.append(f"| {r['line']} | {r['fill_factor']:g} | {r['reconstruction']} | "
                   f"{r['srr_h']:.3f} | {r['srr_v']:.3f} | {r['sampling_factor']:.3f} | "
                   f"{r['table_a3']:.2f} |")
-    md += ["", "Sampling factor by reading of Table A1's axis (docs/model.md section 9):", "",
-           "| line | " + " | ".join(lab for _, lab in TABLE_A1_READINGS) + " | Table A3 |",
-           "|---|" + "---|" * (len(TABLE_A1_READINGS) + 1)]
-    for r in rows:
-        md.append(f"| {r['line']} | " + " | ".join(
-            f"{r['sampling_factor_by_table_a1_reading'][k]:.3f}" for k, _ in TABLE_A1_READINGS)
-            + f" | {r['table_a3']:.2f} |")
+    md += ["", "Sampling factor by reading of Table A1's axis (docs/model.md section 9):", ""]
+    md += table_a1_reading_rows(rows)
     small = {r["reconstruction"]: r for r in rows if r["fill_factor"] < 1}
     large = {r["reconstruction"]: r for r in rows if r["fill_factor"] == 1}
     md += ["", "## The bound Eq 7.3 puts on the sampling factor", "",

@@ -34,6 +34,7 @@ import math
 import pytest
 
 import ttpjax  # noqa: F401  (x64)
+from tests.imagers.test_gradients import ebccd_config
 from ttpjax import design, scenarios
 from ttpjax.config_paths import numeric_paths
 from ttpjax.grids import make_grid
@@ -75,17 +76,6 @@ class FrontEnd:
 
 
 # --------------------------------------------------------------------------- configs
-
-
-def ebccd_config():
-    """An EBCCD camera (Section 8.4): the i2-ccd scenario's cathode, objective, CCD and
-    display with the array inside the tube (no scenario file ships one)."""
-    raw = scenarios.read("i2-ccd")
-    im = {k: v for k, v in raw["imager"].items() if k not in (
-        "tube_gain_fL_fc", "brightness_limit_fL", "coupling", "reduction_h",
-        "coupling_transmission", "taper_fiber_pitch_um", "ccd_quantum_efficiency")}
-    im.update(type="ebccd", electron_gain=150.0, noise_factor=1.2)
-    return scenarios.validate_config(dict(raw, name="ebccd", imager=im))
 
 
 def parallel_scan_config():

@@ -61,7 +61,7 @@ STEP = 1e-4  # relative central-difference step
 
 
 def ebccd_config():
-    """An 9.3e-7CD camera (Section 8.4): the i2-ccd scenario's cathode, objective, CCD and
+    """An EBCCD camera (Section 8.4): the i2-ccd scenario's cathode, objective, CCD and
     display with the array inside the tube (no scenario file ships one)."""
     raw = scenarios.read("i2-ccd")
     im = {k: v for k, v in raw["imager"].items() if k not in (
