@@ -317,8 +317,11 @@ FRONT_ENDS = {
             "imager.magnification_per_m", "imager.speckle_contrast",
             "imager.target_eye_mrad", "imager.display_pixels_per_cm"],
             magnification_per_m=Check(rtol=5e-5, reason=(
-                "1.5e-5 measured with lrg-speckle's horizontal metric (Eq D.23), 1.3e-6 "
-                "with the geometric one; the cause of the difference is not found yet")),
+                "the JAX grid: with lrg-speckle's horizontal metric (Eq D.23) the exact "
+                "gradient is 1.5e-5 from the reference at 2048 nodes and 3.6e-6 at 4096 "
+                "(second order in the grid step), while the reference's central "
+                "differences are converged (steps 1e-4 and 1e-5 agree to 4e-7); with the "
+                "geometric metric 1.3e-6")),
             target_eye_mrad=zero("it gives the target size of Eq D.23 "
                                  "(LaserGatedImager.target_size_m) that a scenario may "
                                  "use; lrg-speckle gives target.size_m")),
