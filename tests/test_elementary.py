@@ -1,11 +1,13 @@
-"""Vectorisable sin(pi x), cos(pi x), arccos against 80-bit long-double numpy (x86 libm)."""
+"""Vectorisable sin(pi x), cos(pi x), arccos against 80-bit long-double numpy (x86 libm);
+Bessel J0, J1 against scipy.special."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from scipy import special
 
-from ttpjax._elementary import arccos, cos_pi, sin_pi
+from ttpjax._elementary import BESSEL_SWITCH, arccos, bessel_j0, bessel_j1, cos_pi, sin_pi
 
 LONG = np.longdouble
 PI = LONG("3.14159265358979323846264338327950288")
@@ -70,3 +72,38 @@ def test_derivatives_are_exact_and_differentiable_again():
                                rtol=1e-14)
 
 
+
+
+@jax.jit
+def _bessels(x):
+    return bessel_j0(x), bessel_j1(x), bessel_j0(-x), bessel_j1(-x)
+
+
+def test_bessel_j0_j1_against_scipy():
+    # 0..60 densely (the series, the switch at 15 and the Hankel region), sparser to 2000
+    x = np.concatenate([np.linspace(0.0, 60.0, 60001), np.linspace(60.0, 2000.0, 2001),
+                        BESSEL_SWITCH * (1 + np.array([-1e-12, 0.0, 1e-12]))])
+    j0, j1, j0_neg, j1_neg = (np.asarray(v) for v in _bessels(x))
+    for got, want in ((j0, special.j0(x)), (j1, special.j1(x))):
+        # the series' rounding below the switch (largest term ~3e5 times eps) and scipy's
+        # own ~1e-16 bound the absolute error; relative 5e-9 away from the zeros
+        assert float(np.max(np.abs(got - want))) < 5e-11
+        away = np.abs(want) > 1e-2
+        assert float(np.max(np.abs(got - want)[away] / np.abs(want[away]))) < 5e-9
+    np.testing.assert_array_equal(j0_neg, j0)  # J0 even
+    np.testing.assert_array_equal(j1_neg, -j1)  # J1 odd
+
+
+@jax.jit
+@jax.vmap
+def _bessel_derivatives(x):
+    return (jax.grad(bessel_j0)(x), jax.grad(bessel_j1)(x),
+            jax.grad(jax.grad(bessel_j0))(x))
+
+
+def test_bessel_derivatives_are_exact(debug_nans):
+    x = np.concatenate([[0.0, 1e-6], np.linspace(0.01, 40.0, 400)])
+    d_j0, d_j1, d2_j0 = _bessel_derivatives(jnp.asarray(x))
+    np.testing.assert_allclose(d_j0, -special.j1(x), rtol=0, atol=5e-11)  # J0' = -J1
+    np.testing.assert_allclose(d_j1, special.jvp(1, x), rtol=0, atol=5e-11)
+    np.testing.assert_allclose(d2_j0, special.jvp(0, x, 2), rtol=0, atol=5e-11)

@@ -85,6 +85,11 @@ CASES = [
     ("fir_even", M.Reconstruction(0.1, "fir", [0.25, 0.75, 0.75, 0.25]), [5.0]),
     ("boost", M.Boost(3.0, 0.136), [0.5 / 0.136, 1 / 0.136]),
     ("boost_unit", M.Boost(1.0, 0.136), [0.5 / 0.136]),
+    ("smear", M.Smear(20.0, 1 / 60), [3.0, 6.0]),  # zeros at k / (v t) = 3k cy/mrad
+    ("smear_zero", M.Smear(0.0, 1 / 60), [3.0]),
+    # first zeros of J0 at 2 pi a f = 2.405, 5.520; 25 is past the series/Hankel switch
+    ("vibration", M.Vibration(0.1), [2.405 / (0.2 * np.pi), 5.520 / (0.2 * np.pi),
+                                     25.0 / (0.2 * np.pi)]),
 ]
 IDS = [c[0] for c in CASES]
 
@@ -286,6 +291,39 @@ def test_tabulated_interpolation_and_hold():
     assert float(held(0.0)) == pytest.approx(0.9)
 
 
+J0_FIRST_ZEROS = (2.404825557695773, 5.520078110286311, 8.653727912911013)  # A&S Table 9.5
+
+
+def test_smear_zeros_sign_and_identity():
+    v, t = 20.0, 1 / 60  # smear length v t = 1/3 mrad: zeros at f = k / (v t)
+    m = J(M.Smear(v, t))
+    for k in (1, 2, 3):
+        assert float(m(k / (v * t))) == pytest.approx(0.0, abs=1e-15)
+    # between the first two zeros sinc is negative (phase reversal), never below -0.2172
+    f = jnp.linspace(1.0 / (v * t), 2.0 / (v * t), 101)[1:-1]
+    assert np.all(np.asarray(m(f)) < 0.0) and float(np.min(np.asarray(m(f)))) > -0.2173
+    assert float(m(0.5 / (v * t))) == pytest.approx(2.0 / np.pi, rel=1e-14)  # sinc(1/2)
+    assert not M.Smear.may_exceed_one and not M.Vibration.may_exceed_one
+    assert M.Smear(0.0, t).is_identity() and M.Smear(v, 0.0).is_identity()
+    assert not M.Smear(v, t).is_identity()
+
+
+def test_vibration_zeros_and_identity():
+    a = 0.1
+    m = J(M.Vibration(a))
+    for z in J0_FIRST_ZEROS:
+        assert float(m(z / (2 * np.pi * a))) == pytest.approx(0.0, abs=1e-14)
+    # first minimum J0(3.8317) = -0.40276 (A&S Table 9.5: J1's first zero, J0 there)
+    assert float(m(3.831705970207512 / (2 * np.pi * a))) == pytest.approx(
+        -0.4027593957025531, rel=1e-12)
+    assert M.Vibration(0.0).is_identity() and not M.Vibration(a).is_identity()
+    # exact derivative: d/da J0(2 pi a f) = -2 pi f J1(2 pi a f)
+    f = 2.0
+    g = float(jax.jit(jax.grad(lambda amp: M.Vibration(amp)(f)))(a))
+    from scipy.special import j1
+    assert g == pytest.approx(-2 * np.pi * f * j1(2 * np.pi * a * f), rel=1e-12)
+
+
 # ----------------------------------------------------------------------------- validation
 
 
@@ -312,6 +350,9 @@ def test_tabulated_interpolation_and_hold():
         (lambda: M.Reconstruction(0.1, "fir", [1.0, 2.0]), "symmetric"),
         (lambda: M.Reconstruction(-0.1, "replicate"), "pitch_mrad"),
         (lambda: M.Boost(0.5, 0.1), "gain"),
+        (lambda: M.Smear(-1.0, 0.01), "rate_mrad_per_s"),
+        (lambda: M.Smear(1.0, -0.01), "time_s"),
+        (lambda: M.Vibration(-0.1), "amplitude_mrad"),
     ],
 )
 def test_validation(build, word):

@@ -29,6 +29,8 @@ kind                              keys
 ``tabulated``                     ``freq_cy_mrad`` (list), ``mtf`` (list), ``unity_at_zero``
 ``reconstruction``                ``method``, ``pitch_mrad`` (+ ``taps`` (list) for "fir")
 ``boost``                         ``gain``, ``pitch_mrad``
+``smear``                         ``rate_mrad_per_s``, ``time_s``
+``vibration``                     ``amplitude_mrad``
 ================================  ===================================================
 """
 
@@ -40,7 +42,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
-from ._elementary import arccos, cos_pi
+from ._elementary import arccos, bessel_j0, cos_pi
 from ._numerics import as_float, safe_div, safe_pow, safe_sinc
 from ._numerics import concrete as _concrete
 
@@ -663,6 +665,69 @@ class Boost(MTF):
         return {"kind": "boost", "gain": _f(self.gain), "pitch_mrad": _f(self.pitch_mrad)}
 
 
+class Smear(MTF):
+    """Linear image motion during the integration time, sinc(v t f) (Holst; Wolfe & Zissis).
+
+    A line of sight moving at a constant angular rate v (``rate_mrad_per_s``, mrad/s)
+    while the detector integrates for t (``time_s``, s) spreads a point into a rect of
+    length v t mrad, whose transfer function is sinc(v t f) = sin(pi v t f)/(pi v t f)
+    (G. C. Holst, *Electro-Optical Imaging System Performance*, "motion" MTFs; The
+    Infrared Handbook, Wolfe & Zissis eds., image motion). One component per axis, with
+    that axis's rate. Like :class:`Detector` it is signed: beyond its first zero
+    f = 1/(v t) it is negative (phase reversal), |MTF| <= 1, and the core reads it in
+    magnitude. Identity when the rate is 0.
+    """
+
+    rate_mrad_per_s: jnp.ndarray = _leaf()
+    time_s: jnp.ndarray = _leaf()
+
+    def __check_init__(self):
+        _nonneg(self, "rate_mrad_per_s", self.rate_mrad_per_s)
+        _nonneg(self, "time_s", self.time_s)
+
+    @property
+    def length_mrad(self):
+        """Smear length v t, mrad."""
+        return self.rate_mrad_per_s * self.time_s
+
+    def __call__(self, f):
+        return safe_sinc(_absf(f) * self.length_mrad)
+
+    def is_identity(self):
+        return _concretely(self.rate_mrad_per_s, 0.0) or _concretely(self.time_s, 0.0)
+
+    def spec(self):
+        return {"kind": "smear", "rate_mrad_per_s": _f(self.rate_mrad_per_s),
+                "time_s": _f(self.time_s)}
+
+
+class Vibration(MTF):
+    """Sinusoidal line-of-sight vibration, J0(2 pi a f) (Holst; Wolfe & Zissis).
+
+    A vibration of amplitude a (``amplitude_mrad``, zero-to-peak, mrad) at a frequency
+    high compared with 1/(integration time) spreads a point over the arcsine distribution
+    of the sinusoid's positions, whose transfer function is the Bessel function
+    J0(2 pi a f) (Holst, *Electro-Optical Imaging System Performance*, sinusoidal-vibration
+    MTF; The Infrared Handbook, Wolfe & Zissis eds.). One component per axis. Signed, like
+    :class:`Smear`: its first zero is at 2 pi a f = 2.4048, |MTF| <= 1. J0 is
+    :func:`ttpjax._elementary.bessel_j0` (derivative -J1). Identity at a = 0.
+    """
+
+    amplitude_mrad: jnp.ndarray = _leaf()
+
+    def __check_init__(self):
+        _nonneg(self, "amplitude_mrad", self.amplitude_mrad)
+
+    def __call__(self, f):
+        return bessel_j0(2.0 * jnp.pi * self.amplitude_mrad * _absf(f))
+
+    def is_identity(self):
+        return _concretely(self.amplitude_mrad, 0.0)
+
+    def spec(self):
+        return {"kind": "vibration", "amplitude_mrad": _f(self.amplitude_mrad)}
+
+
 KINDS = {
     "gaussian": Gaussian,
     "detector": Detector,
@@ -677,6 +742,8 @@ KINDS = {
     "tabulated": Tabulated,
     "reconstruction": Reconstruction,
     "boost": Boost,
+    "smear": Smear,
+    "vibration": Vibration,
 }
 
 

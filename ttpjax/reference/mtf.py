@@ -8,7 +8,8 @@ written independently of :mod:`ttpjax.mtf` (which must not be imported: it pulls
   of an annular pupil), not from Eq D.8a-f;
 * the Keys bicubic reconstruction is the Fourier cosine transform of the kernel computed
   by adaptive quadrature (``scipy.integrate.quad``), not the closed form;
-* the fiber taper is ``0.03 ** ((f/f_lim)**2)``, the boost ``1 + (g-1) sin^2(pi p f)``.
+* the fiber taper is ``0.03 ** ((f/f_lim)**2)``, the boost ``1 + (g-1) sin^2(pi p f)``;
+* the vibration MTF J0(2 pi a f) is ``scipy.special.j0`` (the JAX path sums its series).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import integrate
+from scipy import integrate, special
 
 
 def _abs(f):
@@ -202,6 +203,16 @@ def _boost(s):
     return lambda f: 1.0 + (g - 1.0) * np.sin(np.pi * p * _abs(f)) ** 2
 
 
+def _smear(s):
+    length = float(s["rate_mrad_per_s"]) * float(s["time_s"])  # smear length, mrad
+    return lambda f: _sinc(_abs(f) * length)
+
+
+def _vibration(s):
+    a = float(s["amplitude_mrad"])
+    return lambda f: special.j0(2.0 * np.pi * a * _abs(f))
+
+
 _BUILDERS = {
     "gaussian": _gaussian,
     "detector": _detector,
@@ -216,6 +227,8 @@ _BUILDERS = {
     "tabulated": _tabulated,
     "reconstruction": _reconstruction,
     "boost": _boost,
+    "smear": _smear,
+    "vibration": _vibration,
 }
 
 KINDS = tuple(sorted(_BUILDERS))
