@@ -83,7 +83,8 @@ def test_eq_8_23_density_modulation_and_binocular_factor():
                                              viewing="monocular").observer.eyes == 1
     # the noise passes tube and eyepiece only (Eqs 8.25-8.26), not the objective
     assert sys.noise[0].h_filters == sys.h_post
-    assert [c.spec()["kind"] for c in sys.h_pre] == ["diffraction", "gaussian"]
+    # objective: diffraction and its Gaussian blur; then the line-of-sight jitter
+    assert [c.spec()["kind"] for c in sys.h_pre] == ["diffraction", "gaussian", "gaussian"]
 
 
 def test_brightness_limit_caps_luminance_not_noise():

@@ -22,7 +22,7 @@ from ttpjax.params import ParameterError  # noqa: E402
 from ttpjax.performance import Target, Task, probability  # noqa: E402
 from ttpjax.reference import imagers_reflective as R  # noqa: E402
 from ttpjax.reference.model import ReferenceSystem  # noqa: E402
-from ttpjax.system import chain_mtf, system_spec  # noqa: E402
+from ttpjax.system import active, chain_mtf, system_spec  # noqa: E402
 
 BASE = {
     "focal_length_cm": 10.0,
@@ -118,7 +118,8 @@ def test_system_structure_and_sampling():
     sys = cam.system()
     kinds = [c.spec()["kind"] for c in sys.v_post]
     assert "pseudo_interlace" in kinds and kinds[0] == "charge_transfer"
-    assert [c.spec()["kind"] for c in sys.h_pre] == ["diffraction", "gaussian", "detector"]
+    # the motion MTFs (jitter, smear, vibration) are identities at 0: the core leaves them out
+    assert [c.spec()["kind"] for c in active(sys.h_pre)] == ["diffraction", "detector"]
     assert float(sys.sample_pitch_h_mrad) == pytest.approx(0.1 * 10.0 / 10.0)
     assert sys.noise[0].h_filters == sys.h_post  # noise filtered after detection only
 

@@ -79,7 +79,7 @@ import numpy as np
 
 from .. import spectra as S
 from ..display import Display, display_from_config
-from ..mtf import Diffraction, FiberTaper, Gaussian, ProximityFocus
+from ..mtf import Diffraction, FiberTaper, Gaussian, ProximityFocus, jitter
 from ..params import (
     REASON_F_NUMBER,
     REASON_FILL,
@@ -91,6 +91,8 @@ from ..params import (
 )
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
+from ._motion import JITTER_PARAM, MOTION_KEYS, MOTION_PARAMS, motion_config
+from ._motion import motion_mtfs as _motion_mtfs
 from .reflective import (
     COMMON_SPECTRA,
     DISPLAY_PARAM,
@@ -154,6 +156,7 @@ class _Cathode(FrontEnd):
     tube_mtf_gamma: jnp.ndarray = _leaf(default=1.25)
     optics_wavelength_um: jnp.ndarray | None = _opt_leaf(default=None)
     optics_blur_mrad: jnp.ndarray = _leaf(default=0.0)
+    jitter_rms_mrad: jnp.ndarray = _leaf(default=0.0)
 
     FIELD_PARAMS: ClassVar[dict] = FIELD_PARAMS
 
@@ -227,6 +230,12 @@ class _Cathode(FrontEnd):
         return (Diffraction.from_optics(lam, self.focal_length_cm, self.f_number),
                 Gaussian(self.optics_blur_mrad))
 
+    def motion_mtfs(self):
+        """(horizontal, vertical) line-of-sight motion MTFs: the jitter (a direct-view tube
+        has no integration time of its own; the CCD cameras add smear and vibration)."""
+        jit = (jitter(self.jitter_rms_mrad),)
+        return jit, jit
+
     def tube_mtf(self):
         """Tube (or proximity-focus) MTF exp(-(f/beta)^gamma), beta given at the cathode in
         cy/mm (Eq D.2 form; ILLUSTRATIVE defaults beta 25 cy/mm, gamma 1.25 fit a typical
@@ -243,7 +252,8 @@ class _Cathode(FrontEnd):
                   "background_reflectance", "cathode_response_A_W", "optics_transmission"):
             out[k] = arr(getattr(self, k))
         for k in ("illumination_scale", "focal_length_cm", "f_number", "ebi_fc",
-                  "noise_factor", "tube_mtf_beta_cy_mm", "tube_mtf_gamma", "optics_blur_mrad"):
+                  "noise_factor", "tube_mtf_beta_cy_mm", "tube_mtf_gamma", "optics_blur_mrad",
+                  "jitter_rms_mrad"):
             out[k] = float(getattr(self, k))
         for k in ("responsivity_uA_lm", "optics_wavelength_um"):
             v = getattr(self, k)
@@ -270,6 +280,7 @@ class _Cathode(FrontEnd):
             tube_mtf_gamma=cfg["tube_mtf_gamma"],
             optics_wavelength_um=cfg.get("optics_wavelength_um"),
             optics_blur_mrad=cfg["optics_blur_mrad"],
+            jitter_rms_mrad=cfg["jitter_rms_mrad"],
         )
 
 
@@ -303,6 +314,7 @@ def cathode_params(illumination="starlight", response="gaas-gen3", noise_factor=
               "beta at the cathode", low=0.0, low_open=True, high=1e4, default=25.0),
         Param("tube_mtf_gamma", "float", "", f"{tube_doc} MTF exponent gamma", low=0.0,
               low_open=True, high=10.0, default=1.25),
+        JITTER_PARAM,
     )
 
 
@@ -359,10 +371,11 @@ class DirectViewI2(_Cathode):
         lum = self.brightness()["bout_fL"]
         tube = self.tube_mtf()
         ep = Gaussian(self.eyepiece_sigma_mrad / self.magnification)
+        motion_h, motion_v = self.motion_mtfs()
         optics = self.optics_mtfs()
         post = (tube, ep)
         return System(
-            h_pre=optics, h_post=post, v_pre=optics, v_post=post,
+            h_pre=optics + motion_h, h_post=post, v_pre=optics + motion_v, v_post=post,
             noise=(NoiseSource(e["density"], post, post),),
             luminance_fL=lum,
             magnification=self.magnification,
@@ -438,7 +451,13 @@ class DirectViewI2(_Cathode):
 
 # ------------------------------------------------------------------ shared CCD read-out
 class _CCDReadout(_Cathode):
-    """CCD fields shared by I2CCDCamera and EBCCDCamera (not registered)."""
+    """CCD fields shared by I2CCDCamera and EBCCDCamera (not registered).
+
+    Line-of-sight motion (:mod:`ttpjax.imagers._motion`): ``smear_rate_h_mrad_per_s`` /
+    ``smear_rate_v_mrad_per_s`` over the CCD field time 1/T_CCD (:meth:`smear_time_s`),
+    ``vibration_h_mrad`` / ``vibration_v_mrad``, with the cathode's ``jitter_rms_mrad``.
+    They blur the scene on the cathode: pre-noise, not in the tube noise's filters.
+    """
 
     pitch_h_um: jnp.ndarray = _leaf(default=10.0)
     pitch_v_um: jnp.ndarray = _leaf(default=10.0)
@@ -456,12 +475,24 @@ class _CCDReadout(_Cathode):
     transfers_v: jnp.ndarray = _leaf(default=0.0)
     filter_cutoff: jnp.ndarray = _leaf(default=1.0)
     filter_poles: jnp.ndarray = _leaf(default=2.0)
+    smear_rate_h_mrad_per_s: jnp.ndarray = _leaf(default=0.0)
+    smear_rate_v_mrad_per_s: jnp.ndarray = _leaf(default=0.0)
+    vibration_h_mrad: jnp.ndarray = _leaf(default=0.0)
+    vibration_v_mrad: jnp.ndarray = _leaf(default=0.0)
 
     @classmethod
     def check_config(cls, cfg):
         _check_cathode_config(cfg)
         check_display(cfg)
         return cfg
+
+    def smear_time_s(self):
+        """Integration time of the smear MTF, s: the CCD field time 1/T_CCD."""
+        return 1.0 / self.frame_rate_hz
+
+    def motion_mtfs(self):
+        """(horizontal, vertical) motion MTFs: jitter, smear over 1/T_CCD, vibration."""
+        return _motion_mtfs(self, self.smear_time_s())
 
     def reduction(self):
         """(Kh, Kv): cathode size over CCD size (1 inside the tube)."""
@@ -508,13 +539,14 @@ class _CCDReadout(_Cathode):
         v_post = elec_v + self.display.mtfs(fov_v, pv)
         up = (self.tube_mtf(),) + self.coupling_mtfs()
         optics = self.optics_mtfs()
+        motion_h, motion_v = self.motion_mtfs()
         lum = self.display.luminance_fL
         m = tube_e["ebi_modulation"] * (lum - self.display.glare_fL) / (
             lum + self.display.glare_fL)
         return System(
-            h_pre=optics + up + det_h,
+            h_pre=optics + motion_h + up + det_h,
             h_post=h_post,
-            v_pre=optics + up + det_v,
+            v_pre=optics + motion_v + up + det_v,
             v_post=v_post,
             noise=(
                 NoiseSource(tube_density, up + det_h + h_post, up + det_v + v_post),
@@ -532,7 +564,7 @@ class _CCDReadout(_Cathode):
         out = {}
         for k in ("pitch_h_um", "pitch_v_um", "fill_h", "fill_v", "columns", "rows",
                   "frame_rate_hz", "read_noise_electrons", "dark_electrons", "cte",
-                  "transfers_h", "transfers_v", "filter_cutoff", "filter_poles"):
+                  "transfers_h", "transfers_v", "filter_cutoff", "filter_poles", *MOTION_KEYS):
             out[k] = float(getattr(self, k))
         out["display"] = display_spec(self.display)
         out["observer"] = observer_spec(self.observer)
@@ -556,6 +588,7 @@ class _CCDReadout(_Cathode):
             transfers_h=cfg.get("transfers_h", columns),
             transfers_v=cfg.get("transfers_v", rows),
             filter_cutoff=cfg["filter_cutoff"], filter_poles=cfg["filter_poles"],
+            **motion_config(cfg),
             display=display,
             observer=observer_from_config(cfg["observer"], display.field_deg(aspect)),
         )
@@ -589,6 +622,7 @@ def ccd_params(read_noise=50.0):
               low=0.0, low_open=True, high=100.0, default=1.0),
         Param("filter_poles", "float", "", "electronic filter poles", low=0.0, low_open=True,
               high=20.0, default=2.0),
+        *MOTION_PARAMS,
         DISPLAY_PARAM,
         OBSERVER_PARAM,
     )

@@ -75,6 +75,7 @@ from ..params import (
 )
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
+from ._motion import JITTER_PARAM, MOTION_KEYS, MOTION_PARAMS, motion_config, motion_mtfs
 
 E_CHARGE = 1.602176634e-19  # C per electron (the report rounds to 1.6e-19)
 INTERLACE_MODES = ("none", "electronic", "pseudo")
@@ -324,7 +325,10 @@ class ReflectiveCamera(FrontEnd):
     ``gain`` and ``noise_exponent`` gamma (Nf = gain^gamma, 0.5 for avalanche silicon),
     ``interlace``, ``temporal`` with ``frames_integrated`` F_INT, ``cte`` with
     ``transfers_h``/``transfers_v``, electronic filter ``filter_cutoff`` (Ecut, fraction of
-    the half-sample frequency) and ``filter_poles``. Then ``display`` and ``observer``.
+    the half-sample frequency) and ``filter_poles``. Line-of-sight motion
+    (:mod:`ttpjax.imagers._motion`): ``jitter_rms_mrad``, ``smear_rate_h_mrad_per_s`` /
+    ``smear_rate_v_mrad_per_s`` (over the field time 1/T_CCD, :meth:`smear_time_s`),
+    ``vibration_h_mrad`` / ``vibration_v_mrad``. Then ``display`` and ``observer``.
     """
 
     TYPE: ClassVar[str] = "reflective"
@@ -360,6 +364,11 @@ class ReflectiveCamera(FrontEnd):
     transfers_v: jnp.ndarray = _leaf(default=0.0)
     filter_cutoff: jnp.ndarray = _leaf(default=1.0)
     filter_poles: jnp.ndarray = _leaf(default=2.0)
+    jitter_rms_mrad: jnp.ndarray = _leaf(default=0.0)
+    smear_rate_h_mrad_per_s: jnp.ndarray = _leaf(default=0.0)
+    smear_rate_v_mrad_per_s: jnp.ndarray = _leaf(default=0.0)
+    vibration_h_mrad: jnp.ndarray = _leaf(default=0.0)
+    vibration_v_mrad: jnp.ndarray = _leaf(default=0.0)
     interlace: str = eqx.field(static=True, default="none")
     temporal: str = eqx.field(static=True, default="framing")
 
@@ -469,6 +478,11 @@ class ReflectiveCamera(FrontEnd):
         out = (Diffraction.from_optics(lam, self.focal_length_cm, self.f_number),)
         return out + (Gaussian(self.optics_blur_mrad),)
 
+    def smear_time_s(self):
+        """Integration time of the smear MTF, s: the field time 1/T_CCD over which Eq 8.2's
+        electrons are collected."""
+        return 1.0 / self.frame_rate_hz
+
     def system(self) -> System:
         """Core System: MTF chains of App E 3/E 6, one noise (Eqs 8.10-8.13), display."""
         ph, pv = self.pitch_h_mrad, self.pitch_v_mrad
@@ -479,11 +493,12 @@ class ReflectiveCamera(FrontEnd):
         h_post = elec_h + self.display.mtfs(fov_v, ph)
         v_post = elec_v + self.display.mtfs(fov_v, pv)
         optics = self.optics_mtfs()
+        motion_h, motion_v = motion_mtfs(self, self.smear_time_s())
         density = self.electrons()["density"]
         return System(
-            h_pre=optics + det_h,
+            h_pre=optics + motion_h + det_h,
             h_post=h_post,
-            v_pre=optics + det_v,
+            v_pre=optics + motion_v + det_v,
             v_post=v_post,
             noise=(NoiseSource(density, h_post, v_post),),
             luminance_fL=self.display.luminance_fL,
@@ -551,6 +566,8 @@ class ReflectiveCamera(FrontEnd):
                   "1/(2 pitch)", low=0.0, low_open=True, high=100.0, default=1.0),
             Param("filter_poles", "float", "", "electronic filter poles", low=0.0,
                   low_open=True, high=20.0, default=2.0),
+            JITTER_PARAM,
+            *MOTION_PARAMS,
             DISPLAY_PARAM,
             OBSERVER_PARAM,
         ),
@@ -603,6 +620,8 @@ class ReflectiveCamera(FrontEnd):
             transfers_v=cfg.get("transfers_v", rows),
             filter_cutoff=cfg["filter_cutoff"],
             filter_poles=cfg["filter_poles"],
+            jitter_rms_mrad=cfg["jitter_rms_mrad"],
+            **motion_config(cfg),
             display=display,
             observer=observer_from_config(cfg["observer"], display.field_deg(aspect)),
         )
@@ -620,7 +639,7 @@ class ReflectiveCamera(FrontEnd):
                   "pitch_h_um", "pitch_v_um", "fill_h", "fill_v", "columns", "rows",
                   "frame_rate_hz", "dark_electrons", "read_noise_electrons", "gain",
                   "noise_exponent", "frames_integrated", "cte", "transfers_h", "transfers_v",
-                  "filter_cutoff", "filter_poles"):
+                  "filter_cutoff", "filter_poles", "jitter_rms_mrad", *MOTION_KEYS):
             out[k] = float(getattr(self, k))
         out["optics_wavelength_um"] = (None if self.optics_wavelength_um is None
                                        else float(self.optics_wavelength_um))

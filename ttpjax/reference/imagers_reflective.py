@@ -27,6 +27,8 @@ import math
 import numpy as np
 from scipy.integrate import quad
 
+from ._motion import jitter_spec, motion_specs
+
 E = 1.602176634e-19
 CM2_PER_FT2 = 929.0304
 LM_PER_W = 683.0
@@ -214,9 +216,11 @@ def reflective_system_spec(s) -> dict:
     h_post = elec_h + _display(d, fov_v, ph)
     v_post = elec_v + _display(d, fov_v, pv)
     optics = _diffraction(s, e["mean_wavelength_um"])
+    # motion over the field time 1/T_CCD (ttpjax.imagers.reflective.smear_time_s)
+    motion_h, motion_v = motion_specs(s, 1.0 / s["frame_rate_hz"])
     noise = [{"density": e["density"], "h_filters": h_post, "v_filters": v_post}]
-    return _system(optics + det_h, h_post, optics + det_v, v_post, noise, d["luminance_fL"],
-                   d["glare_fL"], _smag(d, fov_v), s["observer"], ph, pv)
+    return _system(optics + motion_h + det_h, h_post, optics + motion_v + det_v, v_post, noise,
+                   d["luminance_fL"], d["glare_fL"], _smag(d, fov_v), s["observer"], ph, pv)
 
 
 # ------------------------------------------------------------------ intensifiers
@@ -266,7 +270,7 @@ def i2_direct_system_spec(s) -> dict:
     bout = _limit(bout, s["brightness_limit_fL"])
     post = [_tube(s), {"kind": "gaussian",
                        "sigma_mrad": s["eyepiece_sigma_mrad"] / s["magnification"]}]
-    optics = _diffraction(s, e["mean_wavelength_um"])
+    optics = _diffraction(s, e["mean_wavelength_um"]) + [jitter_spec(s)]
     density = s["noise_factor"] ** 2 * e["enoise"] / e["eav"] ** 2
     noise = [{"density": density, "h_filters": post, "v_filters": post}]
     return _system(optics, post, optics, post, noise, bout, _glare(bout, e["modulation"]),
@@ -282,6 +286,7 @@ def _ccd_system(s, e, eccd, up, kh, kv):
     h_post = elec_h + _display(d, fov_v, ph)
     v_post = elec_v + _display(d, fov_v, pv)
     optics = _diffraction(s, e["mean_wavelength_um"])
+    motion_h, motion_v = motion_specs(s, 1.0 / s["frame_rate_hz"])  # over the CCD field time
     lum, lg = d["luminance_fL"], d["glare_fL"]
     m = e["modulation"] * (lum - lg) / (lum + lg)
     noise = [
@@ -289,8 +294,8 @@ def _ccd_system(s, e, eccd, up, kh, kv):
          "h_filters": up + det_h + h_post, "v_filters": up + det_v + v_post},
         {"density": eccd / e["eav"] ** 2, "h_filters": h_post, "v_filters": v_post},
     ]
-    return _system(optics + up + det_h, h_post, optics + up + det_v, v_post, noise, lum,
-                   _glare(lum, m), _smag(d, fov_v), s["observer"], ph, pv)
+    return _system(optics + motion_h + up + det_h, h_post, optics + motion_v + up + det_v,
+                   v_post, noise, lum, _glare(lum, m), _smag(d, fov_v), s["observer"], ph, pv)
 
 
 def _rccd(s):
