@@ -30,10 +30,14 @@ Sanity check (docs/model.md section 7, tested): F/2, Fo 22 cm, 30 um pitch, 100 
 D* 1e11, tau 0.8, flat 3-5 um -> delta 6.8e-6, SN_det 1.66e3, per-pixel per-frame NETD at
 60 Hz 0.034 K
 (NETD = 1/(SN_det sqrt(Omega_pix / frame rate)), Omega_pix = Hpit Vpit / Fo^2 in mrad^2).
+An imager may be given by that NETD (``netd_mK``) instead of D*: the D* that gives it is
+D* = 1/(NETD (SN_det/D*) sqrt(Omega_pix / frame rate)) (:meth:`ThermalImager.dstar`).
 
 MTFs (Section 9.2, App E): pre-noise = diffraction at the response-weighted mean wavelength
 (the band centre for a flat band; Eq E.6), detector sinc (active size / Fo), optional
-Gaussian jitter, optional measured sensor MTF exp(-a f^b) (Eq A-2, as a super-Gaussian
+line-of-sight jitter, smear over t_int (staring) or the dwell time (parallel scan) and
+sinusoidal vibration (:mod:`ttpjax.imagers._motion`; identities at their default 0),
+optional measured sensor MTF exp(-a f^b) (Eq A-2, as a super-Gaussian
 ``ProximityFocus``), and for a parallel scan an optional scan-direction temporal blur (a rect
 of ``scan_blur_um`` at the focal plane). Post-noise = boost (Boost, gain 1 = identity),
 optional electronic low-pass (horizontal), display spot and reconstruction
@@ -56,7 +60,6 @@ from ..mtf import (
     Detector,
     Diffraction,
     ElectronicFilter,
-    Gaussian,
     ProximityFocus,
     Reconstruction,
     Tabulated,
@@ -76,6 +79,7 @@ from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ..units import MRAD_PER_DEG
 from ._base import FrontEnd
+from ._motion import JITTER_PARAM, MOTION_KEYS, MOTION_PARAMS, motion_config, motion_mtfs
 
 # Planck constants in the units of Eq 9.9: lambda in um, radiance in W cm^-2 sr^-1 um^-1.
 PLANCK_C1 = 1.191042972e4  # 2 h c^2, W um^4 cm^-2 sr^-1
@@ -240,11 +244,14 @@ class ThermalImager(FrontEnd):
     diffraction_wavelength_um (None: the response centroid); pitch_h_um / pitch_v_um
     (sample spacing at the focal plane; for a parallel scan pitch_h is the electronic sample
     spacing along the scan); detector_h_um / detector_v_um (active size, <= pitch);
-    dstar_cm_sqrtHz_per_W (D*_peak); frame_rate_hz (T_CCD, Eq 9.17); integration_time_s
+    dstar_cm_sqrtHz_per_W (D*_peak) or netd_mK (the per-pixel per-frame NETD it gives,
+    :meth:`dstar`; exactly one of the two); frame_rate_hz (T_CCD, Eq 9.17); integration_time_s
     (t_int <= 1/T_CCD); scn_tmp_K (SCN_TMP, Section 9.2: the scene temperature contrast
     that drives the display from zero to average luminance); fov_h_mrad / fov_v_mrad;
     boost_gain (>= 1); scan_efficiency, n_detectors (Eq 9.18, parallel scan);
-    scan_blur_um (scan-direction temporal blur, parallel scan); jitter_rms_mrad;
+    scan_blur_um (scan-direction temporal blur, parallel scan); jitter_rms_mrad,
+    smear_rate_h_mrad_per_s / smear_rate_v_mrad_per_s, vibration_h_mrad / vibration_v_mrad
+    (line-of-sight motion, :mod:`ttpjax.imagers._motion`);
     sensor_mtf_coef / sensor_mtf_exponent (optional exp(-a f^b), Eq A-2);
     electronics_cutoff_fraction / electronics_poles (optional horizontal low-pass,
     cutoff as a fraction of the half-sample frequency); display_mtf_* (optional measured
@@ -298,8 +305,11 @@ class ThermalImager(FrontEnd):
                "pitch_h / Fo)", high=180.0, optional=True, **_POS),
             _p("fov_v_deg", "float", "deg", "vertical field of view (default: pixels_v "
                "pitch_v / Fo)", high=180.0, optional=True, **_POS),
-            _p("dstar_cm_sqrtHz_per_W", "float", "cm sqrt(Hz)/W", "peak spectral D*",
-               high=1e16, **_POS),
+            _p("dstar_cm_sqrtHz_per_W", "float", "cm sqrt(Hz)/W", "peak spectral D* (or give "
+               "netd_mK)", high=1e16, optional=True, **_POS),
+            _p("netd_mK", "float", "mK", "per-pixel, per-frame NETD at the imager's own band, "
+               "F-number, transmission and frame rate (instead of dstar_cm_sqrtHz_per_W)",
+               high=1e6, optional=True, **_POS),
             _p("frame_rate_hz", "float", "Hz", "frame (field) rate T_CCD of Eq 9.17",
                high=1e6, default=60.0, **_POS),
             _p("integration_time_s", "float", "s", "detector integration time t_int "
@@ -322,8 +332,8 @@ class ThermalImager(FrontEnd):
                optional=True, **_POS),
             _p("electronics_poles", "float", "", "electronic filter poles", high=20.0,
                default=1.0, **_POS),
-            _p("jitter_rms_mrad", "float", "mrad", "line-of-sight jitter rms (Gaussian)",
-               low=0.0, high=1e3, default=0.0),
+            JITTER_PARAM,
+            *MOTION_PARAMS,
             _p("sensor_mtf_coef", "float", "", "measured pre-sample sensor MTF exp(-a f^b): a "
                "(f in cy/mrad; Eq A-2: 0.82)", high=1e4, optional=True, **_POS),
             _p("sensor_mtf_exponent", "float", "", "exponent b of the sensor MTF (Eq A-2: "
@@ -347,7 +357,6 @@ class ThermalImager(FrontEnd):
 
     f_number: jnp.ndarray = eqx.field(converter=as_float)
     focal_length_cm: jnp.ndarray = eqx.field(converter=as_float)
-    dstar_cm_sqrtHz_per_W: jnp.ndarray = eqx.field(converter=as_float)
     pitch_h_um: jnp.ndarray = eqx.field(converter=as_float)
     pitch_v_um: jnp.ndarray = eqx.field(converter=as_float)
     detector_h_um: jnp.ndarray = eqx.field(converter=as_float)
@@ -356,6 +365,8 @@ class ThermalImager(FrontEnd):
     fov_v_mrad: jnp.ndarray = eqx.field(converter=as_float)
     display: Display
     observer: Observer = eqx.field(default_factory=Observer)
+    dstar_cm_sqrtHz_per_W: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
+    netd_mK: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
     optics_transmission: jnp.ndarray = eqx.field(converter=as_float, default=0.8)
     wavelength_um: jnp.ndarray = eqx.field(converter=as_float, default=(3.0, 5.0))
     spectral_response: jnp.ndarray = eqx.field(converter=as_float, default=(1.0, 1.0))
@@ -369,6 +380,10 @@ class ThermalImager(FrontEnd):
     n_detectors: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
     scan_blur_um: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     jitter_rms_mrad: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    smear_rate_h_mrad_per_s: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    smear_rate_v_mrad_per_s: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    vibration_h_mrad: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
+    vibration_v_mrad: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     sensor_mtf_coef: jnp.ndarray | None = eqx.field(converter=_opt_float, default=None)
     sensor_mtf_exponent: jnp.ndarray = eqx.field(converter=as_float, default=1.2)
     electronics_cutoff_fraction: jnp.ndarray | None = eqx.field(converter=_opt_float,
@@ -401,6 +416,9 @@ class ThermalImager(FrontEnd):
         _check_response(n, self.wavelength_um, self.spectral_response)
         _check_integration(f"{n}integration_time_s", self.integration_time_s,
                            self.frame_rate_hz)
+        if (self.dstar_cm_sqrtHz_per_W is None) == (self.netd_mK is None):
+            raise ParameterError(f"{n}dstar_cm_sqrtHz_per_W / {n}netd_mK: give exactly one "
+                                 "of them")
         if self.scan == "parallel" and self.n_detectors is None:
             raise ParameterError(f"{n}n_detectors: required for scan = 'parallel' (Eq 9.18)")
         _check_display_table(n, self.display_mtf_freq_eye_cy_mrad, self.display_mtf_h,
@@ -414,6 +432,8 @@ class ThermalImager(FrontEnd):
 
         if ("f_number" in cfg) == ("aperture_mm" in cfg):
             fail("imager.f_number / imager.aperture_mm: give exactly one of them")
+        if ("dstar_cm_sqrtHz_per_W" in cfg) == ("netd_mK" in cfg):
+            fail("imager.dstar_cm_sqrtHz_per_W / imager.netd_mK: give exactly one of them")
         if "aperture_mm" in cfg and 10.0 * cfg["focal_length_cm"] / cfg["aperture_mm"] < 0.5:
             fail(f"imager.aperture_mm = {cfg['aperture_mm']!r} mm: the F-number "
                  f"{10.0 * cfg['focal_length_cm'] / cfg['aperture_mm']:.3g} it gives with "
@@ -477,7 +497,8 @@ class ThermalImager(FrontEnd):
         return cls(
             f_number=f_number,
             focal_length_cm=fo,
-            dstar_cm_sqrtHz_per_W=cfg["dstar_cm_sqrtHz_per_W"],
+            dstar_cm_sqrtHz_per_W=cfg.get("dstar_cm_sqrtHz_per_W"),
+            netd_mK=cfg.get("netd_mK"),
             pitch_h_um=pitch["h"],
             pitch_v_um=pitch["v"],
             detector_h_um=det["h"],
@@ -498,6 +519,7 @@ class ThermalImager(FrontEnd):
             n_detectors=cfg.get("n_detectors"),
             scan_blur_um=cfg["scan_blur_um"],
             jitter_rms_mrad=cfg["jitter_rms_mrad"],
+            **motion_config(cfg),
             sensor_mtf_coef=cfg.get("sensor_mtf_coef"),
             sensor_mtf_exponent=cfg["sensor_mtf_exponent"],
             electronics_cutoff_fraction=cfg.get("electronics_cutoff_fraction"),
@@ -540,11 +562,29 @@ class ThermalImager(FrontEnd):
         return jnp.sqrt(self.scan_efficiency * self.n_detectors * det_area * 1e-8
                         / (fov_rad2 * self.focal_length_cm**2))
 
+    def sn_det_per_dstar(self):
+        """SN_det / D*_peak (Eq 9.10): 1e-3 delta Fo eta pi tau / (4 sqrt(2) F#^2), in
+        K^-1 s^-1/2 mrad^-1 per cm sqrt(Hz)/W."""
+        return (1e-3 * self.delta() * self.focal_length_cm * self.efficiency() * jnp.pi
+                * self.optics_transmission / (4.0 * jnp.sqrt(2.0) * self.f_number**2))
+
+    def dstar(self):
+        """D*_peak, cm sqrt(Hz)/W: given, or the one whose NETD (:meth:`netd_K`) is netd_mK.
+
+        NETD = 1/(SN_det sqrt(Omega_pix / T_CCD)) with SN_det = D* (SN_det/D*) (Eq 9.10)
+        inverts to D* = 1/(NETD (SN_det/D*) sqrt(Omega_pix / T_CCD)), at this imager's own
+        band, F-number, transmission, focal length, efficiency (Eqs 9.17-9.18) and frame
+        rate; NETD in K = 1e-3 netd_mK.
+        """
+        if self.dstar_cm_sqrtHz_per_W is not None:
+            return self.dstar_cm_sqrtHz_per_W
+        ph, pv = self.sample_pitch_mrad()
+        return 1.0 / (1e-3 * self.netd_mK * self.sn_det_per_dstar()
+                      * jnp.sqrt(ph * pv / self.frame_rate_hz))
+
     def sn_det(self):
         """SN_det (Eq 9.10, docs/model.md section 7): 1 K, 1 s, 1 mrad^2; K^-1 s^-1/2 mrad^-1."""
-        return (1e-3 * self.delta() * self.focal_length_cm * self.efficiency()
-                * self.dstar_cm_sqrtHz_per_W * jnp.pi * self.optics_transmission
-                / (4.0 * jnp.sqrt(2.0) * self.f_number**2))
+        return self.sn_det_per_dstar() * self.dstar()
 
     def gamma_det(self):
         """Gamma_det = 1/SN_det^2, K^2 s mrad^2: the detector noise variance density."""
@@ -558,6 +598,9 @@ class ThermalImager(FrontEnd):
     def netd_K(self, frame_rate_hz=None):
         """Per-pixel, per-frame NETD, K: 1/(SN_det sqrt(Omega_pix t_frame)).
 
+        For an imager given by ``netd_mK`` this returns 1e-3 netd_mK at its own frame rate
+        (the D* of :meth:`dstar` is its inverse).
+
         Omega_pix = Hpit Vpit / Fo^2 (mrad^2) is the sample cell, t_frame = 1/frame_rate
         (default: the imager's own frame rate). About 0.034 K for the sanity design of
         docs/model.md section 7.
@@ -565,6 +608,24 @@ class ThermalImager(FrontEnd):
         rate = self.frame_rate_hz if frame_rate_hz is None else jnp.asarray(frame_rate_hz, float)
         ph, pv = self.sample_pitch_mrad()
         return 1.0 / (self.sn_det() * jnp.sqrt(ph * pv / rate))
+
+    def dwell_time_s(self):
+        """Parallel scan: the time a scene point is integrated per frame, s (Eq 9.18's
+        reading): eta_scan N_det Hdet Vpit / (FOV_H FOV_V Fo^2 T_CCD).
+
+        The scan moves the image across one detector's active width Hdet/Fo in
+        eta_scan (Hdet/Fo) / (FOV_H T_CCD); N_det Vpit / (Fo FOV_V) detectors (the TDI
+        stages) see the point in turn. Angles in mrad: Hdet/Fo = 0.1 detector_h_um / Fo_cm.
+        """
+        det_h = 0.1 * self.detector_h_um / self.focal_length_cm
+        pv = 0.1 * self.pitch_v_um / self.focal_length_cm
+        return (self.scan_efficiency * self.n_detectors * det_h * pv
+                / (self.fov_h_mrad * self.fov_v_mrad * self.frame_rate_hz))
+
+    def smear_time_s(self):
+        """Integration time of the smear MTF, s: t_int (staring) or the dwell time
+        (:meth:`dwell_time_s`, parallel scan)."""
+        return self.t_int_s if self.scan == "staring" else self.dwell_time_s()
 
     def magnification(self):
         """System magnification SMAG (Eq 4.2) from the display and the vertical field."""
@@ -578,9 +639,9 @@ class ThermalImager(FrontEnd):
                "v": [optics, Detector.from_size(self.detector_v_um, fo)]}
         if self.scan == "parallel":
             pre["h"].append(Detector.from_size(self.scan_blur_um, fo))
-        jit = Gaussian(self.jitter_rms_mrad)
+        motion = dict(zip(("h", "v"), motion_mtfs(self, self.smear_time_s())))
         for a in ("h", "v"):
-            pre[a].append(jit)
+            pre[a].extend(motion[a])
             if self.sensor_mtf_coef is not None:
                 beta = self.sensor_mtf_coef ** (-1.0 / self.sensor_mtf_exponent)
                 pre[a].append(ProximityFocus(beta, self.sensor_mtf_exponent))
@@ -649,6 +710,7 @@ class ThermalImager(FrontEnd):
             "fov_h_mrad": fl(self.fov_h_mrad),
             "fov_v_mrad": fl(self.fov_v_mrad),
             "dstar_cm_sqrtHz_per_W": fl(self.dstar_cm_sqrtHz_per_W),
+            "netd_mK": fl(self.netd_mK),
             "frame_rate_hz": fl(self.frame_rate_hz),
             "integration_time_s": fl(self.integration_time_s),
             "scn_tmp_K": fl(self.scn_tmp_K),
@@ -657,6 +719,7 @@ class ThermalImager(FrontEnd):
             "n_detectors": fl(self.n_detectors),
             "scan_blur_um": fl(self.scan_blur_um),
             "jitter_rms_mrad": fl(self.jitter_rms_mrad),
+            **{k: fl(getattr(self, k)) for k in MOTION_KEYS},
             "sensor_mtf_coef": fl(self.sensor_mtf_coef),
             "sensor_mtf_exponent": fl(self.sensor_mtf_exponent),
             "electronics_cutoff_fraction": fl(self.electronics_cutoff_fraction),
@@ -684,12 +747,22 @@ class ThermalImager(FrontEnd):
         }
 
 
-def staring_imager(*, f_number, focal_length_cm, pitch_um, dstar_cm_sqrtHz_per_W,
-                   display, fill_factor=1.0, pixels=(256, 256), band_um=(3.0, 5.0),
+def netd_mK(imager):
+    """Per-pixel, per-frame NETD of ``imager`` in mK at its own frame rate
+    (:meth:`ThermalImager.netd_K`), or None for a front end that is not thermal."""
+    if not isinstance(imager, ThermalImager):
+        return None
+    return 1e3 * float(imager.netd_K())
+
+
+def staring_imager(*, f_number, focal_length_cm, pitch_um, display,
+                   dstar_cm_sqrtHz_per_W=None, fill_factor=1.0, pixels=(256, 256),
+                   band_um=(3.0, 5.0),
                    optics_transmission=0.8, frame_rate_hz=60.0, scn_tmp_K=10.0,
                    observer=None, **kwargs) -> ThermalImager:
     """Convenience constructor of a square-pitch staring imager (Python values or tracers).
 
+    Give ``dstar_cm_sqrtHz_per_W`` or (as a keyword) ``netd_mK``.
     fill_factor is linear per axis (active size = fill_factor pitch). ``display`` is a
     :class:`~ttpjax.display.Display`; the observer's field defaults to the display's.
     Other keywords go to :class:`ThermalImager`.

@@ -32,6 +32,7 @@ import math
 import numpy as np
 from scipy.integrate import quad
 
+from ._motion import motion_specs
 from .mtf import from_spec as _base_from_spec
 
 PLANCK_C1 = 1.191042972e4  # 2 h c^2 in W um^4 cm^-2 sr^-1
@@ -98,20 +99,50 @@ def thermal_efficiency(spec):
                      / (fov_rad2 * spec["focal_length_cm"] ** 2))
 
 
-def thermal_sn_det(spec):
-    """SN_det (Eq 9.10 as docs/model.md section 7 reads it), K^-1 s^-1/2 mrad^-1."""
+def _sn_det_unit_dstar(spec):
+    """SN_det of D* = 1 cm sqrt(Hz)/W (Eq 9.10), K^-1 s^-1/2 mrad^-1."""
     delta = delta_planck(spec["wavelength_um"], spec["spectral_response"])
     return (1e-3 * delta * spec["focal_length_cm"] * thermal_efficiency(spec)
-            * spec["dstar_cm_sqrtHz_per_W"] * math.pi * spec["optics_transmission"]
+            * math.pi * spec["optics_transmission"]
             / (4.0 * math.sqrt(2.0) * spec["f_number"] ** 2))
+
+
+def _cell_mrad2(spec):
+    fo = spec["focal_length_cm"]
+    return (0.1 * spec["pitch_h_um"] / fo) * (0.1 * spec["pitch_v_um"] / fo)
+
+
+def thermal_dstar(spec):
+    """D*_peak (cm sqrt(Hz)/W): given, or from netd_mK by inverting :func:`thermal_netd_K`
+    at the spec's own frame rate: D* = 1/(NETD SN_det(D* = 1) sqrt(cell / frame_rate))."""
+    if spec.get("dstar_cm_sqrtHz_per_W") is not None:
+        return spec["dstar_cm_sqrtHz_per_W"]
+    netd_K = 1e-3 * spec["netd_mK"]
+    return 1.0 / (netd_K * _sn_det_unit_dstar(spec)
+                  * math.sqrt(_cell_mrad2(spec) / spec["frame_rate_hz"]))
+
+
+def thermal_sn_det(spec):
+    """SN_det (Eq 9.10 as docs/model.md section 7 reads it), K^-1 s^-1/2 mrad^-1."""
+    return _sn_det_unit_dstar(spec) * thermal_dstar(spec)
 
 
 def thermal_netd_K(spec, frame_rate_hz=None):
     """Per-pixel per-frame NETD (K) = 1/(SN_det sqrt(Hpit Vpit / Fo^2 / frame_rate))."""
     rate = spec["frame_rate_hz"] if frame_rate_hz is None else frame_rate_hz
+    return 1.0 / (thermal_sn_det(spec) * math.sqrt(_cell_mrad2(spec) / rate))
+
+
+def thermal_smear_time_s(spec):
+    """Integration time of the smear MTF (s): t_int (staring, default 1/T_CCD) or, for a
+    parallel scan, the dwell time eta_scan N_det Hdet Vpit / (FOV_H FOV_V Fo^2 T_CCD)."""
+    if spec["scan"] == "staring":
+        t_int = spec["integration_time_s"]
+        return 1.0 / spec["frame_rate_hz"] if t_int is None else t_int
     fo = spec["focal_length_cm"]
-    cell = (0.1 * spec["pitch_h_um"] / fo) * (0.1 * spec["pitch_v_um"] / fo)
-    return 1.0 / (thermal_sn_det(spec) * math.sqrt(cell / rate))
+    return (spec["scan_efficiency"] * spec["n_detectors"] * (0.1 * spec["detector_h_um"] / fo)
+            * (0.1 * spec["pitch_v_um"] / fo)
+            / (spec["fov_h_mrad"] * spec["fov_v_mrad"] * spec["frame_rate_hz"]))
 
 
 def _ezoom_specs(pitch, stages, interpolation):
@@ -147,8 +178,9 @@ def thermal_system_spec(spec: dict) -> dict:
            "v": [optics, {"kind": "detector", "width_mrad": 0.1 * spec["detector_v_um"] / fo}]}
     if spec["scan"] == "parallel":
         pre["h"].append({"kind": "detector", "width_mrad": 0.1 * spec["scan_blur_um"] / fo})
+    motion = dict(zip(("h", "v"), motion_specs(spec, thermal_smear_time_s(spec))))
     for a in ("h", "v"):
-        pre[a].append({"kind": "gaussian", "sigma_mrad": spec["jitter_rms_mrad"]})
+        pre[a].extend(motion[a])
         if spec["sensor_mtf_coef"] is not None:
             b = spec["sensor_mtf_exponent"]
             pre[a].append({"kind": "proximity_focus",
