@@ -181,6 +181,12 @@ def test_evaluate_json_each_scenario(name, tmp_path):
     r = out["range_km_at_probability"]
     if None not in r.values():
         assert r["0.5"] > r["0.8"] > r["0.9"] > 0.0
+    # the NETD the thermal front end computes (tests/imagers/test_netd.py), null otherwise
+    imager = S.load(name).imager
+    if S.read(name)["imager"]["type"] == "thermal":
+        assert out["netd_mK"] == pytest.approx(1e3 * float(imager.netd_K()), rel=1e-12)
+    else:
+        assert out["netd_mK"] is None
     assert list(tmp_path.iterdir()) == []
 
 

@@ -261,8 +261,9 @@ def cmd_init(args) -> int:
 def cmd_evaluate(args) -> int:
     import numpy as np
 
+    from .imagers.thermal import netd_mK
     from .performance import evaluate
-    from .report import format_pairs, format_table
+    from .report import format_pairs, format_table, netd_pairs
 
     dump = _check_out_path(args.dump, (".toml",), key="--dump")
     cfg, sc = _load(args)
@@ -290,6 +291,7 @@ def cmd_evaluate(args) -> int:
         "srr_h": perf.srr_h,
         "srr_v": perf.srr_v,
         "range_km_at_probability": at_p,
+        "netd_mK": netd_mK(sc.imager),
     }
     head = format_pairs([
         ("scenario", f"{sc.name}: {sc.description}"),
@@ -297,6 +299,7 @@ def cmd_evaluate(args) -> int:
                  f"{sc.task.ttpf}, {sc.task.direction} metric)"),
         *[(f"range at P = {k}", "not crossed in 0.01-100 km" if v is None else f"{v:.4g} km")
           for k, v in at_p.items()],
+        *netd_pairs(obj["netd_mK"]),
     ])
     cols = [perf.range_km, perf.contrast, perf.ttp_h, perf.ttp_v, perf.n_resolved,
             perf.n_sampled, perf.srr_h, perf.srr_v, perf.probability, perf.probability_measured]

@@ -59,6 +59,9 @@ OUTPUT_KEYS = {
         "range_km_at_probability": "object keyed by \"0.5\", \"0.8\", \"0.9\": range in km "
                                    "where the model probability falls to that value, null "
                                    "when it is not crossed within 0.01-100 km",
+        "netd_mK": "thermal imagers: per-pixel, per-frame NETD in mK at the imager's frame "
+                   "rate (the one its D* gives, or imager.netd_mK as given); null for other "
+                   "front ends",
     },
     "curves": {
         "scenario": "scenario name",
@@ -213,6 +216,13 @@ def format_table(headers, rows, digits=4) -> str:
            "  ".join("-" * w for w in widths)]
     out += ["  ".join(align(c, i) for i, c in enumerate(r)).rstrip() for r in cells]
     return "\n".join(out)
+
+
+def netd_pairs(netd_mK) -> list:
+    """The ``ttpjax evaluate`` text line of a thermal imager's NETD (mK); none for None."""
+    if netd_mK is None:
+        return []
+    return [("NETD", f"{netd_mK:.4g} mK (per pixel, per frame)")]
 
 
 def format_pairs(pairs) -> str:
