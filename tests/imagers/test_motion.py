@@ -51,8 +51,12 @@ CONFIGS = {
     "ebccd": ebccd_config,
     "thermal-staring": lambda: scenarios.load_config("lwir-staring"),
     "thermal-parallel": parallel_config,
+    "laser-gated": lambda: scenarios.load_config("lrg-speckle"),
 }
-NO_SMEAR = {"i2-direct"}  # a direct-view tube has no integration time: jitter only
+# a direct-view tube has no integration time (the eye integrates), the gated imager's pulse
+# is nanoseconds: jitter only
+NO_SMEAR = {"i2-direct", "laser-gated"}
+RANGE_KM = 3.0  # the laser-gated imager's System depends on range
 THERMAL = {"thermal-staring", "thermal-parallel"}  # they had jitter_rms_mrad already
 
 
@@ -66,8 +70,14 @@ def _motion_for(name):
     return {"jitter_rms_mrad": MOTION["jitter_rms_mrad"]} if name in NO_SMEAR else MOTION
 
 
+def _system(imager):
+    return imager.system_at(RANGE_KM) if imager.range_dependent else imager.system()
+
+
 def _reference_spec(imager):
     spec = imager.spec()
+    if spec["type"] == "laser-gated":
+        return RT.laser_gated_system_spec(spec, RANGE_KM)
     return RT.thermal_system_spec(spec) if spec["type"] == "thermal" else RR.system_spec(spec)
 
 
@@ -75,8 +85,8 @@ def _reference_spec(imager):
 def test_zero_motion_is_the_model_without_it(name):
     cfg = CONFIGS[name]()
     zeros = {k: 0.0 for k in _motion_for(name) if not (name in THERMAL and k.startswith("jit"))}
-    base = scenarios.build(cfg).imager.system()
-    given = scenarios.build(_with(cfg, zeros)).imager.system()
+    base = _system(scenarios.build(cfg).imager)
+    given = _system(scenarios.build(_with(cfg, zeros)).imager)
     # the same kept components and peak search, and the same numbers everywhere
     assert structure(given) == structure(base)
     assert system_spec(given) == system_spec(base)
@@ -85,7 +95,7 @@ def test_zero_motion_is_the_model_without_it(name):
 @pytest.mark.parametrize("name", CONFIGS)
 def test_motion_chains_match_the_reference_path(name):
     imager = scenarios.build(_with(CONFIGS[name](), _motion_for(name))).imager
-    sys = imager.system()
+    sys = _system(imager)
     ref = _reference_spec(imager)
     f = np.linspace(0.0, 3.0 / float(sys.sample_pitch_h_mrad or 0.1), 97)
     for chain in ("h_pre", "v_pre"):

@@ -48,11 +48,12 @@ import numpy as np
 
 from .._numerics import as_float, safe_sqrt
 from ..display import check_glare
-from ..mtf import MTF, Detector, ObscuredDiffraction, ProximityFocus, display_spot
+from ..mtf import MTF, Detector, ObscuredDiffraction, ProximityFocus, display_spot, jitter
 from ..params import Domain, Param
 from ..performance import Target
 from ..system import NoiseSource, Observer, System, observer_from_config
 from ._base import FrontEnd
+from ._motion import JITTER_PARAM
 
 GL_SPECKLE = 24  # Gauss-Legendre nodes per piece of int_0^1 MTF_optics(nu) d nu
 
@@ -112,7 +113,9 @@ class LaserGatedImager(FrontEnd):
     display_spot_h_mm / display_spot_v_mm (0.306 / 0.237, equivalent widths on the display),
     viewing_distance_cm (38.1), luminance_fL (5), glare_fL (0), magnification_per_m
     (0.01028: M = 0.01028 R with R in m, Eq D.5), shots (N of Eq D.11; a float leaf),
-    speckle_contrast (1 coherent, 0 incoherent), target_eye_mrad (31). ``observer``: Barten
+    speckle_contrast (1 coherent, 0 incoherent), target_eye_mrad (31), jitter_rms_mrad
+    (line-of-sight jitter, pre-noise, :mod:`ttpjax.imagers._motion`; 0 in the report).
+    ``observer``: Barten
     CTF with field = the 295 x 200 pixel image at 70.9 px/cm and 38.1 cm (5.15 deg).
     """
 
@@ -159,6 +162,7 @@ class LaserGatedImager(FrontEnd):
                   high=100_000, default=200),
             Param("display_pixels_per_cm", "float", "1/cm", "display pixel density",
                   high=1e4, default=70.9, **_POS),
+            JITTER_PARAM,
             Param("observer", "table", "", "observer: field_deg (default: the image), eyes, "
                   "ctf/mtf models", default={}),
         ),
@@ -181,6 +185,7 @@ class LaserGatedImager(FrontEnd):
     shots: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
     speckle_contrast: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
     target_eye_mrad: jnp.ndarray = eqx.field(converter=as_float, default=31.0)
+    jitter_rms_mrad: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     observer: Observer = eqx.field(default_factory=lambda: Observer(field_deg=5.152))
 
     def check_consistency(self):
@@ -197,7 +202,8 @@ class LaserGatedImager(FrontEnd):
         keys = ("wavelength_um", "aperture_mm", "obscuration", "focal_length_mm",
                 "detector_um", "proximity_beta_cy_mrad", "proximity_gamma",
                 "display_spot_h_mm", "display_spot_v_mm", "viewing_distance_cm",
-                "luminance_fL", "glare_fL", "magnification_per_m", "target_eye_mrad")
+                "luminance_fL", "glare_fL", "magnification_per_m", "target_eye_mrad",
+                "jitter_rms_mrad")
         coherent = cfg["mode"] == "coherent"
         field = image_field_deg(cfg["image_pixels_h"], cfg["image_pixels_v"],
                                 cfg["display_pixels_per_cm"], cfg["viewing_distance_cm"])
@@ -235,10 +241,11 @@ class LaserGatedImager(FrontEnd):
         disp_v = display_spot(self.display_spot_v_mm, self.viewing_distance_cm, m)
         post_h, post_v = (prox, det, disp_h), (prox, det, disp_v)
         psd = SpecklePSD(optics)
+        pre = (optics, jitter(self.jitter_rms_mrad))
         return System(
-            h_pre=(optics,),
+            h_pre=pre,
             h_post=post_h,
-            v_pre=(optics,),
+            v_pre=pre,
             v_post=post_v,
             noise=(NoiseSource(self.speckle_density(), (psd,) + post_h, (psd,) + post_v),),
             luminance_fL=self.luminance_fL,
@@ -264,7 +271,7 @@ class LaserGatedImager(FrontEnd):
                  "detector_um", "proximity_beta_cy_mrad", "proximity_gamma",
                  "display_spot_h_mm", "display_spot_v_mm", "viewing_distance_cm",
                  "luminance_fL", "glare_fL", "magnification_per_m", "shots",
-                 "speckle_contrast", "target_eye_mrad")
+                 "speckle_contrast", "target_eye_mrad", "jitter_rms_mrad")
         out = {"type": "laser-gated"}
         out.update({k: float(np.asarray(getattr(self, k))) for k in names})
         out["observer"] = {

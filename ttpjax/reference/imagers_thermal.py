@@ -32,7 +32,7 @@ import math
 import numpy as np
 from scipy.integrate import quad
 
-from ._motion import motion_specs
+from ._motion import jitter_spec, motion_specs
 from .mtf import from_spec as _base_from_spec
 
 PLANCK_C1 = 1.191042972e4  # 2 h c^2 in W um^4 cm^-2 sr^-1
@@ -266,8 +266,9 @@ def laser_gated_system_spec(spec: dict, range_km: float) -> dict:
     post_v = [prox, det, disp(spec["display_spot_v_mm"])]
     psd = {"kind": "speckle_psd", "wavelength_um": spec["wavelength_um"],
            "aperture_mm": spec["aperture_mm"], "obscuration": spec["obscuration"]}
+    pre = [optics, jitter_spec(spec)]
     return {
-        "h_pre": [optics], "h_post": post_h, "v_pre": [optics], "v_post": post_v,
+        "h_pre": pre, "h_post": post_h, "v_pre": pre, "v_post": post_v,
         "noise": [{"density": spec["speckle_contrast"] ** 2 / spec["shots"],
                    "h_filters": [psd] + post_h, "v_filters": [psd] + post_v}],
         "luminance_fL": spec["luminance_fL"], "glare_fL": spec["glare_fL"],
