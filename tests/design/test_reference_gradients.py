@@ -1,7 +1,8 @@
 """Gradient registry: every freeable parameter of every front end against the reference path.
 
 For each front end (one scenario each: generic, reflective, image intensifier direct view,
-I2-CCD, EBCCD, thermal staring and parallel scan, laser range-gated) the registry
+I2-CCD, EBCCD, thermal staring, parallel scan and staring given by its NETD, laser
+range-gated) the registry
 :data:`FRONT_ENDS` lists every parameter that the design layer lets a user free
 (:func:`freeable`, derived from ``ttpjax.design.check_params`` over every numeric key of
 the validated scenario) either as a check, with its finite-difference step, tolerance and
@@ -93,6 +94,14 @@ def scenario(name):
     return lambda: scenarios.load_config(name)
 
 
+def netd_config():
+    """lwir-staring given by its NETD (imager.netd_mK, 35.5 mK: about the NETD of its D*)
+    instead of D*."""
+    raw = scenarios.read("lwir-staring")
+    im = {k: v for k, v in raw["imager"].items() if k != "dstar_cm_sqrtHz_per_W"}
+    return scenarios.validate_config(dict(raw, name="lwir-netd", imager=dict(im, netd_mK=35.5)))
+
+
 def freeable(config):
     """Every key the design layer lets a user free in ``config``: the numeric keys of the
     whole scenario (``config_paths.numeric_paths``) that ``design.check_params`` accepts."""
@@ -162,6 +171,17 @@ WEAK_NOISE = Check(step=1e-2, rtol=1e-5, reason=(
     "8.2e-6 at that step); they enter through a tiny share of the noise, so a 1e-2 step "
     "keeps the truncation small (measured 9.4e-7, 1.4e-7 and 1.3e-7)"))
 ZERO_LIMIT = "0 is the lower limit of its domain: a relative step there is empty"
+MOTION_SHARED = ("the line-of-sight motion of the CCD read-out that I2-CCD and EBCCD share "
+                 "(ttpjax.imagers.intensifier, reference _ccd_system), checked on i2-ccd")
+MOTION_KEYS = ("jitter_rms_mrad", "smear_rate_h_mrad_per_s", "smear_rate_v_mrad_per_s",
+               "vibration_h_mrad", "vibration_v_mrad")
+
+
+def motion_moved(jitter, smear_h, smear_v, vibration_h, vibration_v):
+    """``moved`` entries for the motion keys (0, their default, is their domain limit),
+    each about a fifth to a half of a pixel of blur."""
+    return {f"imager.{k}": (v, ZERO_LIMIT) for k, v in zip(
+        MOTION_KEYS, (jitter, smear_h, smear_v, vibration_h, vibration_v)) if v is not None}
 
 
 def zero(reason):
@@ -204,14 +224,17 @@ FRONT_ENDS = {
         config=_REFLECTIVE, range_km=4.5,
         moved={"imager.optics_blur_mrad": (0.02, ZERO_LIMIT),
                "imager.frames_integrated": (2.0, "1 is the lower limit of its domain"),
-               "imager.gain": (2.0, "1 is the lower limit of its domain")},
+               "imager.gain": (2.0, "1 is the lower limit of its domain"),
+               # 0.099 mrad pixels, 1/60 s: smear 0.05 and 0.033 mrad
+               **motion_moved(0.02, 3.0, 2.0, 0.02, 0.015)},
         checks=_checks([
             "imager.illuminance_fc", "imager.optics_transmission", "imager.focal_length_cm",
             "imager.f_number", "imager.optics_blur_mrad", "imager.pitch_h_um",
             "imager.pitch_v_um", "imager.fill_factor_h", "imager.fill_factor_v",
             "imager.frame_rate_hz", "imager.dark_electrons", "imager.read_noise_electrons",
             "imager.gain", "imager.noise_exponent", "imager.frames_integrated", "imager.cte",
-            "imager.filter_cutoff", "imager.filter_poles", "imager.display.luminance_fL"],
+            "imager.filter_cutoff", "imager.filter_poles", "imager.display.luminance_fL",
+            *(f"imager.{k}" for k in MOTION_KEYS)],
             cte=CTE, dark_electrons=WEAK_NOISE, frame_rate_hz=WEAK_NOISE,
             read_noise_electrons=WEAK_NOISE,
             frames_integrated=zero("F_INT enters the snapshot and integrating temporal "
@@ -220,8 +243,10 @@ FRONT_ENDS = {
                   "imager.display.magnification": AUTO_MAGNIFICATION}),
     "i2-direct": FrontEnd(
         config=_I2, range_km=0.45,
-        moved={"imager.optics_blur_mrad": (0.02, ZERO_LIMIT)},
+        moved={"imager.optics_blur_mrad": (0.02, ZERO_LIMIT),
+               "imager.jitter_rms_mrad": (0.05, ZERO_LIMIT)},
         checks=_checks([
+            "imager.jitter_rms_mrad",
             "imager.optics_transmission", "imager.ebi_fc", "imager.noise_factor",
             "imager.focal_length_cm", "imager.f_number", "imager.optics_blur_mrad",
             "imager.tube_mtf_beta_cy_mm", "imager.tube_mtf_gamma", "imager.tube_gain_fL_fc",
@@ -232,7 +257,10 @@ FRONT_ENDS = {
         excluded=core_exclusions(_I2())),
     "i2-ccd": FrontEnd(
         config=_I2CCD, range_km=2.0,
+        # 0.2 mrad pixels, 1/60 s: smear 0.1 and 0.067 mrad
+        moved=motion_moved(0.04, 6.0, 4.0, 0.04, 0.03),
         checks=_checks([
+            *(f"imager.{k}" for k in MOTION_KEYS),
             "imager.f_number", "imager.ebi_fc", "imager.tube_gain_fL_fc",
             "imager.reduction_h", "imager.coupling_transmission",
             "imager.taper_fiber_pitch_um", "imager.relay_sigma_um",
@@ -264,12 +292,16 @@ FRONT_ENDS = {
                       "tube_mtf_gamma")},
                   **{f"imager.{k}": CCD_SHARED for k in (
                       "fill_factor_h", "fill_factor_v", "frame_rate_hz", "cte",
-                      "filter_cutoff", "filter_poles")}}),
+                      "filter_cutoff", "filter_poles")},
+                  **{f"imager.{k}": MOTION_SHARED for k in MOTION_KEYS}}),
     "thermal-staring": FrontEnd(
         config=_THERMAL, range_km=3.0,
         moved={"imager.fill_factor": (0.9, "1 is the upper limit of its domain"),
-               "imager.boost_gain": (1.5, "1 is the lower limit of its domain")},
+               "imager.boost_gain": (1.5, "1 is the lower limit of its domain"),
+               # 0.075 mrad pixels, t_int 2 ms: smear 0.04 and 0.03 mrad
+               **motion_moved(None, 20.0, 15.0, 0.015, 0.01)},
         checks=_checks([
+            *(f"imager.{k}" for k in MOTION_KEYS[1:]),
             "imager.f_number", "imager.focal_length_cm", "imager.optics_transmission",
             "imager.pitch_um", "imager.fill_factor", "imager.dstar_cm_sqrtHz_per_W",
             "imager.frame_rate_hz", "imager.integration_time_s", "imager.scn_tmp_K",
@@ -289,7 +321,10 @@ FRONT_ENDS = {
         r50=("imager.scn_tmp_K",)),
     "thermal-parallel": FrontEnd(
         config=parallel_scan_config, range_km=3.0,
+        # the dwell time (1.8e-5 s) sets the smear: 0.037 mrad at 2000 mrad/s
+        moved=motion_moved(None, 2000.0, None, None, None),
         checks=_checks([
+            "imager.smear_rate_h_mrad_per_s",
             "imager.f_number", "imager.pitch_um", "imager.dstar_cm_sqrtHz_per_W",
             "imager.frame_rate_hz", "imager.scan_efficiency", "imager.scan_blur_um",
             "imager.scn_tmp_K", "imager.fov_h_deg", "imager.fov_v_deg",
@@ -303,13 +338,25 @@ FRONT_ENDS = {
                   **{f"imager.{k}": THERMAL_SHARED for k in (
                       "focal_length_cm", "optics_transmission", "fill_factor",
                       "boost_gain", "jitter_rms_mrad", "electronics_poles",
-                      "sensor_mtf_exponent")},
+                      "sensor_mtf_exponent", "smear_rate_v_mrad_per_s", "vibration_h_mrad",
+                      "vibration_v_mrad")},
                   "target.delta_t_K": THERMAL_SHARED}),
+    "thermal-netd": FrontEnd(
+        config=netd_config, range_km=3.0,
+        checks=_checks(["imager.netd_mK"]),
+        excluded={**core_exclusions(netd_config()),
+                  "target.scene_contrast_temperature_K": SCN_TIED,
+                  **{p: THERMAL_SHARED for p in freeable(netd_config())
+                     if p.startswith("imager.") and p != "imager.netd_mK"
+                     and not p.startswith(("imager.display.", "imager.observer."))}},
+        r50=("imager.netd_mK",)),
     "laser-gated": FrontEnd(
         config=_LRG, range_km=3.0,
         moved={"imager.glare_fL": (0.5, ZERO_LIMIT),
-               "imager.speckle_contrast": (0.9, "1 is the upper limit of its domain")},
+               "imager.speckle_contrast": (0.9, "1 is the upper limit of its domain"),
+               "imager.jitter_rms_mrad": (0.005, ZERO_LIMIT)},  # half a 0.0104 mrad pixel
         checks=_checks([
+            "imager.jitter_rms_mrad",
             "imager.wavelength_um", "imager.aperture_mm", "imager.obscuration",
             "imager.focal_length_mm", "imager.detector_um", "imager.proximity_beta_cy_mrad",
             "imager.proximity_gamma", "imager.display_spot_h_mm", "imager.display_spot_v_mm",

@@ -7,6 +7,7 @@ integrates adaptively and solves band edges with brentq, so agreement checks the
 kernel and band-edge discretisation rather than repeating them.
 """
 
+import dataclasses
 import math
 
 import jax.numpy as jnp
@@ -15,7 +16,7 @@ import pytest
 
 import ttpjax
 import ttpjax.reference.model as ref
-from ttpjax.mtf import Boost, Detector, Diffraction, Gaussian
+from ttpjax.mtf import Boost, Detector, Diffraction, Gaussian, Smear, Vibration
 from ttpjax.system import system_spec
 
 N_DESIGNS = 200
@@ -117,10 +118,32 @@ def _reference(imager, target, atmosphere, task, got):
     }
 
 
-def _check(indices):
+def _with_motion(design, rng):
+    """A design with line-of-sight smear (length up to one pitch over a 1/60 s field) and
+    vibration (amplitude up to 0.3 pitch) before noise, drawn from ``rng`` (the designs'
+    own draws are untouched)."""
+    imager, *rest = design
+    nyq = rest[-1]
+    pitch = 0.5 / nyq
+    t = 1.0 / 60.0
+
+    def motion():
+        return (Smear(rng.uniform(0.0, 1.0) * pitch / t, t),
+                Vibration(rng.uniform(0.0, 0.3) * pitch))
+
+    moved = dataclasses.replace(imager, h_pre=imager.h_pre + motion(),
+                                v_pre=imager.v_pre + motion())
+    return (moved, *rest)
+
+
+#: The FAST designs with motion (tests/imagers/test_motion.py checks the front ends' own).
+MOTION_DESIGNS = [_with_motion(DESIGNS[i], np.random.default_rng(1000 + i)) for i in FAST]
+
+
+def _check(indices, designs=DESIGNS):
     failures = []
     for i in indices:
-        imager, target, atmosphere, task, nyq = DESIGNS[i]
+        imager, target, atmosphere, task, nyq = designs[i]
         got = _jax(imager, target, atmosphere, task, nyq)
         assert got["ok"], f"design {i}: P = 0.5 not bracketed in 1 m .. 1000 km"
         want = _reference(imager, target, atmosphere, task, got)
@@ -136,6 +159,12 @@ def _check(indices):
 def test_parity_registry(chunk):
     """The FAST designs, in two halves."""
     _check(FAST[chunk::2])
+
+
+@pytest.mark.slow
+def test_parity_registry_with_motion():
+    """The FAST designs with smear and vibration (sinc and J0 lobes in the band)."""
+    _check(range(len(MOTION_DESIGNS)), MOTION_DESIGNS)
 
 
 @pytest.mark.slow
