@@ -34,9 +34,11 @@ _PUBLIC = {
     "scenarios": "scenarios",
     "config_paths": "config_paths",
     "curves": "curves",
+    "distributions": "distributions",
     "spectra": "spectra",
     "sweep": "sweep",
     "system": "system",
+    "uncertainty": "uncertainty",
     "units": "units",
     # classes and functions
     "Atmosphere": "atmosphere",

@@ -265,7 +265,15 @@ def cmd_evaluate(args) -> int:
     from .report import format_pairs, format_table
 
     dump = _check_out_path(args.dump, (".toml",), key="--dump")
+    plot = _check_out_path(args.plot, FIGURE_SUFFIXES, "--plot")
+    if args.seed is not None and args.uncertainty is None:
+        raise ParameterError("--seed: only with --uncertainty N")
     cfg, sc = _load(args)
+    unc = None
+    if args.uncertainty is not None:  # validates the [uncertainty] section first
+        from .uncertainty import uncertainty
+
+        unc = uncertainty(cfg, args.uncertainty, seed=args.seed or 0)
     if dump is not None:
         from .scenarios import to_toml
 
@@ -290,6 +298,7 @@ def cmd_evaluate(args) -> int:
         "srr_h": perf.srr_h,
         "srr_v": perf.srr_v,
         "range_km_at_probability": at_p,
+        "uncertainty": None,
     }
     head = format_pairs([
         ("scenario", f"{sc.name}: {sc.description}"),
@@ -303,7 +312,22 @@ def cmd_evaluate(args) -> int:
     rows = np.stack([np.asarray(c, float) for c in cols], axis=1).tolist()
     table = format_table(["R km", "C_tgt", "TTP_H", "TTP_V", "N_res", "N_samp", "SRR_H",
                           "SRR_V", "P", "P_meas"], rows)
-    _emit(args, obj, head + "\n\n" + table)
+    text = head + "\n\n" + table
+    if unc is not None:
+        from .report import uncertainty_json, uncertainty_table
+
+        obj["uncertainty"] = uncertainty_json(unc)
+        text += "\n\n" + uncertainty_table(unc)
+    if plot is not None:
+        from . import plots
+
+        task = f"{_task_name(cfg)}, V50 {float(sc.task.v50):g} cycles"
+        fig = (plots.uncertainty_figure(unc, title=sc.name, task=task) if unc is not None
+               else plots.probability_figure({sc.name: (perf.range_km, perf.probability)},
+                                             task=task))
+        plots.save(fig, plot)
+        text += f"\n\nwrote {plot}"
+    _emit(args, obj, text)
     return 0
 
 
@@ -928,6 +952,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dump", metavar="FILE.toml",
                    help="also write the scenario as evaluated (--set applied, every default "
                         "filled in) to FILE.toml; read back, it gives bit-identical results")
+    p.add_argument("--uncertainty", type=int, metavar="N",
+                   help="also the uncertainty bands of P and of the range at P = 0.5 from "
+                        "the scenario's [uncertainty] section: N Monte Carlo samples and the "
+                        "delta method (ttpjax.uncertainty)")
+    p.add_argument("--seed", type=int, metavar="S",
+                   help="the seed of the --uncertainty samples (default 0)")
+    p.add_argument("--plot", metavar="FILE",
+                   help="also save P vs range (.png or .pdf), with the bands under "
+                        "--uncertainty")
     p.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("curves", help="CTF_sys, MTF and noise bandwidth vs frequency",

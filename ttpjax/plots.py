@@ -6,6 +6,8 @@ Every function returns a :class:`matplotlib.figure.Figure` with labelled axes an
 and never touch the user's interactive backend.
 
 * :func:`probability_figure`: P vs range, one curve per design, R50/R80/R90 marked.
+* :func:`uncertainty_figure`: P vs range with the Monte Carlo band shaded and the
+  delta-method band as lines, the range-at-probability intervals marked.
 * :func:`ctf_figure`: CTF_sys H and V against the target contrast line, each direction's
   TTP band hatched in its colour, the half-sample frequencies marked.
 * :func:`mtf_budget_figure`: MTF of each named component and the product, H and V.
@@ -123,6 +125,58 @@ def probability_figure(curves: dict, task: str = "", title: str = "",
         ax.set_ylim(0.0, 1.02)
         ax.set_xlim(left=0.0)
         ax.set_title(" - ".join(t for t in (title, task) if t))
+        ax.legend(loc="upper right")
+    return fig
+
+
+def uncertainty_figure(res, title: str = "", task: str = "") -> Figure:
+    """P vs range with its uncertainty bands, from a
+    :class:`ttpjax.uncertainty.UncertaintyResult`.
+
+    The Monte Carlo band between the outermost percentiles is shaded, inner pairs a shade
+    darker, and its median dashed; P at the scenario's values is the solid line; the
+    delta-method percentiles are dotted lines. At each probability p the Monte Carlo
+    interval of R(p) (outermost percentiles) is a horizontal bar through R(p).
+    """
+    fig = _figure()
+    r = np.asarray(res.range_km, float)
+    q = list(np.asarray(res.percentiles, float))
+    mc = np.asarray(res.probability_percentiles, float)
+    color, delta_color = COLORS[0], COLORS[1]
+    with _style():
+        ax = fig.add_subplot()
+        pairs = [(i, len(q) - 1 - i) for i in range(len(q) // 2)]
+        for n, (lo, hi) in enumerate(pairs):
+            ax.fill_between(r, mc[lo], mc[hi], color=color, alpha=0.18 + 0.12 * n, lw=0,
+                            label=f"Monte Carlo {q[lo]:g}-{q[hi]:g} % ({res.n_samples} "
+                                  "samples)")
+        if len(q) % 2:
+            mid = len(q) // 2
+            ax.plot(r, mc[mid], color=color, lw=1.0, ls="--",
+                    label=f"Monte Carlo {q[mid]:g} %")
+        ax.plot(r, res.probability, color=color, label="at the scenario's values")
+        if res.delta_percentiles is not None:
+            # the delta method's median is P at the scenario's values: not drawn again
+            drawn = [k for k in range(len(q)) if not (len(q) % 2 and k == len(q) // 2)]
+            for k in drawn:
+                ax.plot(r, res.delta_percentiles[k], color=delta_color, lw=1.2, ls=":",
+                        label="delta method " + ", ".join(f"{q[i]:g}" for i in drawn) + " %"
+                        if k == drawn[0] else None)
+        if pairs:
+            lo, hi = pairs[0]
+            for j, p in enumerate(res.probabilities):
+                x0, x1 = res.range_percentiles[lo, j], res.range_percentiles[hi, j]
+                ax.plot([x0, x1], [p, p], color="0.2", lw=2.4, solid_capstyle="butt",
+                        label=f"R{100 * p:g} {q[lo]:g}-{q[hi]:g} %: {x0:.3g}-{x1:.3g} km")
+                ax.plot(res.range_at_probability[j], p, "o", color="0.2", mfc="white", ms=5,
+                        zorder=3)
+        ax.set_xlabel("range (km)")
+        ax.set_ylabel("probability of task performance")
+        ax.set_ylim(0.0, 1.02)
+        ax.set_xlim(left=0.0)
+        inputs = ", ".join(res.inputs)
+        ax.set_title(" - ".join(t for t in (title, task) if t) + f"\nuncertain: {inputs}",
+                     fontsize=9)
         ax.legend(loc="upper right")
     return fig
 

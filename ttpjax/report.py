@@ -5,6 +5,8 @@
 * :func:`format_table`: a plain fixed-width text table.
 * :func:`optimize_table`, :func:`sensitivity_table`: the design search's before/after table
   and a sensitivity table, from numbers computed by :mod:`ttpjax.design`.
+* :func:`uncertainty_table`, :func:`uncertainty_json`: the bands of
+  :func:`ttpjax.uncertainty` as a text table and a JSON object.
 * :data:`OUTPUT_KEYS`: the stable, documented JSON keys of each ``ttpjax`` command (the CLI
   builds its objects against it and the tests check it).
 * :func:`scenarios_markdown`: the text of ``docs/scenarios.md``, generated from the same
@@ -59,6 +61,9 @@ OUTPUT_KEYS = {
         "range_km_at_probability": "object keyed by \"0.5\", \"0.8\", \"0.9\": range in km "
                                    "where the model probability falls to that value, null "
                                    "when it is not crossed within 0.01-100 km",
+        "uncertainty": "with --uncertainty N: the Monte Carlo and delta-method bands "
+                       "(ttpjax.report.uncertainty_json: inputs, percentiles of P at each "
+                       "range and of the range at P = 0.5); null without it",
     },
     "curves": {
         "scenario": "scenario name",
@@ -220,6 +225,93 @@ def format_pairs(pairs) -> str:
     width = max(len(k) for k, _ in pairs)
     return "\n".join(f"{k.ljust(width)}  {fmt(v) if not isinstance(v, str) else v}"
                      for k, v in pairs)
+
+
+def _by_percentile(percentiles, rows) -> dict:
+    """``{"5": row, "50": row, ...}``: one entry per percentile (rows: [q, ...] or None)."""
+    if rows is None:
+        return None
+    return {f"{q:g}": to_jsonable(r) for q, r in zip(percentiles, rows)}
+
+
+def uncertainty_json(res) -> dict:
+    """The bands of a :class:`ttpjax.uncertainty.UncertaintyResult` as a JSON object.
+
+    Keys: ``n_samples``, ``seed``, ``percentiles``; ``inputs`` (config path -> the law in
+    words, its mean and sd in the key's unit, the probability its truncation cuts off);
+    ``ranges_km``; ``probability`` (at the scenario's values); ``probability_mean``,
+    ``probability_sd`` and ``probability_percentiles`` ({"5": [one per range], ...}) of the
+    Monte Carlo; ``delta_sd`` and ``delta_percentiles`` of the delta method (null without
+    it); ``range_km_at_probability`` ({"0.5": {nominal, bracketed, percentiles,
+    bracketed_fraction, delta_sd, delta_percentiles}}, km).
+    """
+    q = res.percentiles
+    ranges = {}
+    for j, p in enumerate(res.probabilities):
+        def col(a, j=j):
+            return None if a is None else a[:, j]
+
+        ranges[f"{p:g}"] = {
+            "nominal": float(res.range_at_probability[j]),
+            "bracketed": bool(res.range_bracketed[j]),
+            "percentiles": _by_percentile(q, col(res.range_percentiles)),
+            "bracketed_fraction": float(res.range_bracketed_fraction[j]),
+            "delta_sd": None if res.range_delta_sd is None else float(res.range_delta_sd[j]),
+            "delta_percentiles": _by_percentile(q, col(res.range_delta_percentiles)),
+        }
+    return to_jsonable({
+        "n_samples": res.n_samples,
+        "seed": res.seed,
+        "percentiles": q,
+        "inputs": {path: {"law": law.describe(), "mean": law.mean(), "sd": law.sd(),
+                          "truncated": law.truncated} for path, law in res.inputs.items()},
+        "ranges_km": res.range_km,
+        "probability": res.probability,
+        "probability_mean": res.probability_mean,
+        "probability_sd": res.probability_sd,
+        "probability_percentiles": _by_percentile(q, res.probability_percentiles),
+        "delta_sd": res.delta_sd,
+        "delta_percentiles": _by_percentile(q, res.delta_percentiles),
+        "range_km_at_probability": ranges,
+    })
+
+
+def uncertainty_table(res) -> str:
+    """The bands of a :class:`ttpjax.uncertainty.UncertaintyResult` as text: the inputs'
+    laws, P per range (the scenario's value, Monte Carlo percentiles, delta-method
+    percentiles and sigma) and the range at each probability."""
+    q = [f"{x:g}%" for x in res.percentiles]
+    lines = [f"uncertainty: {res.n_samples} Monte Carlo samples (seed {res.seed}) of"]
+    law_rows = []
+    for path, law in res.inputs.items():
+        cut = law.truncated
+        law_rows.append([path, law.describe(), law.mean(), law.sd(),
+                         f"{cut:.2g}" if cut >= 1e-12 else "0"])
+    lines.append(format_table(["input", "law", "mean", "sd", "truncated"], law_rows))
+    delta = res.delta_percentiles is not None
+    heads = ["R km", "P"] + [f"MC {x}" for x in q] + (
+        [f"delta {x}" for x in q] + ["delta sd"] if delta else [])
+    rows = []
+    for i, r in enumerate(res.range_km):
+        row = [r, res.probability[i], *res.probability_percentiles[:, i]]
+        if delta:
+            row += [*res.delta_percentiles[:, i], res.delta_sd[i]]
+        rows.append(row)
+    lines += ["", "P (chance removed) at each range: Monte Carlo (MC) and delta-method "
+              "percentiles", format_table(heads, rows)]
+    for j, p in enumerate(res.probabilities):
+        mc = " / ".join(fmt(x) for x in res.range_percentiles[:, j])
+        text = (f"range at P = {p:g}: {fmt(res.range_at_probability[j])} km; MC "
+                f"{'/'.join(q)}: {mc} km")
+        if delta:
+            dp = " / ".join(fmt(x) for x in res.range_delta_percentiles[:, j])
+            text += f"; delta: {dp} km (sd {fmt(res.range_delta_sd[j])} km)"
+        frac = res.range_bracketed_fraction[j]
+        if frac < 1.0:
+            text += (f"; {100.0 * (1.0 - frac):.3g} % of samples do not cross it in "
+                     "0.01-100 km (counted at the nearer end)")
+        lines += ["", text]
+    return "\n".join(lines)
 
 
 # ----------------------------------------------------------------------------- docs
@@ -457,6 +549,27 @@ def _embedded_scenarios() -> str:
     return "\n".join(parts)
 
 
+def _uncertainty_markdown() -> str:
+    """The ``[uncertainty]`` part of docs/scenarios.md: its keys and the law tables."""
+    from .scenarios.uncertainty import DISTRIBUTION, MAX_TRUNCATED, UNCERTAINTY
+
+    return (param_table(UNCERTAINTY, "`[uncertainty]`")
+            + "\nEach key holds one law, an inline table, e.g. `v50 = {dist = \"lognormal\", "
+            "sigma = 0.2}`, centred on the scenario's value (a normal's mean, a lognormal's "
+            "median; a uniform interval must contain it). A preset task is read as its V50, "
+            "a transmission as its extinction -ln(transmission_per_km). Used by "
+            "`ttpjax evaluate --uncertainty N` and `ttpjax.uncertainty`; other commands "
+            "ignore the section.\n\n"
+            + param_table(DISTRIBUTION, "A law").replace("| float | key |",
+                                                        "| float | the key's unit |")
+            + f"\n`normal` takes `sd` or `rel_sd`, `lognormal` takes `sigma`, `uniform` "
+            "takes `low` and `high` or `rel_half_width`. `sd`, `low` and `high` are "
+            "absolute, in the unit of the uncertain key; `rel_` keys are fractions of the "
+            "scenario's value. Each law is truncated to its key's domain (above): one that "
+            f"puts more than {MAX_TRUNCATED:g} of its probability outside it is refused, "
+            "a uniform must lie inside it.\n")
+
+
 def scenarios_markdown() -> str:
     """The full text of docs/scenarios.md, from the parameter tables of the code."""
     parts = [_PROSE_HEAD, _STRUCTURE, "## Keys\n", param_table(TOP, "Top level")]
@@ -492,6 +605,7 @@ def scenarios_markdown() -> str:
                  "`fixed_aperture_mm` makes the focal length follow F# (swept with it). The "
                  "options `--min-fov-deg`, `--min-fov-v-deg`, `--fixed-aperture-mm`, "
                  "`--max-aperture-mm`, `--max-f-number` and `--max-pixels` add to the table.\n")
+    parts.append(_uncertainty_markdown())
     parts.append(_embedded_scenarios())
     parts.append(_TAIL)
     for command, keys in OUTPUT_KEYS.items():

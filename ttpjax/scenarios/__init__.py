@@ -28,6 +28,7 @@ from ..metric import TASK_PRESETS
 from ..params import Param, ParameterError, check_value, validate
 from ..performance import TARGET, TASK, Target, Task
 from ..performance import evaluate as _evaluate
+from .uncertainty import validate_uncertainty
 
 SCENARIO_DIR = Path(__file__).parent
 MAX_FILE_BYTES = 1_000_000
@@ -44,6 +45,8 @@ TOP = (
     Param("ranges", "table", doc="ranges to evaluate"),
     Param("constraints", "table", doc="limits a design search or sweep must respect",
           default={}),
+    Param("uncertainty", "table", doc="laws of uncertain inputs (V50, target, extinction) "
+          "for `ttpjax.uncertainty` and `ttpjax evaluate --uncertainty`", default={}),
 )
 RANGES = (
     Param("km", "float-array", "km", "explicit ranges", low=0.0, low_open=True, high=1e4,
@@ -237,6 +240,7 @@ def validate_config(raw: dict) -> dict:
     except ParameterError as err:
         raise ParameterError(f"scenario: the keys imply an invalid model object: {err}") \
             from None
+    cfg["uncertainty"] = validate_uncertainty(cfg["uncertainty"], cfg)
     return cfg
 
 
