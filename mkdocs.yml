@@ -24,6 +24,7 @@ nav:
       - Performance: api/performance.md
       - Design and search: api/design.md
       - Sweeps: api/sweep.md
+      - Uncertainty bands: api/uncertainty.md
       - Scenarios: api/scenarios.md
       - Imagers: api/imagers.md
       - Physics: api/physics.md

@@ -38,6 +38,7 @@ from .scenarios import (
     TOP,
     available,
 )
+from .scenarios.uncertainty import DISTRIBUTION, MAX_TRUNCATED, UNCERTAINTY
 from .system import OBSERVER_DOMAIN
 
 #: JSON keys of each command's ``--json`` object, with their meaning (documented in
@@ -551,8 +552,6 @@ def _embedded_scenarios() -> str:
 
 def _uncertainty_markdown() -> str:
     """The ``[uncertainty]`` part of docs/scenarios.md: its keys and the law tables."""
-    from .scenarios.uncertainty import DISTRIBUTION, MAX_TRUNCATED, UNCERTAINTY
-
     return (param_table(UNCERTAINTY, "`[uncertainty]`")
             + "\nEach key holds one law, an inline table, e.g. `v50 = {dist = \"lognormal\", "
             "sigma = 0.2}`, centred on the scenario's value (a normal's mean, a lognormal's "
