@@ -57,13 +57,15 @@ from .params import ParameterError
 from .performance import evaluate
 from .scenarios import build, load_config, validate_config
 from .scenarios.uncertainty import input_distributions, nominal_config
+from .sweep import DEFAULT_CHUNK
 
 __all__ = ["MAX_SAMPLES", "UncertaintyResult", "uncertainty"]
 
 #: The most samples one call takes.
 MAX_SAMPLES = 10_000_000
-#: Samples per compiled call (the last chunk is padded).
-CHUNK = 256
+#: Samples per compiled call (the last chunk is padded): the sweep's chunk, where a 2-core
+#: CPU runs at its lowest time per sample (:data:`ttpjax.sweep.DEFAULT_CHUNK`).
+CHUNK = DEFAULT_CHUNK
 
 
 @dataclass(frozen=True)
