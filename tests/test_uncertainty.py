@@ -253,9 +253,10 @@ def test_small_spreads_monte_carlo_matches_the_delta_method(small_band):
 @pytest.mark.slow
 def test_delta_method_derivatives_match_the_reference_path(small_band, tight_reference):
     """dP/dtheta at a mid range and dR50/dtheta against central differences (relative step
-    1e-4) of the numpy reference path. Tolerance 1e-3: the JAX model runs on the 192-node
-    default grid, whose band integral is good to ~5e-5 in TTP (tests/reference/test_parity.py)
-    and a few times that in its derivatives; truncation ~1e-8."""
+    1e-4) of the numpy reference path. Tolerance 1e-4: the JAX model runs on the 192-node
+    default grid (TTP within 4e-6 to 2.4e-5 of the reference, benchmarks/RESULTS.md), its
+    derivatives through the band integral a few times that (worst measured 1.9e-5, the
+    contrast and the extinction); truncation ~1e-8, reference noise ~1e-9."""
     from ttpjax.config_paths import get_value, set_value
     from ttpjax.design import reference_objective
     from ttpjax.scenarios.uncertainty import nominal_config
@@ -274,7 +275,7 @@ def test_delta_method_derivatives_match_the_reference_path(small_band, tight_ref
         for objective, exact in ((f"probability@{r_mid}", res.gradient_probability[i, k]),
                                  ("range@0.5", res.gradient_range[0, k])):
             fd = (at(x0 + h, objective) - at(x0 - h, objective)) / (2.0 * h)
-            assert exact == pytest.approx(fd, rel=1e-3), (path, objective)
+            assert exact == pytest.approx(fd, rel=1e-4), (path, objective)
 
 
 @pytest.mark.slow
