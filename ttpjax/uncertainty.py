@@ -151,7 +151,8 @@ def _model(cfg, paths, range_km, probabilities):
 def _compiled(key: str, kind: str):
     """The jitted batch ("batch": theta [w, k] -> outputs [w, ...]) or Jacobian
     ("jacobian": theta [k] -> ((dP, dR), outputs)) of the model a key describes (JSON of
-    config, paths, ranges, probabilities): one trace per model and kind in a process."""
+    config, paths, ranges, probabilities; the config's tables in their own order, floats
+    written exactly): one trace per model and kind in a process."""
     spec = json.loads(key)
     model = _model(spec["config"], spec["paths"], spec["range_km"], spec["probabilities"])
     if kind == "batch":
@@ -234,8 +235,7 @@ def uncertainty(scenario, n_samples: int, *, seed: int = 0, percentiles=(5, 50, 
     nominal = nominal_config(cfg)
     range_km = np.asarray(build(nominal).range_km, float)
     key = json.dumps({"config": {**nominal, "uncertainty": {}}, "paths": paths,
-                      "range_km": range_km.tolist(), "probabilities": p.tolist()},
-                     sort_keys=True)
+                      "range_km": range_km.tolist(), "probabilities": p.tolist()})
     theta0 = np.array([float(get_value(nominal, path)) for path in paths])
     u = np.asarray(jax.random.uniform(jax.random.PRNGKey(int(seed)),
                                       (int(n_samples), len(paths)), jnp.float64))
