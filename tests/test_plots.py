@@ -29,8 +29,52 @@ def _figures():
         "sweep_1d": plots.sweep_figure(["imager.f_number"], [x], z[:, 2]),
         "convergence": plots.convergence_figure([2.7, 3.5, 3.9, 3.95, 3.97], title="opt",
                                                 ylabel="range at P = 0.5 (km)"),
+        "convergence_iterates": plots.convergence_figure(
+            [2.7, 3.5, 3.9], ylabel="range at P = 0.5 (km)", iterates=_ITERATES,
+            bounds=_BOUNDS, labels={"imager.f_number": "F-number"}),
+        "pareto": plots.pareto_figure(
+            [10.0, 20.0, 30.0], [4.0, 3.0, 2.0], active=[False, True, True],
+            feasible=[True, True, False], designs=_ITERATES, bounds=_BOUNDS,
+            xlabel="minimum horizontal field of view (deg)", ylabel="range at P = 0.5 (km)",
+            units={"imager.pitch_um": "um"}),
         "tornado": plots.tornado_figure({"a.b": 0.6, "c.d": -0.3, "e.f": 2.1, "g": np.nan}),
     }
+
+
+_ITERATES = {"imager.f_number": [2.0, 3.0, 6.0], "imager.pitch_um": [30.0, 40.0, 28.0]}
+_BOUNDS = {"imager.f_number": (1.0, 6.0), "imager.pitch_um": (28.0, 60.0)}
+
+
+def test_convergence_with_iterates_has_a_parameter_panel():
+    """Below the objective, one line per parameter: its position between its bounds (ln,
+    both bounds positive), 0 at the low bound and 1 at the high one, labelled with its
+    words and bounds."""
+    fig = _figures()["convergence_iterates"]
+    top, low = fig.axes
+    assert top.get_ylabel() == "range at P = 0.5 (km)" and len(top.lines) == 2
+    assert "between bounds" in low.get_ylabel() and low.get_xlabel() == top.get_xlabel()
+    f_line, pitch_line = low.lines
+    assert f_line.get_label().startswith("F-number: 1 to 6")
+    assert pitch_line.get_label().startswith("imager.pitch_um: 28 to 60")
+    np.testing.assert_allclose(f_line.get_ydata(), np.log([2.0, 3.0, 6.0]) / np.log(6.0))
+    assert pitch_line.get_ydata()[-1] == pytest.approx(0.0, abs=1e-15)
+    np.testing.assert_array_equal(f_line.get_xdata(), [0, 1, 2])
+
+
+def test_pareto_figure_marks_active_inactive_and_infeasible_points():
+    """The front's points: filled where the constraint is active, hollow where not,
+    crossed where infeasible; below, the design with its values written in their unit."""
+    fig = _figures()["pareto"]
+    top, low = fig.axes
+    assert "(deg)" in top.get_xlabel() and "(deg)" in low.get_xlabel()
+    by_label = {ln.get_label(): ln for ln in top.lines}
+    assert list(by_label["constraint active"].get_xdata()) == [20.0]
+    assert list(by_label["constraint inactive"].get_xdata()) == [10.0]
+    assert by_label["constraint inactive"].get_markerfacecolor() == "none"
+    assert list(by_label["infeasible (constraint not met)"].get_xdata()) == [30.0]
+    assert len(low.lines) == 2
+    texts = [t.get_text() for t in low.texts]
+    assert "30 um" in texts and "28 um" in texts and "2" in texts
 
 
 @pytest.mark.parametrize("name", list(_figures()))

@@ -11,7 +11,9 @@ and never touch the user's interactive backend.
 * :func:`mtf_budget_figure`: MTF of each named component and the product, H and V.
 * :func:`sweep_figure`: 1-D line or 2-D map of a sweep with iso-lines, infeasible designs
   shaded, the best feasible one starred.
-* :func:`convergence_figure`: objective vs iteration.
+* :func:`convergence_figure`: objective vs iteration, and each parameter's iterates.
+* :func:`pareto_figure`: a Pareto front (optimal objective vs a constraint's limit), the
+  optimal design below.
 * :func:`tornado_figure`: elasticities with their values, largest first, at a design.
 """
 
@@ -276,13 +278,32 @@ def sweep_figure(keys, axes, z, zlabel: str = "range at P = 0.5 (km)",
     return fig
 
 
+def bound_position(values, low: float, high: float) -> np.ndarray:
+    """Where ``values`` lie between ``low`` (0) and ``high`` (1): in ln for positive bounds
+    (as the design search scales its unit box), linear otherwise."""
+    v = np.asarray(values, float)
+    if low > 0.0 and high > 0.0:
+        return (np.log(np.maximum(v, 1e-300)) - np.log(low)) / np.log(high / low)
+    return (v - low) / (high - low)
+
+
 def convergence_figure(history, title: str = "", ylabel: str = "objective",
-                       xlabel: str = "objective evaluation") -> Figure:
+                       xlabel: str = "objective evaluation", iterates=None, bounds=None,
+                       labels=None) -> Figure:
     """Objective value at each step of the optimiser; ``history`` one sequence (with its
-    best so far), or {label: sequence} for several searches."""
-    fig = _figure()
+    best so far), or {label: sequence} for several searches.
+
+    ``iterates``: {path: value per step} (one search): a second panel below, sharing the
+    step axis, draws each parameter's position between its ``bounds`` ({path: (low,
+    high)}, :func:`bound_position`), labelled with ``labels`` ({path: words with unit})
+    and its bounds.
+    """
+    fig = _figure((FIGSIZE[0], 6.6) if iterates else FIGSIZE)
     with _style():
-        ax = fig.add_subplot()
+        if iterates:
+            ax, ax2 = fig.subplots(2, 1, height_ratios=(3, 2))
+        else:
+            ax, ax2 = fig.add_subplot(), None
         if isinstance(history, dict):
             for i, (label, h) in enumerate(history.items()):
                 h = np.asarray(list(h), float)
@@ -298,9 +319,71 @@ def convergence_figure(history, title: str = "", ylabel: str = "objective",
                 ax.plot(np.arange(h.size), best, color=COLORS[1], lw=1.0, ls="--",
                         label="best so far")
                 ax.legend(loc="lower right")
-        ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
+        ax.set_xlabel(xlabel)
         ax.set_title(f"{title}: convergence" if title else "convergence")
+        if ax2 is None:
+            return fig
+        for i, (path, v) in enumerate(iterates.items()):
+            v = np.asarray(v, float)
+            low, high = (bounds or {})[path]
+            name = (labels or {}).get(path, path)
+            ax2.plot(np.arange(v.size), bound_position(v, low, high), marker=".", ms=3,
+                     color=COLORS[(i + 2) % len(COLORS)],
+                     label=f"{name}: {low:.4g} to {high:.4g}, end {v[-1]:.4g}")
+        ax2.set_ylim(-0.05, 1.05)
+        ax2.set_xlim(ax.get_xlim())
+        ax2.set_xlabel(xlabel)
+        ax2.set_ylabel("position between bounds\n(0 low, 1 high; ln if positive)")
+        ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=1)
+    return fig
+
+
+def pareto_figure(limits, values, active, feasible, designs, bounds, xlabel: str,
+                  ylabel: str, labels=None, units=None, title: str = "") -> Figure:
+    """A Pareto front: the optimal objective against a constraint's limit (top), points
+    where the constraint is active filled, inactive ones hollow, infeasible ones crossed;
+    below, each free parameter of the optimal design (``designs``: {path: value per
+    limit}) as its position between its ``bounds`` (:func:`bound_position`), its value in
+    its unit (``units``: {path: unit}) written at the first, middle and last limits.
+    ``labels``: {path: words with unit} for the legend."""
+    x = np.asarray(limits, float)
+    y = np.asarray(values, float)
+    active = np.asarray(active, bool)
+    feasible = np.asarray(feasible, bool)
+    fig = _figure((FIGSIZE[0], 7.0))
+    with _style():
+        ax, ax2 = fig.subplots(2, 1, height_ratios=(3, 2))
+        ax.plot(x, y, color=COLORS[6], lw=1.0, zorder=1)
+        on, off = feasible & active, feasible & ~active
+        ax.plot(x[on], y[on], "o", color=COLORS[0], ms=6, label="constraint active")
+        ax.plot(x[off], y[off], "s", mfc="none", mec=COLORS[1], ms=6,
+                label="constraint inactive")
+        if np.any(~feasible):
+            ax.plot(x[~feasible], y[~feasible], "x", color="#c00000", ms=7,
+                    label="infeasible (constraint not met)")
+        ax.set_ylabel(ylabel)
+        ax.set_xlabel(xlabel)
+        ax.set_title(f"{title}: Pareto front" if title else "Pareto front")
+        ax.legend(loc="best")
+        marks = sorted({0, x.size // 2, x.size - 1})
+        for i, (path, v) in enumerate(designs.items()):
+            v = np.asarray(v, float)
+            low, high = bounds[path]
+            pos = bound_position(v, low, high)
+            color = COLORS[(i + 2) % len(COLORS)]
+            name = (labels or {}).get(path, path)
+            ax2.plot(x, pos, marker=".", color=color, label=f"{name}: {low:.4g} to {high:.4g}")
+            unit = (units or {}).get(path, "")
+            for k in marks:
+                ax2.annotate(f"{v[k]:.3g}{' ' + unit if unit else ''}", (x[k], pos[k]),
+                             textcoords="offset points", xytext=(0, 5 + 9 * (i % 2)),
+                             ha="center", fontsize=7, color=color)
+        ax2.set_ylim(-0.1, 1.15)
+        ax2.set_xlim(ax.get_xlim())
+        ax2.set_xlabel(xlabel)
+        ax2.set_ylabel("optimal design: position\nbetween bounds (ln if positive)")
+        ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.3), ncol=1)
     return fig
 
 

@@ -128,8 +128,11 @@ def test_every_solver_from_a_bound_start_toy(solver, monkeypatch):
 
     monkeypatch.setattr(_host_model, "host_value_and_grad", _toy_host)
     run = jax.jit(lambda w0: search._run_one(w0, None, solver, 100, 1e-6, None))
-    w, f, k, reason, hist = run(jnp.zeros(1))
+    w, f, k, reason, hist, path = run(jnp.zeros(1))
     assert int(reason) > 0, search.STATUS[int(reason)]
+    # the recorded iterates end at the returned point, one per recorded objective value
+    assert float(np.asarray(path)[int(k), 0]) == float(w[0])
+    assert np.array_equal(np.isfinite(np.asarray(path)[:, 0]), np.isfinite(np.asarray(hist)))
     assert float(w[0]) == pytest.approx(2.0 / 3.0, abs=2e-3)
     assert float(f) == pytest.approx(-(1.0 + 0.4**2 / 1.2), rel=1e-8)
     assert int(k) <= 40

@@ -53,10 +53,13 @@ from ._common import BOUND_MARGIN, STATUS, feasibility, proj_grad_norm, split, u
 from ._host_model import evaluation_count
 from .result import OptimizeResult
 
-__all__ = ["SOLVERS", "STATUS", "OptimizeResult", "check_solver", "evaluation_count",
-           "grid_search", "optimize"]
+__all__ = ["FEASIBLE_G", "SOLVERS", "STATUS", "OptimizeResult", "check_options",
+           "check_solver", "evaluation_count", "grid_search", "optimize", "solve_batch"]
 
 SOLVERS = _jaxopt.SOLVERS + _optimistix.SOLVERS
+#: A search's end point meets a constraint when its g >= -FEASIBLE_G (the augmented
+#: Lagrangian approaches an active constraint from either side, to within ~3e-4).
+FEASIBLE_G = 1e-4
 
 
 def check_solver(solver) -> str:
@@ -67,6 +70,26 @@ def check_solver(solver) -> str:
         raise ParameterError(f"solver {solver!r}: unknown{hint}; use one of "
                              f"{', '.join(SOLVERS)}")
     return solver
+
+
+def check_options(solver, max_steps, multistart, tol, bounds) -> None:
+    """The search options of :func:`optimize` checked (ParameterError naming the bad one)."""
+    check_solver(solver)
+
+    def integer(x):
+        return isinstance(x, numbers.Integral) and not isinstance(x, bool)
+
+    if not integer(max_steps) or max_steps < 1:
+        raise ParameterError(f"max_steps={max_steps!r}: must be an integer >= 1")
+    if not integer(multistart) or multistart < 0:
+        raise ParameterError(f"multistart={multistart!r}: must be an integer >= 0")
+    if not (isinstance(tol, numbers.Real) and math.isfinite(tol) and tol > 0):
+        raise ParameterError(f"tol={tol!r}: must be a number > 0")
+    for path, pair in (bounds or {}).items():
+        if not (isinstance(pair, (tuple, list)) and len(pair) == 2 and all(
+                isinstance(b, numbers.Real) and math.isfinite(b) for b in pair)):
+            raise ParameterError(f"bounds[{path!r}] = {pair!r}: a search needs a pair of "
+                                 "finite numbers (low, high)")
 
 
 def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, constraints=None,
@@ -105,27 +128,12 @@ def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, const
     :class:`ttpjax.params.ParameterError` (a ValueError) naming it
     and what is allowed; a starting design violating a constraint raises ValueError.
     """
-    check_solver(solver)
-
-    def integer(x):
-        return isinstance(x, numbers.Integral) and not isinstance(x, bool)
-
-    if not integer(max_steps) or max_steps < 1:
-        raise ParameterError(f"max_steps={max_steps!r}: must be an integer >= 1")
-    if not integer(multistart) or multistart < 0:
-        raise ParameterError(f"multistart={multistart!r}: must be an integer >= 0")
-    if not (isinstance(tol, numbers.Real) and math.isfinite(tol) and tol > 0):
-        raise ParameterError(f"tol={tol!r}: must be a number > 0")
+    check_options(solver, max_steps, multistart, tol, bounds)
     parse_objective(objective)
     if out is not None:
         out = check_dir(out, key="out")
     config = load_scenario(scenario, overrides)
     params = check_params(config, params)
-    for path, pair in (bounds or {}).items():
-        if not (isinstance(pair, (tuple, list)) and len(pair) == 2 and all(
-                isinstance(b, numbers.Real) and math.isfinite(b) for b in pair)):
-            raise ParameterError(f"bounds[{path!r}] = {pair!r}: a search needs a pair of "
-                                 "finite numbers (low, high)")
     problem = Problem(config, objective, params, bounds=bounds, constraints=constraints,
                       grid=grid)
     res = _solve(problem, solver, int(multistart), int(max_steps), float(tol), seed,
@@ -145,50 +153,105 @@ def optimize(scenario, objective, params, solver="lbfgsb", *, bounds=None, const
 def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
            verbose) -> OptimizeResult:
     """The search itself, on a set-up :class:`ttpjax.design.Problem`."""
-    spec = problem.spec
+    return solve_batch([problem], solver, max_steps, tol, multistart=multistart, seed=seed,
+                       outer_rounds=outer_rounds, rho=rho, verbose=verbose)[0]
+
+
+def _stack(trees):
+    """The pytrees ``trees`` (one structure) as one, each leaf stacked on a new first axis."""
+    return jax.tree.map(lambda *a: jnp.stack([jnp.asarray(x) for x in a]), *trees)
+
+
+def solve_batch(problems, solver, max_steps, tol, *, starts=None, multipliers=None,
+                multistart=0, seed=0, outer_rounds=None, rho=100.0,
+                verbose=False) -> list[OptimizeResult]:
+    """Searches on several problems of one structure, run as one batch: one compiled,
+    vmapped search whose augmented Lagrangian rounds run on every start of every problem.
+
+    Args:
+        problems: set-up :class:`ttpjax.design.Problem` s that differ only in numbers (the
+            config's values, constraint and coupling numbers: their *structure*, free
+            parameters and bounds included, is one); ValueError otherwise.
+        solver, max_steps, tol: as for :func:`optimize`.
+        starts: unit-box starting points [len(problems), k, n] (default: each problem's
+            starting design, then ``multistart`` uniform random ones from ``seed``, the same
+            for every problem).
+        multipliers: the constraints' starting multipliers [len(problems), k, n_c], in
+            objective units per unit of g (default 0).
+        outer_rounds, rho, verbose: as for :func:`optimize`.
+
+    Returns:
+        One :class:`OptimizeResult` per problem: its best feasible start (``evaluations``
+        counts the whole batch's model evaluations).
+    """
+    problems = list(problems)
+    first = problems[0]
+    spec = first.spec
     n = len(spec.params)
     n_c = len(spec.constraints)
-    dyn, static = split(problem)
+    dyn0, static = split(first)
+    key = _host_model.Signature.structure(static)
+    dyns = [dyn0]
+    for p in problems[1:]:
+        d, s = split(p)
+        if _host_model.Signature.structure(s) != key:
+            raise ValueError("solve_batch: the problems differ in structure (free parameters, "
+                             "bounds, objective or constraint kinds); only numbers may differ")
+        dyns.append(d)
     _host_model.reset_evaluation_count()
 
-    def model_args(w, scale, rho, lam):
+    def model_args(w, scale, rho, lam, dyn):
         return jnp.asarray(w), (dyn, jnp.asarray(scale, float), jnp.asarray(rho, float),
                                 jnp.asarray(lam, float))
 
-    def model(w, scale, rho, lam):
-        (f, obj), g = unit_value_and_grad(*model_args(w, scale, rho, lam), static)
+    def model(w, scale, rho, lam, dyn):
+        (f, obj), g = unit_value_and_grad(*model_args(w, scale, rho, lam, dyn), static)
         return float(f), float(obj), np.asarray(g)
 
-    w_start = np.asarray(problem.to_unit(jnp.asarray(problem.start, float)))
-    _, v0, _ = model(w_start, 1.0, 1.0, np.zeros(n_c))
-    if not math.isfinite(v0):
-        raise ValueError(f"objective {problem.objective.text} is not finite at the start")
-    scale = abs(v0) if v0 != 0.0 else 1.0
-    _host_model.prepare(static, *model_args(w_start, scale, rho, np.zeros(n_c)))
-    w0s = [w_start]
-    if multistart:
-        key = jax.random.PRNGKey(seed)
-        w0s += list(np.asarray(jax.random.uniform(key, (int(multistart), n),
-                                                  minval=BOUND_MARGIN,
-                                                  maxval=1.0 - BOUND_MARGIN)))
-    w = jnp.asarray(np.stack(w0s))
-    lam = jnp.zeros((w.shape[0], n_c))
+    w_starts = [np.asarray(p.to_unit(jnp.asarray(p.start, float))) for p in problems]
+    v0s = []
+    for p, w0, d in zip(problems, w_starts, dyns):
+        _, v0, _ = model(w0, 1.0, 1.0, np.zeros(n_c), d)
+        if not math.isfinite(v0):
+            raise ValueError(f"objective {p.objective.text} is not finite at the start")
+        v0s.append(v0)
+    scales = np.array([abs(v) if v != 0.0 else 1.0 for v in v0s])
+    _host_model.prepare(static, *model_args(w_starts[0], scales[0], rho, np.zeros(n_c), dyn0))
+    if starts is None:
+        extra = []
+        if multistart:
+            extra = list(np.asarray(jax.random.uniform(
+                jax.random.PRNGKey(seed), (int(multistart), n), minval=BOUND_MARGIN,
+                maxval=1.0 - BOUND_MARGIN)))
+        starts = np.stack([np.stack([w0, *extra]) for w0 in w_starts])
+    starts = np.asarray(starts, float)
+    n_p, k = starts.shape[:2]
+    owner = np.repeat(np.arange(n_p), k)  # the problem of each row of the batch
+    w = jnp.asarray(starts.reshape(n_p * k, n))
+    lam0 = np.zeros((n_p, k, n_c)) if multipliers is None else np.asarray(multipliers, float)
+    lam = jnp.asarray((lam0 / scales[:, None, None]).reshape(n_p * k, n_c))
+    rows = [dyns[i] for i in owner]
+    batched = n_p > 1
+    dyn_b = _stack(rows) if batched else dyn0
+    scale_b = jnp.asarray(scales[owner]) if batched else jnp.asarray(scales[0])
     rounds = outer_rounds or (_lagrangian.ROUNDS if n_c else 1)
     rho_k = float(rho)
 
     def inner(w, lam):
-        return _search_lam(w, (dyn, jnp.asarray(scale), jnp.asarray(rho_k)), lam, solver,
-                           int(max_steps), float(tol), static)
+        return _search_lam(w, (dyn_b, scale_b, jnp.asarray(rho_k)), lam, solver,
+                           int(max_steps), float(tol), static, batched)
 
     def feasible(w):
-        return np.stack([np.asarray(feasibility(w[i], dyn, static)) for i in range(w.shape[0])])
+        return np.stack([np.asarray(feasibility(w[i], rows[i], static))
+                         for i in range(w.shape[0])])
 
-    w, lam, reason, iters, hist_all = _lagrangian.run(inner, feasible, w, lam, rho_k, rounds,
-                                                      verbose)
+    w, lam, reason, iters, hist_all, path_all = _lagrangian.run(inner, feasible, w, lam, rho_k,
+                                                                rounds, verbose)
     reason = np.asarray(reason)
     done = reason > 0
-    outs = [model(np.asarray(w[i]), scale, rho_k, np.asarray(lam[i])) for i in range(w.shape[0])]
-    evals = _host_model.evaluation_count() + len(outs) + 1
+    outs = [model(np.asarray(w[i]), scales[owner[i]], rho_k, np.asarray(lam[i]), rows[i])
+            for i in range(w.shape[0])]
+    evals = _host_model.evaluation_count() + len(outs) + n_p
     vals = np.array([o[1] for o in outs])
     gnorm = np.array([float(proj_grad_norm(jnp.asarray(w[i]), jnp.asarray(o[2])))
                       for i, o in enumerate(outs)])
@@ -196,47 +259,58 @@ def _solve(problem, solver, multistart, max_steps, tol, seed, outer_rounds, rho,
     g_end = None
     if n_c:
         g_end = feasible(w)
-        feas = np.all(g_end >= -1e-4, axis=1)
+        feas = np.all(g_end >= -FEASIBLE_G, axis=1)
     score = np.where(feas & np.isfinite(vals), vals, -np.inf)
-    best = int(np.argmax(score)) if np.any(np.isfinite(score)) else 0
-    theta_best = np.asarray(problem.from_unit(w[best]))
-    paths = problem.paths
-    hist = np.concatenate([h[best][np.isfinite(h[best])] for h in hist_all])
-    history = -hist * scale  # back to physical objective units (penalties included)
-    res = OptimizeResult(
-        initial={p: float(problem.start[i]) for i, p in enumerate(paths)},
-        optimal={p: float(theta_best[i]) for i, p in enumerate(paths)},
-        value_initial=float(v0),
-        value_optimal=float(vals[best]),
-        iterations=int(iters[best]),
-        converged=bool(done[best]),
-        status=STATUS[int(reason[best])],
-        solver=solver,
-        grad_norm=float(gnorm[best]),
-        history=history,
-        objective=problem.objective.text,
-        unit=problem.objective.unit,
-        units={p.path: unit_of(p.path, p.unit) for p in spec.params},
-        bounds={p.path: (p.low, p.high) for p in spec.params},
-        evaluations=int(evals),
-        config=problem.config_at(theta_best),
-        config_initial=problem.config_at(problem.start),
-    )
-    if n_c:
-        res.constraints = {c.name: float(g_end[best][j]) for j, c in enumerate(spec.constraints)}
-        res.multipliers, res.shadow_prices = _shadow_prices(
-            spec.constraints, np.asarray(lam[best]) * scale, res.config, res.unit)
-    if w.shape[0] > 1:
-        res.starts = [{"value": float(vals[i]), "converged": bool(done[i]),
-                       "design": {p: float(np.asarray(problem.from_unit(w[i]))[j])
-                                  for j, p in enumerate(paths)}}
-                      for i in range(w.shape[0])]
-        fin = vals[np.isfinite(vals)]
-        res.spread = {"n": int(w.shape[0]), "max": float(fin.max()), "min": float(fin.min()),
-                      "std": float(fin.std()), "converged": int(np.sum(done)),
-                      "design_std": {p: float(np.std([s["design"][p] for s in res.starts]))
-                                     for p in paths}}
-    return res
+    results = []
+    for j, problem in enumerate(problems):
+        sel = np.arange(j * k, (j + 1) * k)
+        local = int(np.argmax(score[sel])) if np.any(np.isfinite(score[sel])) else 0
+        best = int(sel[local])
+        theta_best = np.asarray(problem.from_unit(w[best]))
+        paths = problem.paths
+        kept = [np.isfinite(h[best]) for h in hist_all]
+        hist = np.concatenate([h[best][m] for h, m in zip(hist_all, kept)])
+        w_path = np.concatenate([pa[best][m] for pa, m in zip(path_all, kept)])
+        res = OptimizeResult(
+            initial={p: float(problem.start[i]) for i, p in enumerate(paths)},
+            optimal={p: float(theta_best[i]) for i, p in enumerate(paths)},
+            value_initial=float(v0s[j]),
+            value_optimal=float(vals[best]),
+            iterations=int(iters[best]),
+            converged=bool(done[best]),
+            status=STATUS[int(reason[best])],
+            solver=solver,
+            grad_norm=float(gnorm[best]),
+            # back to physical objective units (penalties included)
+            history=-hist * scales[j],
+            iterates={p.path: np.asarray(p.from_unit(jnp.asarray(w_path[:, i])))
+                      for i, p in enumerate(problem.params)},
+            objective=problem.objective.text,
+            unit=problem.objective.unit,
+            units={p.path: unit_of(p.path, p.unit) for p in problem.params},
+            bounds={p.path: (p.low, p.high) for p in problem.params},
+            evaluations=int(evals),
+            config=problem.config_at(theta_best),
+            config_initial=problem.config_at(problem.start),
+        )
+        if n_c:
+            res.constraints = {c.name: float(g_end[best][i])
+                               for i, c in enumerate(problem.spec.constraints)}
+            res.multipliers, res.shadow_prices = _shadow_prices(
+                problem.spec.constraints, np.asarray(lam[best]) * scales[j], res.config,
+                res.unit)
+        if k > 1:
+            res.starts = [{"value": float(vals[i]), "converged": bool(done[i]),
+                           "design": {p: float(np.asarray(problem.from_unit(w[i]))[q])
+                                      for q, p in enumerate(paths)}}
+                          for i in sel]
+            fin = vals[sel][np.isfinite(vals[sel])]
+            res.spread = {"n": int(k), "max": float(fin.max()), "min": float(fin.min()),
+                          "std": float(fin.std()), "converged": int(np.sum(done[sel])),
+                          "design_std": {p: float(np.std([s["design"][p] for s in res.starts]))
+                                         for p in paths}}
+        results.append(res)
+    return results
 
 
 def _shadow_prices(constraints, multipliers, config, unit):
@@ -255,20 +329,25 @@ def _shadow_prices(constraints, multipliers, config, unit):
 
 
 @eqx.filter_jit
-def _search_lam(w0s, args3, lam, solver, max_steps, tol, static):
-    """:func:`_run_one` vmapped over the starts ``w0s`` and their multipliers ``lam``."""
+def _search_lam(w0s, args3, lam, solver, max_steps, tol, static, batched=False):
+    """:func:`_run_one` vmapped over the starts ``w0s`` and their multipliers ``lam``, and,
+    when ``batched``, over the problem's numbers and scale too (``args3 = (dyn, scale,
+    rho)``, dyn and scale with one row per start: a batch of problems of one structure)."""
     dyn, scale, rho = args3
 
-    def run(w0, l0):
+    def run(w0, l0, dyn, scale):
         return _run_one(w0, (dyn, scale, rho, l0), solver, max_steps, tol, static)
 
-    return jax.vmap(run)(w0s, lam)
+    axes = (0, 0, 0, 0) if batched else (0, 0, None, None)
+    return jax.vmap(run, in_axes=axes)(w0s, lam, dyn, scale)
 
 
 def _run_one(w0, args, solver, max_steps, tol, static):
-    """One search from unit-box start w0: (w_opt, f_opt, iterations, reason, history).
+    """One search from unit-box start w0: (w_opt, f_opt, iterations, reason, history,
+    iterates).
 
-    reason: an index of :data:`STATUS` (0: max_steps reached).
+    reason: an index of :data:`STATUS` (0: max_steps reached); history and iterates: the
+    minimised function and the unit-box point per iteration, NaN after the last.
     """
     fun, vg = _host_model.callback_objective(static)
     if solver in _jaxopt.SOLVERS:

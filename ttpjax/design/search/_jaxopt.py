@@ -5,8 +5,8 @@
 * ``"projected-gradient"``: jaxopt ProjectedGradient (accelerated, backtracking) with
   ``projection_box``.
 
-Each is driven step by step inside one ``lax.while_loop`` so that the objective history is
-recorded in a fixed-size buffer; the stopping tests are those of
+Each is driven step by step inside one ``lax.while_loop`` so that the objective and the
+iterates are recorded in fixed-size buffers; the stopping tests are those of
 :mod:`~ttpjax.design.search._common`.
 """
 
@@ -26,9 +26,12 @@ MAX_LINESEARCH = 10  # jaxopt LBFGSB line-search trials per iteration (jaxopt's 
 
 def run(fun, vg, w0, args, solver, max_steps, tol):
     """One search from the unit-box start ``w0``: (w_opt, f_opt, iterations, reason,
-    history); ``fun``/``vg`` the minimised function and its value_and_grad, reason an
-    index of :data:`~ttpjax.design.search._common.STATUS`."""
+    history, iterates); ``fun``/``vg`` the minimised function and its value_and_grad, reason
+    an index of :data:`~ttpjax.design.search._common.STATUS`, history [max_steps + 1] the
+    minimised function and iterates [max_steps + 1, n] the unit-box point at each iteration
+    (NaN after the last)."""
     hist0 = jnp.full((max_steps + 1,), jnp.nan)
+    path0 = jnp.full((max_steps + 1, w0.shape[0]), jnp.nan).at[0].set(w0)
     zero = jnp.array(0)
     bounds = (jnp.zeros_like(w0), jnp.ones_like(w0))
     if solver == "lbfgsb":
@@ -45,18 +48,19 @@ def run(fun, vg, w0, args, solver, max_steps, tol):
     hist0 = hist0.at[0].set(f0)
 
     def cond(c):
-        k, w, st, hist, reason, ref, count = c
+        k, w, st, hist, path, reason, ref, count = c
         return (k < max_steps) & (reason == 0)
 
     def body(c):
-        k, w, st, hist, reason, ref, count = c
+        k, w, st, hist, path, reason, ref, count = c
         w, st = s.update(w, st, bounds, args)
         fv = st.value if solver == "lbfgsb" else fun(w, args)
         ref, count = stall(fv, ref, count, tol)
         reason = jnp.where(st.error <= tol, 1, jnp.where(count >= STALL_STEPS, 2, 0))
-        return k + 1, w, st, hist.at[k + 1].set(fv), reason, ref, count
+        return (k + 1, w, st, hist.at[k + 1].set(fv), path.at[k + 1].set(w), reason, ref,
+                count)
 
-    k, w, st, hist, reason, _, _ = jax.lax.while_loop(
-        cond, body, (zero, w0, state, hist0, zero, f0, zero))
+    k, w, st, hist, path, reason, _, _ = jax.lax.while_loop(
+        cond, body, (zero, w0, state, hist0, path0, zero, f0, zero))
     f = hist[k]
-    return w, f, k, reason, hist
+    return w, f, k, reason, hist, path

@@ -31,7 +31,8 @@ def run(inner, feasibility, w, lam, rho, rounds, verbose=False):
     ``lam`` [n_starts, n_constraints].
 
     Args:
-        inner: ``inner(w, lam) -> (w, f, iterations, reason, history)``, vmapped over starts.
+        inner: ``inner(w, lam) -> (w, f, iterations, reason, history, iterates)``, vmapped
+            over starts.
         feasibility: ``feasibility(w) -> g`` [n_starts, n_constraints] (numpy).
         w, lam: the starting points and multipliers.
         rho: the penalty weight.
@@ -39,15 +40,17 @@ def run(inner, feasibility, w, lam, rho, rounds, verbose=False):
         verbose: print min g and the multipliers after each round.
 
     Returns:
-        (w, lam, reason, iterations summed over rounds, [history per round]).
+        (w, lam, reason, iterations summed over rounds, [history per round],
+        [iterates per round]).
     """
     n_c = lam.shape[1]
     iters = np.zeros(w.shape[0], int)
-    hists = []
+    hists, paths = [], []
     for r in range(rounds):
-        w, _, k, reason, hist = inner(w, lam)
+        w, _, k, reason, hist, path = inner(w, lam)
         iters += np.asarray(k)
         hists.append(np.asarray(hist))
+        paths.append(np.asarray(path))
         if not n_c:
             break
         g = feasibility(w)
@@ -56,4 +59,4 @@ def run(inner, feasibility, w, lam, rho, rounds, verbose=False):
             print(f"AL round {r}: min g = {g.min():.3g}, lambda = {np.asarray(lam)[0]}")
         if np.all(g >= -FEASIBLE) and r >= 1:
             break
-    return w, lam, reason, iters, hists
+    return w, lam, reason, iters, hists, paths

@@ -8,8 +8,8 @@
 
 A start on (or within :data:`~ttpjax.design.search._common.BOUND_MARGIN` of) a bound is
 moved that far inside (:func:`optx_start`). Each solver is driven step by step inside one
-``lax.while_loop`` (a fixed-size history buffer), with the stopping tests of
-:mod:`~ttpjax.design.search._common` evaluated on w.
+``lax.while_loop`` (fixed-size buffers of the objective and the iterates), with the
+stopping tests of :mod:`~ttpjax.design.search._common` evaluated on w.
 """
 
 from __future__ import annotations
@@ -166,9 +166,12 @@ def optx_solver(solver, tol):
 
 def run(fun, w0, args, solver, max_steps, tol):
     """One search from the unit-box start ``w0``: (w_opt, f_opt, iterations, reason,
-    history); ``fun`` the minimised function of w, reason an index of
-    :data:`~ttpjax.design.search._common.STATUS`."""
+    history, iterates); ``fun`` the minimised function of w, reason an index of
+    :data:`~ttpjax.design.search._common.STATUS`, history [max_steps + 1] the minimised
+    function and iterates [max_steps + 1, n] the unit-box point at each iteration (NaN
+    after the last)."""
     hist0 = jnp.full((max_steps + 1,), jnp.nan)
+    path0 = jnp.full((max_steps + 1, w0.shape[0]), jnp.nan)
     zero = jnp.array(0)
     # optimistix quasi-Newton on u = logit(w); a start within BOUND_MARGIN of a bound is
     # moved to that margin (see optx_start), and the step length is set by a search that
@@ -184,11 +187,11 @@ def run(fun, w0, args, solver, max_steps, tol):
     dyn0, static_state = eqx.partition(state, eqx.is_array)
 
     def cond(c):
-        k, u, st, hist, reason, ref, count = c
+        k, u, st, hist, path, reason, ref, count = c
         return (k < max_steps) & (reason == 0)
 
     def body(c):
-        k, u, dyn, hist, reason, ref, count = c
+        k, u, dyn, hist, path, reason, ref, count = c
         st = eqx.combine(dyn, static_state)
         f_before = st.f_info.f
         u, st, _ = s.step(ofun, u, args, {}, st, tags)
@@ -206,13 +209,14 @@ def run(fun, w0, args, solver, max_steps, tol):
         grad_ok = (k > 0) & (proj_grad_norm(w, g_w) <= tol)
         reason = jnp.where(grad_ok, 1, jnp.where(count >= STALL_STEPS, 2, 0))
         dyn, _ = eqx.partition(st, eqx.is_array)
-        return k + 1, u, dyn, hist.at[k].set(f), reason, ref, count
+        return k + 1, u, dyn, hist.at[k].set(f), path.at[k].set(w), reason, ref, count
 
-    k, u, _, hist, reason, _, _ = jax.lax.while_loop(
-        cond, body, (zero, u0, dyn0, hist0, zero, jnp.asarray(0.0, u0.dtype), zero))
+    k, u, _, hist, path, reason, _, _ = jax.lax.while_loop(
+        cond, body, (zero, u0, dyn0, hist0, path0, zero, jnp.asarray(0.0, u0.dtype), zero))
     w = _sigmoid(u)
     f = fun(w, args)
     # history[0] is f at the (nudged) start, history[k] f at the result
-    hist = jnp.where(jnp.arange(max_steps + 1) <= k, hist, jnp.nan)
-    hist = hist.at[k].set(f)
-    return w, f, k, reason, hist
+    kept = jnp.arange(max_steps + 1) <= k
+    hist = jnp.where(kept, hist, jnp.nan).at[k].set(f)
+    path = jnp.where(kept[:, None], path, jnp.nan).at[k].set(w)
+    return w, f, k, reason, hist, path

@@ -18,6 +18,7 @@ from ..._files import atomic_write, check_dir, make_dir
 from ...report import dumps, optimize_table, to_jsonable
 from ..arrays import plain_config
 from ..objectives import objective_label
+from ..parameters import param_label
 from ..summary import performance_summary
 
 __all__ = ["OptimizeResult"]
@@ -32,7 +33,8 @@ class OptimizeResult:
     (a convergence test passed) and status (which one, or "max_steps reached", see
     :data:`ttpjax.design.search.STATUS`); solver; grad_norm: norm of the projected gradient of
     the normalised objective on the unit box at the optimum; history: objective (physical
-    units) per iteration;
+    units) per iteration; iterates: {path: physical value per iteration}, the design at
+    each entry of ``history`` (the last one is ``optimal``);
     evaluations: objective+gradient evaluations; starts: per-start optimal values and
     designs (multistart); spread: min/max/std of the optimal objective over starts;
     constraints: {name: g} at the optimum (>= 0 feasible); multipliers: {name: the
@@ -52,6 +54,7 @@ class OptimizeResult:
     solver: str
     grad_norm: float
     history: np.ndarray
+    iterates: dict = field(default_factory=dict)
     objective: str = ""
     unit: str = ""
     units: dict = field(default_factory=dict)
@@ -95,9 +98,8 @@ class OptimizeResult:
         """Plain JSON-able dict (NaN/inf as None); the full configs are left out."""
         keys = ("scenario", "objective", "unit", "solver", "initial", "optimal",
                 "value_initial", "value_optimal", "iterations", "converged", "status",
-                "grad_norm",
-                "evaluations", "history", "units", "bounds", "constraints", "multipliers",
-                "shadow_prices", "spread",
+                "grad_norm", "evaluations", "history", "iterates", "units", "bounds",
+                "constraints", "multipliers", "shadow_prices", "spread",
                 "starts", "summary", "files")
         return to_jsonable({k: getattr(self, k) for k in keys})
 
@@ -130,12 +132,16 @@ class OptimizeResult:
         return list(self.files)
 
     def plot_convergence(self, path, title=""):
-        """Write the objective (physical units) against the iteration to ``path`` (.png or
-        .pdf); returns the path."""
+        """Write the objective (physical units) against the iteration, and each parameter
+        (normalised to its bounds) in a second panel, to ``path`` (.png or .pdf); returns
+        the path."""
+        cfg = self.config or self.config_initial
+        labels = {p: param_label(cfg, p) if cfg else p for p in self.iterates}
         fig = plots.convergence_figure(
             self.history, title=title or self.scenario,
             ylabel=objective_label(self.objective, self.unit),
-            xlabel=f"iteration ({self.solver})")
+            xlabel=f"iteration ({self.solver})", iterates=self.iterates or None,
+            bounds=self.bounds, labels=labels)
         plots.save(fig, path)
         return path
 
