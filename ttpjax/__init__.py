@@ -59,6 +59,8 @@ _PUBLIC = {
     "OptimizeResult": "design.search",
     "objective_batch": "design",
     "optimize": "design.search",
+    "ParetoResult": "design.pareto",
+    "pareto": "design.pareto",
     "NoiseSource": "system",
     "Observer": "system",
     "System": "system",

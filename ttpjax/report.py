@@ -5,6 +5,8 @@
 * :func:`format_table`: a plain fixed-width text table.
 * :func:`optimize_table`, :func:`sensitivity_table`: the design search's before/after table
   and a sensitivity table, from numbers computed by :mod:`ttpjax.design`.
+* :func:`pareto_rows`, :func:`pareto_table`, :func:`csv_text`: a Pareto front's rows, its
+  text table and CSV.
 * :data:`OUTPUT_KEYS`: the stable, documented JSON keys of each ``ttpjax`` command (the CLI
   builds its objects against it and the tests check it).
 * :func:`scenarios_markdown`: the text of ``docs/scenarios.md``, generated from the same
@@ -14,6 +16,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 from pathlib import Path
@@ -112,6 +116,27 @@ OUTPUT_KEYS = {
         "spread": "with --multistart only: object with the number of starts n, the best "
                   "(max), worst (min) and std of the optimal objective over the starts, how "
                   "many converged, and design_std (per parameter)",
+    },
+    "pareto": {
+        "scenario": "scenario name",
+        "objective": "the objective as given",
+        "unit": "the objective's unit (km for range objectives, empty for P)",
+        "versus": "the swept constraint as given (--versus NAME)",
+        "key": "its [constraints] key",
+        "limit_unit": "the unit of its limits (deg, mm; empty for F# and pixels)",
+        "solver": "solver name",
+        "points": "list, one object per limit (ascending): limit, value (optimal "
+                  "objective), the optimal value of each parameter path, feasible, active "
+                  "(the swept constraint is active at the optimum), g (its g there), "
+                  "shadow_price (d objective* / d limit from the multiplier, null for a "
+                  "fixed aperture), slope (the front's own finite-difference d value / d "
+                  "limit), converged, status, warm_start_from (index of the neighbour "
+                  "whose optimum started the kept search, null for the first batch's)",
+        "units": "object: parameter path -> unit",
+        "bounds": "object: parameter path -> [low, high] of the search",
+        "evaluations": "objective + gradient evaluations of the whole front",
+        "files": "list of the files written (--out: the front's CSV, figure and JSON; "
+                 "--csv)",
     },
     "sweep": {
         "scenario": "scenario name",
@@ -268,6 +293,62 @@ def optimize_table(result) -> str:
         lines.append(f"multistart ({sp['n']} starts): best {sp['max']:.6g}, worst "
                      f"{sp['min']:.6g}, std {sp['std']:.3g}; {sp['converged']} converged")
     return "\n".join(lines)
+
+
+def pareto_rows(front) -> list[dict]:
+    """One dict per point of a front (a :class:`ttpjax.design.pareto.ParetoResult`): the
+    limit, the optimal objective, the design, feasibility, whether the swept constraint is
+    active, its g and shadow price, the front's slope, convergence, and the neighbour
+    whose optimum started the kept search (None: the first batch's result)."""
+    rows = []
+    for j, res in enumerate(front.points):
+        row = {"limit": float(front.limits[j]), "value": float(front.value[j])}
+        row.update({p: float(v) for p, v in res.optimal.items()})
+        row.update({"feasible": bool(front.feasible[j]), "active": bool(front.active[j]),
+                    "g": float(front.g[j]), "shadow_price": float(front.shadow_price[j]),
+                    "slope": float(front.slope[j]), "converged": bool(front.converged[j]),
+                    "status": res.status,
+                    "warm_start_from": int(front.warm[j]) if front.warm[j] >= 0 else None})
+        rows.append(row)
+    return rows
+
+
+def csv_text(rows) -> str:
+    """Rows of dicts (one set of keys) as CSV text with a header line; None and non-finite
+    numbers as empty fields."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: "" if v is None or (isinstance(v, float) and not math.isfinite(v))
+                         else v for k, v in row.items()})
+    return buf.getvalue()
+
+
+def pareto_table(front) -> str:
+    """A Pareto front as a text table: limit, optimal objective, design, whether the swept
+    constraint is active, its shadow price and the front's slope, convergence."""
+    unit = front.unit or "-"
+    obj_unit = front.objective_unit or "-"
+    params = front.params
+    price_unit = f"{obj_unit}/{unit}"
+    headers = [f"{front.key} ({unit})", f"{front.objective} ({obj_unit})",
+               *[f"{p} ({front.points[0].units.get(p) or '-'})" for p in params],
+               "active", f"shadow price ({price_unit})", f"slope ({price_unit})",
+               "converged"]
+    rows = []
+    for j, res in enumerate(front.points):
+        state = "yes" if front.active[j] else "no"
+        if not front.feasible[j]:
+            state = "INFEASIBLE"
+        rows.append([float(front.limits[j]), float(front.value[j]),
+                     *[float(res.optimal[p]) for p in params], state,
+                     float(front.shadow_price[j]), float(front.slope[j]),
+                     bool(front.converged[j])])
+    head = f"{front.scenario}: " if front.scenario else ""
+    return (f"{head}Pareto front of {front.objective} against {front.label} "
+            f"({front.solver}, {len(rows)} points, {front.evaluations} evaluations)\n"
+            + format_table(headers, rows))
 
 
 def sensitivity_table(rows, objective_text: str, unit: str = "") -> str:

@@ -21,6 +21,8 @@ per concept:
   :func:`sensitivity` at one design;
 * :mod:`~ttpjax.design.search`: :func:`optimize` (jaxopt and optimistix solvers, an
   augmented Lagrangian for constraints), :class:`OptimizeResult`, :func:`grid_search`;
+* :mod:`~ttpjax.design.pareto`: Pareto fronts, the optimum against a constraint's limit
+  (``ttpjax.pareto``), all searches in one batch;
 * :mod:`~ttpjax.design.summary`: the task performance of designs that results report;
 * :mod:`~ttpjax.design.numpy_reference`: the objectives on the numpy reference path.
 
