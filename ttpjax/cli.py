@@ -1,5 +1,5 @@
-"""The ``ttpjax`` command line: evaluate, curves, gradient, optimize, sweep, demo, scenarios,
-init.
+"""The ``ttpjax`` command line: evaluate, curves, gradient, optimize, pareto, sweep, demo,
+scenarios, init.
 
 Every command reads a scenario by embedded name or path, applies ``--set KEY.PATH=VALUE``
 overrides and validates everything *before* any computation, output paths included (a
@@ -449,6 +449,30 @@ def cmd_optimize(args) -> int:
         obj["spread"] = res.spread
     text = res.table() + "".join(f"\nwrote {f}" for f in files)
     _emit(args, obj, text)
+    return 0
+
+
+def cmd_pareto(args) -> int:
+    """``ttpjax pareto``: :func:`ttpjax.pareto`, the front's table and files."""
+    from .design import pareto as P
+
+    csv = _check_out_path(args.csv, (".csv",), "--csv")
+    outdir = _check_out_dir(args.out)
+    versus, values = P.parse_versus(args.versus)
+    if getattr(args, P.VERSUS[versus], None) is not None:
+        raise ParameterError(f"--versus {versus}: the swept constraint cannot also be given "
+                             "as an option")
+    cfg = _load_config(args)
+    params = _design_inputs(args, cfg)
+    bounds = _parse_bounds(cfg, args.bound, params)
+    front = P.pareto(cfg, args.objective, params, versus, values, solver=args.solver,
+                     bounds=bounds, multistart=args.multistart, max_steps=args.max_steps,
+                     out=outdir, stem=cfg["name"])
+    files = list(front.files)
+    if csv is not None:
+        files.append(front.write_csv(csv))
+    obj = {**front.to_dict(), "files": [str(f) for f in files]}
+    _emit(args, obj, front.table() + "".join(f"\nwrote {f}" for f in files))
     return 0
 
 
@@ -970,6 +994,34 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also save the convergence history to FILE (.png/.pdf)")
     _add_constraints(p, "search")
     p.set_defaults(func=cmd_optimize)
+
+    p = sub.add_parser("pareto", help="optimum of an objective against a constraint's limit",
+                       description="The Pareto front of an objective against the limit of "
+                                   "one constraint (ttpjax.pareto): one constrained search "
+                                   "per limit, all run as one batch, then warm-started "
+                                   "from the neighbours' optima; prints the front and "
+                                   "writes its CSV, figure and JSON to --out.")
+    _add_common(p)
+    _add_objective(p)
+    p.add_argument("--versus", required=True, metavar="NAME:START:STOP:NUM",
+                   help="the swept limit and NUM (>= 2) values from START to STOP; NAME: "
+                        "min_fov_deg, min_fov_v_deg (deg), fixed_aperture_mm, "
+                        "max_aperture_mm (mm), max_f_number, max_pixels (the constraint "
+                        "options' names)")
+    p.add_argument("--solver", default="lbfgsb", metavar="NAME",
+                   help="lbfgsb (default), projected-gradient, bfgs or lbfgs")
+    p.add_argument("--bound", action="append", default=[], metavar="KEY.PATH=LOW:HIGH",
+                   help="bounds of a parameter (repeatable)")
+    p.add_argument("--multistart", type=int, default=0, metavar="N",
+                   help="N extra random starts per limit (vmapped); the best is kept")
+    p.add_argument("--max-steps", type=int, default=100, metavar="N",
+                   help="solver iterations at most (default 100)")
+    p.add_argument("--out", metavar="DIR",
+                   help="folder for SCENARIO-front.csv, SCENARIO-front.png and "
+                        "SCENARIO-front.json")
+    p.add_argument("--csv", metavar="FILE", help="also write the front to FILE (.csv)")
+    _add_constraints(p, "search (at every limit)")
+    p.set_defaults(func=cmd_pareto)
 
     p = sub.add_parser("sweep", help="full-factorial parameter sweep (vmap)",
                        description="Evaluate every combination of the --grid values in "
