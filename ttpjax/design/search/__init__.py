@@ -172,13 +172,19 @@ def solve_batch(problems, solver, max_steps, tol, *, starts=None, multipliers=No
         problems: set-up :class:`ttpjax.design.Problem` s that differ only in numbers (the
             config's values, constraint and coupling numbers: their *structure*, free
             parameters and bounds included, is one); ValueError otherwise.
-        solver, max_steps, tol: as for :func:`optimize`.
+        solver: as for :func:`optimize`.
+        max_steps: as for :func:`optimize`.
+        tol: as for :func:`optimize`.
         starts: unit-box starting points [len(problems), k, n] (default: each problem's
             starting design, then ``multistart`` uniform random ones from ``seed``, the same
             for every problem).
         multipliers: the constraints' starting multipliers [len(problems), k, n_c], in
             objective units per unit of g (default 0).
-        outer_rounds, rho, verbose: as for :func:`optimize`.
+        outer_rounds: as for :func:`optimize`.
+        rho: as for :func:`optimize`.
+        verbose: as for :func:`optimize`.
+        multistart: as for :func:`optimize` (with ``starts`` not given).
+        seed: the random starts' seed.
 
     Returns:
         One :class:`OptimizeResult` per problem: its best feasible start (``evaluations``
