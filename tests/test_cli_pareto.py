@@ -103,6 +103,6 @@ def test_pareto_plumbing(monkeypatch, capsys, tmp_path):
         rows = list(csv.DictReader(fh))
     assert [float(r["limit"]) for r in rows] == [1.0, 3.0]
     assert rows[1]["active"] == "True" and float(rows[1]["imager.f_number"]) == 1.5
-    assert cli.main(argv[:-1]) == 0
+    assert cli.main(ARGS + ["--versus", "min_fov_deg:1:3:2", "--csv", "f.csv"]) == 0
     text = capsys.readouterr().out
     assert "Pareto front of range@0.5" in text and "wrote f.csv" in text

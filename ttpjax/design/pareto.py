@@ -137,7 +137,8 @@ class ParetoResult:
     slope [m]: the front's own d value / d limit (second-order finite differences,
     :func:`numpy.gradient`); warm [m] int: the neighbour (index) whose optimum started the
     kept result's second search, -1 where the first search was kept; evaluations: model
-    evaluations of both batches; files: what :meth:`save` wrote.
+    evaluations of both batches; scenario: its name; param_labels: {path: words with
+    unit} for the figure; files: what :meth:`save` wrote.
     """
 
     versus: str
