@@ -572,7 +572,10 @@ def scenarios_markdown() -> str:
                  "each constraint's g, >= 0 when met) and stars the best feasible one; "
                  "`fixed_aperture_mm` makes the focal length follow F# (swept with it). The "
                  "options `--min-fov-deg`, `--min-fov-v-deg`, `--fixed-aperture-mm`, "
-                 "`--max-aperture-mm`, `--max-f-number` and `--max-pixels` add to the table.\n")
+                 "`--max-aperture-mm`, `--max-f-number` and `--max-pixels` add to the table. "
+                 "`ttpjax pareto --versus NAME:START:STOP:NUM` (`ttpjax.pareto`) sweeps one "
+                 "key's limit, NAME the option without its dashes (`min_fov_deg`, "
+                 "`fixed_aperture_mm`...), and draws the optimum against it.\n")
     parts.append(_embedded_scenarios())
     parts.append(_TAIL)
     for command, keys in OUTPUT_KEYS.items():
