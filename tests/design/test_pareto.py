@@ -141,7 +141,8 @@ def test_thermal_front_against_optimize_and_a_feasible_grid():
     field of view of 1.8 to 3.0 deg (2.0 deg at the start; a larger field needs a larger
     pitch, 2 atan(256 p / 2 f) with f = 22 cm). The front falls where the constraint is
     active; its point at 2.6 deg equals one ttpjax.optimize with that constraint (started
-    at a pitch inside its feasible set) and is no worse than the best feasible point of
+    at a pitch inside its feasible set; to within what that search's stop short of the
+    limit costs) and is no worse than the best feasible point of
     a 41 x 41 grid and within the grid's spacing of it; its shadow price there agrees with
     the front's central difference (envelope theorem)."""
     params = ["imager.f_number", "imager.pitch_um"]
@@ -157,13 +158,23 @@ def test_thermal_front_against_optimize_and_a_feasible_grid():
     single = ttpjax.optimize("exp25-mwir", "range@0.5", params, bounds=bounds,
                              overrides=["imager.pitch_um=45.0", "constraints.min_fov_h_deg=2.6"])
     assert single.converged
-    assert front.value[j] == pytest.approx(single.value_optimal, rel=1e-4)
+    # one search stops its augmented Lagrangian rounds once feasible, here with g ~ 7e-4
+    # (the field that much above its limit), which costs |price| x limit x g of R50; the
+    # front's second batch starts from the multipliers of the first and ends on the limit
+    g_single = single.constraints["minimum field of view (h)"]
+    assert 0.0 <= g_single <= 1e-3
+    loss = abs(front.shadow_price[j]) * limits[j] * g_single
+    assert single.value_optimal - 1e-9 <= front.value[j] <= single.value_optimal + 1.2 * loss \
+        + 1e-6
     for p in params:
         assert front.points[j].optimal[p] == pytest.approx(single.optimal[p], rel=1e-2)
-    cfg = load_config("exp25-mwir", ["constraints.min_fov_h_deg=2.6"])
-    gs = design.grid_search(cfg, "range@0.5", params, points=41, bounds=bounds)
+    # the grid evaluates every design (its start need not be feasible); the constraint
+    # masks it afterwards
+    gs = design.grid_search(load_config("exp25-mwir"), "range@0.5", params, points=41,
+                            bounds=bounds)
     ax = gs["axes"]
     mesh = np.meshgrid(ax[params[0]], ax[params[1]], indexing="ij")
+    cfg = load_config("exp25-mwir", ["constraints.min_fov_h_deg=2.6"])
     feas = design.feasibility(cfg, {p: m.ravel() for p, m in zip(params, mesh)})["feasible"]
     best = float(np.max(np.where(feas, gs["values"].ravel(), -np.inf)))
     assert front.value[j] >= best - 1e-9
