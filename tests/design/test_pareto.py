@@ -181,3 +181,28 @@ def test_thermal_front_against_optimize_and_a_feasible_grid():
     assert front.value[j] - best <= 0.02 * best  # a grid step in pitch moves R50 < 2 %
     central = (front.value[3] - front.value[1]) / (limits[3] - limits[1])
     assert front.shadow_price[j] == pytest.approx(central, rel=5e-2)
+
+
+@pytest.mark.slow
+def test_front_against_a_fixed_aperture_on_the_toy(monkeypatch, request):
+    """The toy of :func:`_toy_optimum` at a minimum field of view of 1.5 deg, the aperture
+    swept instead (8, 10, 12 cm, a coupling: focal length = F# D): the best focal length
+    is the field's, 0.768 / (2 tan(0.75 deg)) cm, at every aperture (F#* = f / D inside
+    0.8-6), so the front is flat; a coupling has no multiplier (shadow price NaN) and is
+    always active."""
+    monkeypatch.setattr(_common, "design_scenario", lambda cfg, spec: cfg)
+    monkeypatch.setattr(_common, "objective_value",
+                        lambda cfg, objective, grid: cfg["imager"]["focal_length_cm"] / 22.0)
+    _host_model.executable.cache_clear()
+    request.addfinalizer(_host_model.executable.cache_clear)
+    front = ttpjax.pareto("exp25-mwir", "probability@9.87652", ["imager.f_number"],
+                          versus="fixed_aperture_mm", values=[80.0, 100.0, 120.0],
+                          bounds={"imager.f_number": (0.8, 6.0)},
+                          overrides=["constraints.min_fov_h_deg=1.5"])
+    f = ARRAY_CM / (2.0 * math.tan(math.radians(1.5) / 2.0))
+    assert front.unit == "mm" and front.tighter == 0
+    assert front.feasible.all() and front.active.all()
+    assert np.isnan(front.shadow_price).all() and np.isnan(front.g).all()
+    np.testing.assert_allclose(front.value, f / 22.0, rtol=1e-3)
+    np.testing.assert_allclose([r.optimal["imager.f_number"] for r in front.points],
+                               [f / 8.0, f / 10.0, f / 12.0], rtol=1e-3)
