@@ -62,7 +62,8 @@ def test_front_of_a_toy_model_matches_its_closed_form(monkeypatch, request):
     front = ttpjax.pareto("exp25-mwir", "probability@9.87653", ["imager.f_number"],
                           versus="min_fov_deg", values=limits,
                           bounds={"imager.f_number": (0.8, 6.0)},
-                          constraints=[design.fixed_aperture(APERTURE_CM)])
+                          constraints=[design.fixed_aperture(APERTURE_CM)],
+                          solver="projected-gradient")  # the cheapest loop to compile
     assert len(loop_traces) == 1, "both batches of the front: one traced search"
     assert front.key == "min_fov_h_deg" and front.unit == "deg" and front.tighter == 1
     assert np.array_equal(front.limits, limits)
