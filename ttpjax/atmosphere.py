@@ -6,15 +6,24 @@ which is also the thermal case Delta T(R) = Delta T0 tau(R) (C_TGT = Delta T/(2 
 Table 8.1 SGR values are in ``SKY_TO_GROUND``. ``ATMOSPHERE`` and ``ENHANCEMENT`` are the
 parameter tables of the scenario sections ``[atmosphere]`` and ``[enhancement]``; the
 objects check their concrete fields against them (:func:`ttpjax.params.check_fields`).
+
+Turbulence (:mod:`ttpjax.turbulence`): ``Atmosphere.turbulence`` is None (no turbulence, the
+model of the report) or a :class:`~ttpjax.turbulence.TurbulencePath`; with one, the imager is
+seen through :class:`TurbulentImager`, whose System at each range has the turbulence MTF in
+both pre-noise chains (it blurs the scene, not the noise).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import equinox as eqx
 import jax.numpy as jnp
 
 from ._numerics import as_float
-from .params import REASON_TRANSMISSION, Param, check_fields, params_by_name
+from .params import REASON_TRANSMISSION, Param, ParameterError, check_fields, params_by_name
+from .system import System
+from .turbulence import TURBULENCE, TurbulencePath
 
 #: Table 8.1 sky-to-ground ratios.
 SKY_TO_GROUND = {
@@ -36,7 +45,9 @@ ATMOSPHERE = (
           high=1000.0, optional=True),
     Param("sky_to_ground_preset", "str", "", "Table 8.1 SGR", choices=tuple(SKY_TO_GROUND),
           optional=True),
+    *TURBULENCE,
 )
+TURBULENCE_KEYS = tuple(p.name for p in TURBULENCE)
 ENHANCEMENT = (
     Param("mode", "str", "", "contrast enhancement", choices=ENHANCEMENT_MODES, default="none"),
     Param("display_contrast", "float", "", "held display contrast (mode 'display', Eq 8.45)",
@@ -48,7 +59,11 @@ _ENHANCEMENT_FIELDS = params_by_name(ENHANCEMENT)
 
 
 class Atmosphere(eqx.Module):
-    """Extinction beta (1/km) and sky-to-ground ratio SGR (1 = Beer's law only).
+    """Extinction beta (1/km), sky-to-ground ratio SGR (1 = Beer's law only), turbulence.
+
+    ``turbulence``: None (none) or a :class:`~ttpjax.turbulence.TurbulencePath`; whether
+    there is one is part of the pytree's structure, so the model without turbulence is
+    traced exactly as without this field.
 
     Concrete values are checked against :data:`ATMOSPHERE` (beta in [0, 50] 1/km, SGR in
     (0, 1000]); tracers pass.
@@ -56,17 +71,27 @@ class Atmosphere(eqx.Module):
 
     extinction_per_km: jnp.ndarray = eqx.field(converter=as_float, default=0.0)
     sky_to_ground: jnp.ndarray = eqx.field(converter=as_float, default=1.0)
+    turbulence: TurbulencePath | None = None
 
     def __check_init__(self):
         check_fields("Atmosphere", {"extinction_per_km": self.extinction_per_km,
                                     "sky_to_ground": self.sky_to_ground}, _ATMOSPHERE_FIELDS)
 
     @classmethod
-    def from_transmission(cls, transmission_per_km, sky_to_ground=1.0):
+    def from_transmission(cls, transmission_per_km, sky_to_ground=1.0, turbulence=None):
         """From the transmission over 1 km (e.g. 0.9, in (0, 1]), beta = -ln(tau_1km) 1/km."""
         check_fields("Atmosphere.from_transmission",
                      {"transmission_per_km": transmission_per_km}, _TRANSMISSION)
-        return cls(-jnp.log(jnp.asarray(transmission_per_km, float)), sky_to_ground)
+        return cls(-jnp.log(jnp.asarray(transmission_per_km, float)), sky_to_ground,
+                   turbulence)
+
+    def turbulent(self, imager):
+        """``imager`` seen through this atmosphere's turbulence (:class:`TurbulentImager`),
+        or ``imager`` itself without turbulence."""
+        if self.turbulence is None:
+            return imager
+        wavelength_um, aperture_mm = optics_pupil(imager)
+        return TurbulentImager(imager, self.turbulence, wavelength_um, aperture_mm)
 
     def transmission(self, range_km):
         """tau(R) = exp(-beta R) (Beer's law)."""
@@ -105,3 +130,76 @@ class ContrastEnhancement(eqx.Module):
         if self.mode == "display":
             return c, self.display_contrast / c, jnp.ones_like(c)
         return c, jnp.broadcast_to(contrast_gain, c.shape), jnp.ones_like(c)
+
+
+def optics_pupil(imager):
+    """(wavelength_um, aperture_mm) of an imager's optics, from its ``optics_pupil()``: the
+    wavelength (um) and aperture diameter (mm) of its diffraction MTF. ParameterError for
+    an imager without them (a bare System, a generic imager without a diffraction MTF)."""
+    method = getattr(type(imager), "optics_pupil", None)
+    if method is None:
+        name = getattr(getattr(type(imager), "DOMAIN", None), "name", type(imager).__name__)
+        raise ParameterError(
+            f"atmosphere.turbulence: the {name} imager has no optics aperture and wavelength, "
+            "which the turbulence MTF needs (give a front end with optics; a generic imager "
+            "needs a diffraction MTF in h_pre)")
+    return method(imager)
+
+
+class TurbulentImager(eqx.Module):
+    """An imager seen through turbulence: range dependent, its System at each range the
+    imager's with the turbulence MTF appended to ``h_pre`` and ``v_pre``.
+
+    imager: a System or a front end (range dependent or not); path: the
+    :class:`~ttpjax.turbulence.TurbulencePath`; wavelength_um (um) and aperture_mm (mm): the
+    imager's optics (:func:`optics_pupil`). The MTF is bounded by 1, so the chains'
+    peak-search structure (:attr:`ttpjax.system.System.peak_search`) is unchanged.
+    """
+
+    imager: object
+    path: TurbulencePath
+    wavelength_um: jnp.ndarray
+    aperture_mm: jnp.ndarray
+    range_dependent = True
+
+    def base_system_at(self, range_km) -> System:
+        """The imager's own System at ``range_km`` (without turbulence)."""
+        im = self.imager
+        if getattr(im, "range_dependent", False):
+            return im.system_at(range_km)
+        return im if isinstance(im, System) else im.system()
+
+    def system_at(self, range_km) -> System:
+        """The System at ``range_km`` with the turbulence MTF in both pre-noise chains."""
+        base = self.base_system_at(range_km)
+        turb = self.path.mtf(self.wavelength_um, self.aperture_mm, range_km)
+        return dataclasses.replace(base, h_pre=base.h_pre + (turb,),
+                                   v_pre=base.v_pre + (turb,))
+
+    def target(self, *args, **kwargs):
+        """The imager's own ``target`` (front ends that define one)."""
+        return self.imager.target(*args, **kwargs)
+
+
+def turbulence_from_config(a: dict) -> TurbulencePath | None:
+    """The TurbulencePath of a validated ``[atmosphere]`` table, or None (turbulence "none").
+
+    ParameterError when path keys are given without turbulence, ``cn2_m23`` with the hv57
+    profile, or ``zenith_deg`` / ``sensor_height_m`` with the constant one.
+    """
+    mode = a.get("turbulence", "none")
+    given = [k for k in TURBULENCE_KEYS[1:] if k in a]
+    if mode == "none":
+        if given:
+            raise ParameterError(f"atmosphere.{given[0]}: read only with atmosphere.turbulence "
+                                 "= 'long' or 'short' (turbulence is 'none')")
+        return None
+    profile = a.get("cn2_profile", "constant")
+    wrong = ("cn2_m23",) if profile == "hv57" else ("zenith_deg", "sensor_height_m")
+    for k in wrong:
+        if k in a:
+            raise ParameterError(f"atmosphere.{k}: not read with cn2_profile = {profile!r} "
+                                 "(cn2_m23 is the constant profile's Cn^2; zenith_deg and "
+                                 "sensor_height_m place the hv57 slant path)")
+    return TurbulencePath(mode, a.get("cn2_m23", 0.0), profile, a.get("zenith_deg", 90.0),
+                          a.get("sensor_height_m", 0.0), a.get("turbulence_field", "near"))

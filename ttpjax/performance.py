@@ -25,7 +25,7 @@ import numpy as np
 
 from ._dispatch import flat_jit, flatten
 from ._numerics import as_float, materialise, safe_sqrt
-from .atmosphere import Atmosphere, ContrastEnhancement
+from .atmosphere import Atmosphere, ContrastEnhancement, TurbulentImager
 from .ctf import log_ctf_sys, system_curves
 from .grids import FrequencyGrid, default_grid
 from .metric import (
@@ -364,6 +364,10 @@ def _eager_imager(imager, inline):
     model leaves out the identity components and the peak searches that the values rule
     out, as the in-line trace does. The executable is shared by every design of the same
     specialised structure."""
+    if isinstance(imager, TurbulentImager) and not inline \
+            and not getattr(imager.imager, "range_dependent", False):
+        # the turbulence MTF is appended per range to the imager's specialised System
+        return eqx.tree_at(lambda t: t.imager, imager, _eager_imager(imager.imager, inline))
     if inline or getattr(imager, "range_dependent", False):
         return imager
     return specialise(imager if isinstance(imager, System) else _system_of(imager))
@@ -373,11 +377,13 @@ def _model(imager, target, task, x, atmosphere, enhancement, grid, limits):
     """What evaluate and range_at_probability hand to the model (``x``: the ranges or p,
     only to tell whether the call is traced): whether it is traced in line, and
     (imager, terms, target, task, atmosphere, enhancement, grid, limits), with the
-    defaults filled in and, for an eager call, the specialised System
-    (:func:`_eager_imager`) and its precomputed terms."""
+    defaults filled in, the imager seen through the atmosphere's turbulence (if any:
+    :meth:`ttpjax.atmosphere.Atmosphere.turbulent`) and, for an eager call, the specialised
+    System (:func:`_eager_imager`) and its precomputed terms."""
     imager = arrayify(imager)
     grid = grid if grid is not None else default_grid()
     atmosphere = atmosphere if atmosphere is not None else Atmosphere()
+    imager = atmosphere.turbulent(imager)  # range dependent with turbulence
     enhancement = enhancement if enhancement is not None else ContrastEnhancement()
     inline = _inline(imager, target, task, x, atmosphere, enhancement, limits)
     imager = _eager_imager(imager, inline)

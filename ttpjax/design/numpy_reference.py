@@ -15,8 +15,10 @@ import importlib
 import numpy as np
 
 from .. import reference
+from ..atmosphere import optics_pupil
 from ..params import ParameterError
 from ..reference import imagers_thermal
+from ..reference import turbulence as reference_turbulence
 from ..scenarios import build
 from ..system import system_spec
 from .arrays import plain_config
@@ -77,18 +79,37 @@ def reference_system_at(scenario):
     """range_km -> ReferenceSystem of a scenario's imager: one shared system for a
     range-independent front end (:func:`reference_inputs`), built per range for the laser
     range-gated imager (``imagers_thermal.laser_gated_system_spec``, Appendix D, with its
-    speckle noise component from ``imagers_thermal.mtf_factory``)."""
+    speckle noise component from ``imagers_thermal.mtf_factory``) and with turbulence (the
+    ``turbulence`` component of each range appended to both pre-noise chains,
+    ``reference.turbulence.with_turbulence``; the wavelength and aperture are the front
+    end's, :func:`ttpjax.atmosphere.optics_pupil`)."""
     imager = scenario.imager
     if getattr(imager, "range_dependent", False):
         spec = imager.spec()
 
-        def at(range_km):
-            return reference.ReferenceSystem(
-                imagers_thermal.laser_gated_system_spec(spec, float(range_km)),
-                mtf_factory=imagers_thermal.mtf_factory)
-        return at
-    system = reference.ReferenceSystem(reference_inputs(scenario)[0])
-    return lambda range_km: system
+        def base(range_km):
+            return imagers_thermal.laser_gated_system_spec(spec, float(range_km))
+        factory = imagers_thermal.mtf_factory
+    else:
+        fixed = reference_inputs(scenario)[0]
+
+        def base(range_km):
+            return fixed
+        factory = None
+    path = scenario.atmosphere.turbulence
+    if path is None:
+        if factory is None:
+            system = reference.ReferenceSystem(fixed)
+            return lambda range_km: system
+        return lambda range_km: reference.ReferenceSystem(base(range_km), mtf_factory=factory)
+    wavelength_um, aperture_mm = optics_pupil(imager)
+    factory = reference_turbulence.mtf_factory(factory)
+
+    def at(range_km):
+        turb = path.mtf(wavelength_um, aperture_mm, float(range_km)).spec()
+        return reference.ReferenceSystem(
+            reference_turbulence.with_turbulence(base(range_km), turb), mtf_factory=factory)
+    return at
 
 
 def reference_objective(config, objective, task_override=None):

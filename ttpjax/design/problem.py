@@ -94,12 +94,15 @@ def design_structure(config, spec: Spec, start) -> tuple | None:
     once from the config's fixed numbers: the free parameters are traced, so every component
     that depends on them is kept and only what the fixed numbers make identically 1 (a
     jitter of 0, a boost of gain 1) leaves the traced model; the peak searches follow. None
-    for a range-dependent front end (its System changes with range)."""
+    for a range-dependent front end (its System changes with range) and with turbulence
+    (the front end's optics give the turbulence MTF of each range)."""
     out = []
 
     def trace(theta):
-        imager = build(design_config(theta, plain_config(config), spec)).imager
+        sc = build(design_config(theta, plain_config(config), spec))
+        imager = sc.imager
         out.append(None if getattr(imager, "range_dependent", False)
+                   or sc.atmosphere.turbulence is not None
                    else structure(as_system(imager)))
         return jnp.zeros(())
 

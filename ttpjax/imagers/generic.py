@@ -129,6 +129,18 @@ class GenericImager(FrontEnd):
     sample_pitch_h_mrad: jnp.ndarray | None = None
     sample_pitch_v_mrad: jnp.ndarray | None = None
 
+    def optics_pupil(self):
+        """(wavelength_um, aperture_mm) of the one diffraction MTF (circular or obscured) of
+        ``h_pre``; ParameterError when it has none or several."""
+        optics = [c for c in self.h_pre
+                  if isinstance(c, (_mtf.Diffraction, _mtf.ObscuredDiffraction))]
+        if len(optics) != 1:
+            raise ParameterError(
+                f"atmosphere.turbulence: the generic imager's h_pre holds {len(optics)} "
+                "diffraction MTFs; the turbulence MTF takes the wavelength and aperture of "
+                "exactly one (kind 'diffraction' or 'obscured_diffraction')")
+        return optics[0].wavelength_um, optics[0].aperture_mm
+
     def system(self) -> System:
         """The core System: one white display noise, filtered by the post-noise chains."""
         return System(

@@ -221,11 +221,15 @@ class _Cathode(FrontEnd):
         return {"rt": rt, "rb": rb, "eav": eav, "dc": dc, "dark": dark, "enoise": eav + dark,
                 "resp": resp, "ebi_modulation": eav / (eav + dark)}
 
-    def optics_mtfs(self):
+    def optics_pupil(self):
+        """(wavelength_um, aperture_mm) of the diffraction MTF: the mean (or given optics)
+        wavelength and D = 10 F0 / F# mm (App E 6)."""
         lam = self.mean_wavelength_um() if self.optics_wavelength_um is None else \
             self.optics_wavelength_um
-        return (Diffraction.from_optics(lam, self.focal_length_cm, self.f_number),
-                Gaussian(self.optics_blur_mrad))
+        return lam, 10.0 * jnp.asarray(self.focal_length_cm, float) / self.f_number
+
+    def optics_mtfs(self):
+        return (Diffraction(*self.optics_pupil()), Gaussian(self.optics_blur_mrad))
 
     def tube_mtf(self):
         """Tube (or proximity-focus) MTF exp(-(f/beta)^gamma), beta given at the cathode in

@@ -463,11 +463,15 @@ class ReflectiveCamera(FrontEnd):
         return t * t_eye / (self.frames_integrated + t_eye * t)
 
     # ------------------------------------------------------------------ MTFs and System
-    def optics_mtfs(self):
+    def optics_pupil(self):
+        """(wavelength_um, aperture_mm) of the diffraction MTF: the signal-weighted mean (or
+        given optics) wavelength and D = 10 F0 / F# mm (App E 6)."""
         lam = self.mean_wavelength_um() if self.optics_wavelength_um is None else \
             self.optics_wavelength_um
-        out = (Diffraction.from_optics(lam, self.focal_length_cm, self.f_number),)
-        return out + (Gaussian(self.optics_blur_mrad),)
+        return lam, 10.0 * jnp.asarray(self.focal_length_cm, float) / self.f_number
+
+    def optics_mtfs(self):
+        return (Diffraction(*self.optics_pupil()), Gaussian(self.optics_blur_mrad))
 
     def system(self) -> System:
         """Core System: MTF chains of App E 3/E 6, one noise (Eqs 8.10-8.13), display."""

@@ -218,6 +218,10 @@ class LaserGatedImager(FrontEnd):
         """M = 0.01028 R (Eq D.5), R = 1000 range_km metres."""
         return self.magnification_per_m * 1000.0 * jnp.asarray(range_km, float)
 
+    def optics_pupil(self):
+        """(wavelength_um, aperture_mm): the laser wavelength and the outer aperture diameter."""
+        return self.wavelength_um, self.aperture_mm
+
     def optics(self):
         return ObscuredDiffraction(self.wavelength_um, self.aperture_mm, self.obscuration)
 

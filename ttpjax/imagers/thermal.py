@@ -570,10 +570,15 @@ class ThermalImager(FrontEnd):
         """System magnification SMAG (Eq 4.2) from the display and the vertical field."""
         return self.display.system_magnification(self.fov_v_mrad)
 
+    def optics_pupil(self):
+        """(wavelength_um, aperture_mm) of the diffraction MTF: the diffraction wavelength
+        and D = 10 F0 / F# mm (App E 6)."""
+        return self.diffraction_wavelength(), 10.0 * self.focal_length_cm / self.f_number
+
     def _chains(self):
         fo = self.focal_length_cm
         ph, pv = self.sample_pitch_mrad()
-        optics = Diffraction(self.diffraction_wavelength(), 10.0 * fo / self.f_number)
+        optics = Diffraction(*self.optics_pupil())
         pre = {"h": [optics, Detector.from_size(self.detector_h_um, fo)],
                "v": [optics, Detector.from_size(self.detector_v_um, fo)]}
         if self.scan == "parallel":

@@ -21,7 +21,14 @@ import jax.numpy as jnp
 import numpy as np
 import tomllib
 
-from ..atmosphere import ATMOSPHERE, ENHANCEMENT, SKY_TO_GROUND, Atmosphere, ContrastEnhancement
+from ..atmosphere import (
+    ATMOSPHERE,
+    ENHANCEMENT,
+    SKY_TO_GROUND,
+    Atmosphere,
+    ContrastEnhancement,
+    turbulence_from_config,
+)
 from ..config_paths import parse_path, set_value
 from ..imagers import REGISTRY
 from ..metric import TASK_PRESETS
@@ -259,10 +266,11 @@ def build(cfg: dict) -> Scenario:
         task = Task(k["v50"], k["ttpf"], k.get("p_chance", 0.0), k["mistakes"], k["direction"])
     a = cfg["atmosphere"]
     sgr = a.get("sky_to_ground", SKY_TO_GROUND.get(a.get("sky_to_ground_preset"), 1.0))
+    turbulence = turbulence_from_config(a)
     if "transmission_per_km" in a:
-        atmosphere = Atmosphere.from_transmission(a["transmission_per_km"], sgr)
+        atmosphere = Atmosphere.from_transmission(a["transmission_per_km"], sgr, turbulence)
     else:
-        atmosphere = Atmosphere(a.get("extinction_per_km", 0.0), sgr)
+        atmosphere = Atmosphere(a.get("extinction_per_km", 0.0), sgr, turbulence)
     e = cfg["enhancement"]
     enhancement = ContrastEnhancement(e["mode"], e["display_contrast"])
     r = cfg["ranges"]
