@@ -71,10 +71,11 @@ MTF_COEF = 3.44  # 6.88 / 2: MTF = exp(-D_phase / 2), D_phase = 6.88 (rho / r0)^
 HV57_WIND_M_S = 21.0
 HV57_GROUND_CN2 = 1.7e-14
 
-#: Panels of the slant-path quadrature, as fractions of the path (geometric near the sensor,
-#: where the ground layer of HV 5/7 falls off over 100 m of height), GL_TURB nodes each.
+#: Panels of the slant-path quadrature, as fractions of the path: geometric near the sensor,
+#: where the ground layer of HV 5/7 falls off over 100 m of height, and near the target,
+#: where the weight (1 - z/L)^(5/3) is not smooth; GL_TURB nodes each.
 PATH_PANELS = (0.0, 1e-4, 3e-4, 1e-3, 3e-3, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6,
-               0.7, 0.8, 0.9, 1.0)
+               0.7, 0.8, 0.9, 0.97, 0.99, 0.997, 0.999, 1.0)
 GL_TURB = 16
 
 
