@@ -201,3 +201,32 @@ def test_turbulent_system_appends_to_the_pre_noise_chains():
     assert len(s.h_pre) == len(s.v_pre) == 2 and isinstance(s.h_pre[1], T.TurbulenceMTF)
     assert s.h_post == s0.h_post and s.noise[0].h_filters == s0.noise[0].h_filters
     assert float(s.h_pre[1].range_km) == 2.0
+
+
+@pytest.mark.slow
+def test_no_turbulence_limit():
+    """Cn^2 -> 0 gives the model without turbulence (the report's) to 1e-12 relative: P, TTP
+    and SRR at two ranges and the range at P = 0.5 (the per-range chain, its Section 4.4 peak
+    and SRR against the range-independent path); Cn^2 = 0 exactly, and 1e-30 m^(-2/3)
+    (an exponent of ~1e-17)."""
+    from ttpjax.mtf import Detector, Diffraction, Gaussian
+
+    pre = (Diffraction(4.0, 100.0), Detector(0.04), Gaussian(0.01))
+    im = ttpjax.GenericImager(h_pre=pre, h_post=(Gaussian(0.02),), v_pre=pre,
+                              v_post=(Gaussian(0.02),), noise_psd=2e-5, luminance_fL=5.0,
+                              magnification=20.0, sample_pitch_h_mrad=0.05,
+                              sample_pitch_v_mrad=0.05)
+    tgt, tsk = ttpjax.Target(2.3, 0.2), ttpjax.Task(20.0)
+    r = jnp.asarray([1.0, 4.0])
+
+    def run(path):
+        atm = ttpjax.Atmosphere(0.1, 1.0, path)
+        perf = ttpjax.evaluate(im, tgt, tsk, r, atmosphere=atm, probabilities=0.5)
+        return np.asarray([*perf.probability, *perf.ttp, *perf.srr_h, *perf.srr_v,
+                           perf.range_at_probability])
+
+    want = run(None)
+    for cn2 in (0.0, 1e-30):
+        np.testing.assert_allclose(run(T.TurbulencePath("short", cn2)), want, rtol=1e-12)
+    strong = run(T.TurbulencePath("short", 1e-13))
+    assert strong[-1] < want[-1] and np.all(strong[:2] < want[:2])

@@ -21,6 +21,9 @@ Error budget of the default check (``STEP`` 1e-4 relative, ``RTOL`` 1e-5): trunc
 ~STEP^2 = 1e-8, reference quadrature noise ~1e-13 / 1e-4 = 1e-9, the JAX grid ~1e-7..1e-6
 in derivatives (tests/imagers/test_gradients.py).
 
+Two rows see a scenario through atmospheric turbulence (``thermal-turbulent``,
+``laser-gated-turbulent``): Cn^2 and the optics' aperture and wavelength, on P and R50.
+
 The default run checks two of the generic front end's parameters (the cheapest reference
 path, with a compiled model that another default test shares); the whole registry is
 ``slow``.
@@ -148,6 +151,25 @@ _I2 = scenario("i2-goggle-starlight")
 _I2CCD = scenario("i2-ccd")
 _THERMAL = scenario("lwir-staring")
 _LRG = scenario("lrg-speckle")
+
+
+def turbulent(name, **atmosphere):
+    """A scenario seen through turbulence: its ``[atmosphere]`` with ``atmosphere`` added."""
+    def config():
+        raw = scenarios.read(name)
+        raw["atmosphere"] = dict(raw.get("atmosphere", {}), **atmosphere)
+        return scenarios.validate_config(raw)
+    return config
+
+
+# lwir-staring under strong short-exposure turbulence (r0 = 17 cm at 3 km and its 10 um
+# centroid, D = 10 cm); lrg-speckle (range dependent already) under a long exposure (r0 =
+# 15 cm at 3 km and 1.57 um, D = 12.5 cm)
+_THERMAL_TURBULENT = turbulent("lwir-staring", turbulence="short", cn2_m23=1e-13)
+_LRG_TURBULENT = turbulent("lrg-speckle", turbulence="long", cn2_m23=3e-15)
+TURBULENCE_READS = ("turbulence reads the optics' wavelength and aperture only (f_number, "
+                    "focal_length_cm; aperture_mm); the key's other paths are checked on the "
+                    "front end without turbulence")
 
 I2_SHARED = ("the photocathode, objective and tube code of the intensifiers "
              "(ttpjax.imagers.intensifier), checked on i2-direct")
@@ -323,6 +345,22 @@ FRONT_ENDS = {
                                  "(LaserGatedImager.target_size_m) that a scenario may "
                                  "use; lrg-speckle gives target.size_m")),
         excluded={**core_exclusions(_LRG()), "task.p_chance": CHANCE}),
+    "thermal-turbulent": FrontEnd(
+        config=_THERMAL_TURBULENT, range_km=3.0,
+        checks=_checks(["atmosphere.cn2_m23", "imager.f_number", "imager.focal_length_cm"]),
+        excluded={**core_exclusions(_THERMAL_TURBULENT(), keep=("atmosphere.cn2_m23",)),
+                  **{p: TURBULENCE_READS for p in freeable(_THERMAL_TURBULENT())
+                     if p.startswith("imager.") and not p.startswith("imager.display.")
+                     and p not in ("imager.f_number", "imager.focal_length_cm")}},
+        r50=("atmosphere.cn2_m23", "imager.f_number")),
+    "laser-gated-turbulent": FrontEnd(
+        config=_LRG_TURBULENT, range_km=3.0,
+        checks=_checks(["atmosphere.cn2_m23", "imager.aperture_mm", "imager.wavelength_um"]),
+        excluded={**core_exclusions(_LRG_TURBULENT(), keep=("atmosphere.cn2_m23",)),
+                  **{p: TURBULENCE_READS for p in freeable(_LRG_TURBULENT())
+                     if p.startswith("imager.")
+                     and p not in ("imager.aperture_mm", "imager.wavelength_um")}},
+        r50=("atmosphere.cn2_m23", "imager.aperture_mm")),
 }
 
 

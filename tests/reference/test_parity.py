@@ -4,7 +4,8 @@ One table of (quantity, tolerance, reason) checked on 200 seeded random generic 
 over the documented domain (Diffraction + detector + jitter before noise, display spot +
 boost after it, Barten eye, sampled, glare, atmosphere with path radiance). The reference
 integrates adaptively and solves band edges with brentq, so agreement checks the JAX grid,
-kernel and band-edge discretisation rather than repeating them.
+kernel and band-edge discretisation rather than repeating them. The same quantities are
+checked per range on designs seen through turbulence (the range-dependent chain).
 """
 
 import math
@@ -16,7 +17,9 @@ import pytest
 import ttpjax
 import ttpjax.reference.model as ref
 from ttpjax.mtf import Boost, Detector, Diffraction, Gaussian
+from ttpjax.reference import turbulence as ref_turbulence
 from ttpjax.system import system_spec
+from ttpjax.turbulence import TurbulencePath
 
 N_DESIGNS = 200
 CHUNKS = 8
@@ -143,3 +146,76 @@ def test_parity_registry(chunk):
 def test_parity_registry_all_200(chunk):
     """The other 190 designs: with the default run's FAST, all 200."""
     _check([i for i in range(N_DESIGNS) if i not in FAST][chunk::CHUNKS])
+
+
+# --------------------------------------------------------------------------- turbulence
+
+# The turbulence MTF makes the chain range dependent: CTF_sys, the Section 4.4 peak and the
+# SRR are evaluated per range by JAX (vmapped) and rebuilt per range by the reference
+# (ttpjax.reference.turbulence: its own r0, quadrature for HV 5/7, the literal bracket).
+N_TURBULENT = 8
+FAST_TURBULENT = (0,)
+
+
+def _turbulence_path(rng, index):
+    exposure, field = (("long", "near"), ("short", "near"), ("short", "far"))[index % 3]
+    if index % 4 == 3:
+        return TurbulencePath(exposure, profile="hv57", field=field,
+                              zenith_deg=rng.uniform(60.0, 90.0),
+                              sensor_height_m=rng.uniform(0.0, 30.0))
+    cn2 = math.exp(rng.uniform(math.log(1e-15), math.log(2e-13)))
+    return TurbulencePath(exposure, cn2, field=field)
+
+
+TURBULENT = [_turbulence_path(np.random.default_rng(230 + i), i) for i in range(N_TURBULENT)]
+
+
+def _check_turbulent(index):
+    imager, target, atmosphere, task, nyq = DESIGNS[index]
+    path = TURBULENT[index]
+    tgt = ttpjax.Target(target["size_m"], target["contrast"])
+    tsk = ttpjax.Task(task["v50"])
+    atm = ttpjax.Atmosphere(atmosphere["extinction_per_km"], atmosphere["sky_to_ground"], path)
+    r50, ok = ttpjax.range_at_probability(imager, tgt, tsk, 0.5, atmosphere=atm,
+                                          r_min_km=1e-3, r_max_km=1e3)
+    assert bool(ok), f"turbulent design {index}: P = 0.5 not bracketed"
+    ranges = np.asarray([0.5, 1.3]) * float(r50)
+    perf = ttpjax.evaluate(imager, tgt, tsk, jnp.asarray(ranges), atmosphere=atm)
+    turbulent = atm.turbulent(imager)
+    freqs = jnp.asarray([0.1, 0.3, 0.7]) * nyq
+    factory = ref_turbulence.mtf_factory()
+    failures = []
+    for j, r in enumerate(ranges):
+        system = turbulent.system_at(r)
+        h, v = ttpjax.ctf_sys(ttpjax.system_curves(system, ttpjax.default_grid(), freqs))
+        spec = ref_turbulence.with_turbulence(system_spec(imager.system()),
+                                              system.h_pre[-1].spec())
+        rs = ref.ReferenceSystem(spec, mtf_factory=factory)
+        want = ref.performance(rs, target, atmosphere, ENH, task, [r])
+        got = {"ctf_sys_h": h, "ctf_sys_v": v, "ttp": perf.ttp[j],
+               "n_resolved": perf.n_resolved[j], "srr_h": perf.srr_h[j],
+               "srr_v": perf.srr_v[j], "probability": perf.probability[j]}
+        want = {"ctf_sys_h": rs.ctf_sys_h(np.asarray(freqs)),
+                "ctf_sys_v": rs.ctf_sys_v(np.asarray(freqs)),
+                **{k: want[k][0] for k in ("ttp", "n_resolved", "srr_h", "srr_v",
+                                           "probability")}}
+        for name, (rtol, atol, _reason) in REGISTRY.items():
+            a, b = np.asarray(got[name], float), np.asarray(want[name], float)
+            if not np.allclose(a, b, rtol=rtol, atol=atol):
+                err = np.max(np.abs(a - b) / np.maximum(np.abs(b), 1e-300))
+                failures.append(f"turbulent design {index} at {r:.4g} km {name}: jax {a} "
+                                f"ref {b} (rel {err:.2e})")
+    assert not failures, "\n".join(failures)
+
+
+@pytest.mark.parametrize("index", FAST_TURBULENT)
+def test_parity_registry_turbulent(index):
+    """A design of the registry with a turbulent path: the registry's quantities per range."""
+    _check_turbulent(index)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", [i for i in range(N_TURBULENT) if i not in FAST_TURBULENT])
+def test_parity_registry_turbulent_all(index):
+    """Long and short exposure, near and far field, constant Cn^2 and HV 5/7 slant paths."""
+    _check_turbulent(index)
