@@ -230,3 +230,23 @@ def test_no_turbulence_limit():
         np.testing.assert_allclose(run(T.TurbulencePath("short", cn2)), want, rtol=1e-12)
     strong = run(T.TurbulencePath("short", 1e-13))
     assert strong[-1] < want[-1] and np.all(strong[:2] < want[:2])
+
+
+def test_scenario_keys_are_validated():
+    """The [atmosphere] keys go through the parameter table: out of range names the key."""
+    from ttpjax import scenarios
+
+    with pytest.raises(ParameterError, match=r"atmosphere.cn2_m23 = 1e-09 m\^\(-2/3\): out "
+                                             r"of range; allowed: 0 <= value <= 1e-11"):
+        scenarios.load_config("lwir-staring", ["atmosphere.turbulence=short",
+                                               "atmosphere.cn2_m23=1e-9"])
+    with pytest.raises(ParameterError, match=r"atmosphere.turbulence"):
+        scenarios.load_config("lwir-staring", ["atmosphere.turbulence=medium"])
+    sc = scenarios.load("lwir-staring", ["atmosphere.turbulence=short",
+                                         "atmosphere.cn2_profile=hv57",
+                                         "atmosphere.zenith_deg=80",
+                                         "atmosphere.turbulence_field=far"])
+    path = sc.atmosphere.turbulence
+    assert (path.exposure, path.profile, path.field, float(path.zenith_deg)) == \
+        ("short", "hv57", "far", 80.0)
+    assert scenarios.load("lwir-staring").atmosphere.turbulence is None

@@ -62,7 +62,8 @@ def ctf_at_range(imager, target: Target, range_km, *, atmosphere: Atmosphere | N
         imager: a System or a front end.
         target: the target (its zero-range contrast).
         range_km: the range, km (> 0).
-        atmosphere: default none (no extinction).
+        atmosphere: default none (no extinction); its turbulence, if any, is in the
+            pre-noise chains at ``range_km`` (:meth:`ttpjax.Atmosphere.turbulent`).
         enhancement: default none (no contrast enhancement).
         grid: the frequency grid (default :func:`ttpjax.default_grid`).
 
@@ -80,7 +81,7 @@ def ctf_at_range(imager, target: Target, range_km, *, atmosphere: Atmosphere | N
 
 @eqx.filter_jit
 def _ctf_at_range(imager, target, range_km, atmosphere, enhancement, grid):
-    curves = system_curves(_system_at(imager, range_km), grid)
+    curves = system_curves(_system_at(atmosphere.turbulent(imager), range_km), grid)
     c, kappa, scale = enhancement.apply(target.contrast, atmosphere, range_km,
                                         curves.contrast_gain)
     ctf_h = jnp.exp(log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, kappa, scale))
