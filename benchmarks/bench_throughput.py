@@ -6,6 +6,11 @@ designs (``ttpjax.sweep.compile_sweep``), chunked for the larger batches exactly
 ``ttpjax.sweep`` runs them (last chunk padded, one chunk in flight ahead). Five design
 parameters vary per design. Reported: compile time, min and median seconds per batch,
 designs/s from the minimum.
+
+``--turbulence both`` times each case without turbulence and with a short-exposure
+turbulence MTF (``[atmosphere] turbulence = "short"``, ``cn2_m23`` from ``--cn2``), which
+makes the chain range dependent: CTF_sys, the peak normalisation and the SRR are evaluated
+at each of the 32 ranges (``none``, ``long`` or ``short`` time one of them).
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ def main():
     p.add_argument("--scenarios", default="")
     p.add_argument("--cpu-devices", type=int, default=None,
                    help="JAX CPU devices (default: one per core)")
+    p.add_argument("--turbulence", default="none", choices=("none", "long", "short", "both"),
+                   help="atmospheric turbulence of the scenarios (both: none and short)")
+    p.add_argument("--cn2", type=float, default=1e-14, help="Cn^2 (m^-2/3) with turbulence")
     args = p.parse_args()
 
     from ttpjax.sweep import use_cpu_devices
@@ -40,8 +48,12 @@ def main():
     notes = {}
     names = args.scenarios.split(",") if args.scenarios else C.available_scenarios(notes)
     rows = []
-    for name in names:
-        cfg = load_config(name)
+    modes = ("none", "short") if args.turbulence == "both" else (args.turbulence,)
+    cases = [(name, mode) for name in names for mode in modes]
+    for name, mode in cases:
+        extra = [] if mode == "none" else [f"atmosphere.turbulence={mode}",
+                                           f"atmosphere.cn2_m23={args.cn2!r}"]
+        cfg = load_config(name, extra)
         paths, nominal = C.design_params(name, cfg)
         device_sets = [jax.devices()[:1]] + ([jax.devices()] if len(jax.devices()) > 1 else [])
         for n, devices in ((n, d) for n in sizes for d in device_sets):
@@ -61,17 +73,19 @@ def main():
                 reps = 1 if n >= 100_000 else args.repeats
                 _, t_min, t_med, runs = C.timeit(lambda: fn.run(theta)["probability"],
                                                  repeats=reps, first=False)
-            rows.append({"scenario": name, "batch": n, "devices": len(devices),
+            rows.append({"scenario": name, "turbulence": mode, "batch": n,
+                         "devices": len(devices),
                          "chunk": fn.chunk_size,
                          "ranges": int(fn.range_km.size), "params": len(paths),
                          "grid": fn.grid.size, "compile_s": t_compile, "min_s": t_min,
                          "median_s": t_med, "repeats": len(runs),
                          "designs_per_s": n / t_min})
-            print(f"{name} batch {n}, {len(devices)} device(s): {n / t_min:,.0f} designs/s "
+            print(f"{name} (turbulence {mode}) batch {n}, {len(devices)} device(s): "
+                  f"{n / t_min:,.0f} designs/s "
                   f"(min {t_min:.4g} s, median {t_med:.4g} s, compile {t_compile:.2f} s)",
                   flush=True)
-    C.table(rows, ["scenario", "batch", "devices", "chunk", "ranges", "grid", "compile_s",
-                   "min_s", "median_s", "designs_per_s"])
+    C.table(rows, ["scenario", "turbulence", "batch", "devices", "chunk", "ranges", "grid",
+                   "compile_s", "min_s", "median_s", "designs_per_s"])
     C.finish("throughput", args, {"rows": rows, "notes": notes})
 
 
