@@ -176,10 +176,6 @@ class TurbulentImager(eqx.Module):
         return dataclasses.replace(base, h_pre=base.h_pre + (turb,),
                                    v_pre=base.v_pre + (turb,))
 
-    def target(self, *args, **kwargs):
-        """The imager's own ``target`` (front ends that define one)."""
-        return self.imager.target(*args, **kwargs)
-
 
 def turbulence_from_config(a: dict) -> TurbulencePath | None:
     """The TurbulencePath of a validated ``[atmosphere]`` table, or None (turbulence "none").
