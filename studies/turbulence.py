@@ -1,4 +1,4 @@
-"""Aperture under strong turbulence: is a larger aperture always better? (design issue)
+"""Aperture under strong turbulence: is a larger aperture always better? (a design question)
 
 Model: the daytime silicon CCD of ``vis-ccd-day`` (640 x 480, 9.9 um pixels, 1000 fc,
 recognise tank/truck/APC, 3 m target, SGR 3) with a 50 cm focal length (IFOV 0.0198 mrad,
