@@ -25,7 +25,7 @@ from scipy import integrate, optimize, special, stats
 import ttpjax
 from ttpjax.distributions import Distribution
 from ttpjax.params import ParameterError
-from ttpjax.scenarios import load_config
+from ttpjax.scenarios import build, load_config, validate_config
 
 ALPHA = 1e-6  # failure probability of each DKW bound
 
@@ -111,6 +111,8 @@ BAD = [
     ("uncertainty.delta_t_K={dist='normal',sd=0.5}", "the scenario's target gives no delta_t_K "
                                                      "(it gives contrast)"),
     ("uncertainty.v50=3.0", "uncertainty.v50 = 3.0: expected a table"),
+    ("uncertainty.cn2_m23={dist='lognormal',sigma=1.0}", "uncertainty.cn2_m23: needs a "
+                                                         "turbulent horizontal path"),
 ]
 
 
@@ -310,3 +312,28 @@ def test_cli_uncertainty_errors_before_computing(capsys):
     assert "--seed: only with --uncertainty N" in capsys.readouterr().err
     assert main(["evaluate", "report-4.5", "--uncertainty", "100"]) == 2
     assert "no uncertain inputs" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_cn2_band_of_a_turbulent_path():
+    """Cn^2 uncertain on a turbulent horizontal path (lwir-staring, short exposure): P at
+    every range falls as Cn^2 grows (a stronger turbulence blurs more), each sample's P is
+    the P that ``ttpjax.evaluate`` gives at that sample's Cn^2 (checked at the smallest,
+    the median and the largest draw), and the Cn^2 samples follow their lognormal (DKW)."""
+    cfg = load_config("lwir-staring", ["atmosphere.turbulence=short",
+                                       "atmosphere.cn2_m23=1e-14"])
+    res = ttpjax.uncertainty(cfg, 64, seed=1, probabilities=(),
+                             inputs={"cn2_m23": {"dist": "lognormal", "sigma": 1.0}},
+                             delta_method=False)
+    cn2, p = res.samples[:, 0], res.probability_samples
+    order = np.argsort(cn2)
+    assert np.all(np.diff(p[order], axis=0) <= 1e-12)
+    xs = np.sort(cn2)
+    f_n = np.arange(1, xs.size + 1) / xs.size
+    assert np.max(np.abs(f_n - stats.lognorm(1.0, scale=1e-14).cdf(xs))) < dkw_eps(xs.size)
+    for i in (order[0], order[xs.size // 2], order[-1]):
+        sc = build(validate_config(cfg | {"atmosphere": cfg["atmosphere"]
+                                          | {"cn2_m23": float(cn2[i])}}))
+        want = ttpjax.evaluate(sc.imager, sc.target, sc.task, sc.range_km,
+                               atmosphere=sc.atmosphere, enhancement=sc.enhancement)
+        np.testing.assert_allclose(p[i], np.asarray(want.probability), rtol=1e-10, atol=1e-14)

@@ -9,6 +9,7 @@ distribution (:data:`DISTRIBUTION`)::
     size_m = {dist = "normal", sd = 0.2}             # absolute, in m (the key's unit)
     contrast = {dist = "normal", rel_sd = 0.1}       # relative: sd = 0.1 x the contrast
     extinction_per_km = {dist = "uniform", low = 0.1, high = 0.3}   # absolute, 1/km
+    cn2_m23 = {dist = "lognormal", sigma = 1.0}      # turbulent paths: Cn^2 spans decades
 
 Relative and absolute spreads have different names, so a file says which it means:
 ``sd``, ``low`` and ``high`` are in the unit of the uncertain key (m for ``size_m``, 1/km
@@ -42,6 +43,7 @@ from ..distributions import KINDS, Distribution
 from ..metric import TASK_PRESETS
 from ..params import Param, ParameterError, validate
 from ..performance import TARGET, TASK
+from ..turbulence import TURBULENCE
 
 __all__ = ["DISTRIBUTION", "MAX_TRUNCATED", "UNCERTAIN_KEYS", "UNCERTAINTY", "UncertainKey",
            "input_distributions", "nominal_config", "validate_uncertainty"]
@@ -88,6 +90,18 @@ def _needs_target(key, other):
     return check
 
 
+def _constant_cn2(cfg):
+    """A turbulent horizontal path's Cn^2 (``[atmosphere] turbulence`` on, constant
+    profile), or a ParameterError: without turbulence Cn^2 changes nothing."""
+    atm = cfg["atmosphere"]
+    if atm.get("turbulence", "none") == "none" or atm.get("cn2_profile", "constant") != \
+            "constant":
+        raise ParameterError("uncertainty.cn2_m23: needs a turbulent horizontal path "
+                             "([atmosphere] turbulence = \"long\" or \"short\" with the "
+                             "constant profile and cn2_m23)")
+    return {**cfg, "atmosphere": {**atm, "cn2_m23": float(atm.get("cn2_m23", 0.0))}}
+
+
 @dataclass(frozen=True)
 class UncertainKey:
     """One input that ``[uncertainty]`` may make uncertain.
@@ -117,6 +131,8 @@ UNCERTAIN_KEYS = {k.name: k for k in (
                  _needs_target("delta_t_K", "contrast")),
     UncertainKey("extinction_per_km", "atmosphere.extinction_per_km",
                  _param(ATMOSPHERE, "extinction_per_km"), _atmosphere_extinction),
+    UncertainKey("cn2_m23", "atmosphere.cn2_m23", _param(TURBULENCE, "cn2_m23"),
+                 _constant_cn2),
 )}
 
 #: ``[uncertainty]``: one optional inline table per uncertain key.
