@@ -132,6 +132,7 @@ def _interrupt_after(monkeypatch, k):
     monkeypatch.setattr(ChunkStore, "save", save)
 
 
+@pytest.mark.slow  # two sweeps compiled through the CLI
 def test_interrupted_sweep_resumes_to_the_same_result(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(SWEEP + ["--out", "ref.npz"]) == 0

@@ -183,7 +183,6 @@ def test_parity_registry_all_200(chunk):
 # SRR are evaluated per range by JAX (vmapped) and rebuilt per range by the reference
 # (ttpjax.reference.turbulence: its own r0, quadrature for HV 5/7, the literal bracket).
 N_TURBULENT = 8
-FAST_TURBULENT = (0,)
 
 
 def _turbulence_path(rng, index):
@@ -237,14 +236,10 @@ def _check_turbulent(index):
     assert not failures, "\n".join(failures)
 
 
-@pytest.mark.parametrize("index", FAST_TURBULENT)
-def test_parity_registry_turbulent(index):
-    """A design of the registry with a turbulent path: the registry's quantities per range."""
-    _check_turbulent(index)
-
-
 @pytest.mark.slow
-@pytest.mark.parametrize("index", [i for i in range(N_TURBULENT) if i not in FAST_TURBULENT])
-def test_parity_registry_turbulent_all(index):
-    """Long and short exposure, near and far field, constant Cn^2 and HV 5/7 slant paths."""
+@pytest.mark.parametrize("index", range(N_TURBULENT))
+def test_parity_registry_turbulent(index):
+    """Designs of the registry seen through turbulence, the registry's quantities per range:
+    long and short exposure, near and far field, constant Cn^2 and HV 5/7 slant paths (each
+    compiles a range-dependent model: slow)."""
     _check_turbulent(index)
