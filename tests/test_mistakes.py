@@ -270,6 +270,7 @@ SUBPROCESS_CASES = ("set-unknown-key", "set-f-number", "file-missing-key", "swee
                     "objective-negative-range", "bound-below-domain")
 
 
+@pytest.mark.slow  # six program starts; the same mistakes run in-process in the default suite
 def test_cli_mistakes_through_the_console_script(tmp_path):
     """The installed program itself (argument parsing, exit status, stderr)."""
     _write_files(tmp_path)

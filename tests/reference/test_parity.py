@@ -24,8 +24,8 @@ from ttpjax.turbulence import TurbulencePath
 
 N_DESIGNS = 200
 CHUNKS = 8
-# The default suite checks every 25th design and the two worst of the registry's reasons
-# (153: TTP, 144: SRR); `make test-slow` the other 190.
+# The default suite checks half of FAST (every 25th design and the two worst of the
+# registry's reasons, 153: TTP, 144: SRR); `make test-slow` the other half and the other 190.
 FAST = sorted({*range(0, N_DESIGNS, 25), 144, 153})
 
 # name -> (relative tolerance, absolute tolerance, reason)
@@ -158,9 +158,9 @@ def _check(indices, designs=DESIGNS):
     assert not failures, "\n".join(failures)
 
 
-@pytest.mark.parametrize("chunk", range(2))
+@pytest.mark.parametrize("chunk", [0, pytest.param(1, marks=pytest.mark.slow)])
 def test_parity_registry(chunk):
-    """The FAST designs, in two halves."""
+    """The FAST designs, in two halves (the second with make test-slow)."""
     _check(FAST[chunk::2])
 
 
