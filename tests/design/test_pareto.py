@@ -9,10 +9,8 @@ import numpy as np
 import pytest
 
 import ttpjax
-import ttpjax.design.search as search
 from ttpjax import design
 from ttpjax.design import pareto as pareto_mod
-from ttpjax.design.search import _common, _host_model
 from ttpjax.params import ParameterError
 from ttpjax.scenarios import load_config
 
@@ -34,29 +32,14 @@ def _toy_optimum(fov_deg):
     return f / APERTURE_CM, f / 22.0, slope
 
 
-def test_front_of_a_toy_model_matches_its_closed_form(monkeypatch, request):
+def test_front_of_a_toy_model_matches_its_closed_form(toy_search):
     """With the model replaced by the toy of :func:`_toy_optimum` (the search loop is real,
     the model is not compiled): the front at FOV 0.5 (F# bound active, the FOV constraint
     not), 1.45, 1.5, 1.55 deg matches the closed form; it falls as the limit tightens; the
     shadow price equals the closed-form derivative and the front's own central
     difference (the envelope theorem); both batches run one traced search loop; the last
     recorded iterate is the returned optimum."""
-    loop_traces = []
-
-    def toy_objective(cfg, objective, grid):
-        return cfg["imager"]["focal_length_cm"] / 22.0
-
-    run_one = search._run_one
-
-    def counted_run_one(*a, **k):
-        loop_traces.append(1)
-        return run_one(*a, **k)
-
-    monkeypatch.setattr(_common, "design_scenario", lambda cfg, spec: cfg)
-    monkeypatch.setattr(_common, "objective_value", toy_objective)
-    monkeypatch.setattr(search, "_run_one", counted_run_one)
-    _host_model.executable.cache_clear()
-    request.addfinalizer(_host_model.executable.cache_clear)  # the toy's, dropped afterwards
+    _, loop_traces = toy_search
     limits = [0.5, 1.45, 1.5, 1.55]
     # an objective no real test uses: the toy's traces are cached under its own key
     front = ttpjax.pareto("exp25-mwir", "probability@9.87653", ["imager.f_number"],
@@ -185,17 +168,12 @@ def test_thermal_front_against_optimize_and_a_feasible_grid():
 
 
 @pytest.mark.slow
-def test_front_against_a_fixed_aperture_on_the_toy(monkeypatch, request):
+def test_front_against_a_fixed_aperture_on_the_toy(toy_search):
     """The toy of :func:`_toy_optimum` at a minimum field of view of 1.5 deg, the aperture
     swept instead (8, 10, 12 cm, a coupling: focal length = F# D): the best focal length
     is the field's, 0.768 / (2 tan(0.75 deg)) cm, at every aperture (F#* = f / D inside
     0.8-6), so the front is flat; a coupling has no multiplier (shadow price NaN) and is
     always active."""
-    monkeypatch.setattr(_common, "design_scenario", lambda cfg, spec: cfg)
-    monkeypatch.setattr(_common, "objective_value",
-                        lambda cfg, objective, grid: cfg["imager"]["focal_length_cm"] / 22.0)
-    _host_model.executable.cache_clear()
-    request.addfinalizer(_host_model.executable.cache_clear)
     front = ttpjax.pareto("exp25-mwir", "probability@9.87652", ["imager.f_number"],
                           versus="fixed_aperture_mm", values=[80.0, 100.0, 120.0],
                           bounds={"imager.f_number": (0.8, 6.0)},

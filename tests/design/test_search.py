@@ -14,7 +14,7 @@ import ttpjax
 import ttpjax.design.search as search
 from ttpjax import design
 from ttpjax.config_paths import set_value
-from ttpjax.design.search import _common, _host_model
+from ttpjax.design.search import _host_model
 from ttpjax.scenarios import load_config
 
 _COMPILES = []
@@ -279,29 +279,13 @@ def _f_number_at_fov(fov_deg, aperture_cm):
     return 0.768 / (2.0 * np.tan(np.radians(fov_deg) / 2.0)) / aperture_cm
 
 
-def test_other_constraint_numbers_reuse_the_compiled_search(monkeypatch, request):
+def test_other_constraint_numbers_reuse_the_compiled_search(toy_search):
     """Through ttpjax.optimize with the model replaced by a toy (maximise the focal length;
     F# free at a fixed 11 cm aperture, so the minimum-FOV constraint is active at
     F# = 256 x 30 um x 0.1 / (11 cm x FOV)): a second search with another minimum FOV and
     another aperture traces neither the model nor the search loop, and finds its own
     optimum (the augmented Lagrangian ends within ~3e-4 of the constraint here)."""
-    model_traces, loop_traces = [], []
-
-    def toy_objective(cfg, objective, grid):
-        model_traces.append(1)
-        return cfg["imager"]["focal_length_cm"] / 22.0
-
-    run_one = search._run_one
-
-    def counted_run_one(*a, **k):
-        loop_traces.append(1)
-        return run_one(*a, **k)
-
-    monkeypatch.setattr(_common, "design_scenario", lambda cfg, spec: cfg)
-    monkeypatch.setattr(_common, "objective_value", toy_objective)
-    monkeypatch.setattr(search, "_run_one", counted_run_one)
-    _host_model.executable.cache_clear()
-    request.addfinalizer(_host_model.executable.cache_clear)  # the toy's, dropped afterwards
+    model_traces, loop_traces = toy_search
     cfg = load_config("exp25-mwir")
     counts = []
     # an objective no real test uses: the toy's traces are cached under its own key
