@@ -63,7 +63,7 @@ def ctf_at_range(imager, target: Target, range_km, *, atmosphere: Atmosphere | N
         target: the target (its zero-range contrast).
         range_km: the range, km (> 0).
         atmosphere: default none (no extinction); its turbulence, if any, is in the
-            pre-noise chains at ``range_km`` (:meth:`ttpjax.Atmosphere.turbulent`).
+            pre-noise chains at ``range_km`` (:meth:`ttpjax.atmosphere.Atmosphere.turbulent`).
         enhancement: default none (no contrast enhancement).
         grid: the frequency grid (default :func:`ttpjax.default_grid`).
 

@@ -67,9 +67,11 @@ class Distribution:
         loc: normal mean, lognormal median (> 0), or uniform low; the input's unit.
         scale: normal standard deviation (> 0, the input's unit), lognormal sigma of ln x
             (> 0, dimensionless), or uniform high (> low, the input's unit).
-        lower, upper: the input's domain (-inf/inf: none); the law is truncated to it.
-        lower_open, upper_open: whether the domain excludes that end (samples then stay
-            strictly inside).
+        lower: the lower end of the input's domain (-inf: none); the law is truncated there.
+        upper: the upper end (inf: none).
+        lower_open: whether the domain excludes its lower end (samples then stay strictly
+            above it).
+        upper_open: whether it excludes its upper end.
     """
 
     kind: str
