@@ -257,7 +257,11 @@ FRONT_ENDS = {
             "imager.gain", "imager.noise_exponent", "imager.frames_integrated", "imager.cte",
             "imager.filter_cutoff", "imager.filter_poles", "imager.display.luminance_fL",
             *(f"imager.{k}" for k in MOTION_KEYS)],
-            cte=CTE, dark_electrons=WEAK_NOISE, frame_rate_hz=WEAK_NOISE,
+            cte=CTE, dark_electrons=WEAK_NOISE, frame_rate_hz=Check(reason=(
+                "the field time 1/T_CCD sets the smear at this point, so the frame rate "
+                "is no longer a weak noise term (a 1e-2 step's truncation: 2.0e-4; measured 6.5e-8 "
+                "at 1e-4); "
+                + DEFAULT_REASON)),
             read_noise_electrons=WEAK_NOISE,
             frames_integrated=zero("F_INT enters the snapshot and integrating temporal "
                                    "modes (Eqs 8.14-8.16); this camera is framing")),
@@ -351,8 +355,10 @@ FRONT_ENDS = {
             "imager.frame_rate_hz", "imager.scan_efficiency", "imager.scan_blur_um",
             "imager.scn_tmp_K", "imager.fov_h_deg", "imager.fov_v_deg",
             "imager.display.luminance_fL"],
-            frame_rate_hz=zero("a parallel scan's eta_eff (Eq 9.18) has no frame rate: it "
-                               "sets the staring integration of Eq 9.17 only")),
+            frame_rate_hz=Check(reason=(
+                "a parallel scan's eta_eff (Eq 9.18) has no frame rate; here it enters "
+                "through the dwell time, eta_scan N_det Hdet Vpit / (FOV_H FOV_V Fo^2 "
+                "T_CCD), which sets the smear at this point (measured 2.8e-7)"))),
         excluded={**core_exclusions(parallel_scan_config(),
                                     keep=("imager.display.luminance_fL",)),
                   "imager.display.magnification": AUTO_MAGNIFICATION,
