@@ -378,19 +378,32 @@ def convergence_figure(history, title: str = "", ylabel: str = "objective",
         ax.set_title(f"{title}: convergence" if title else "convergence")
         if ax2 is None:
             return fig
-        for i, (path, v) in enumerate(iterates.items()):
-            v = np.asarray(v, float)
-            low, high = (bounds or {})[path]
-            name = (labels or {}).get(path, path)
-            ax2.plot(np.arange(v.size), bound_position(v, low, high), marker=".", ms=3,
-                     color=COLORS[(i + 2) % len(COLORS)],
-                     label=f"{name}: {low:.4g} to {high:.4g}, end {v[-1]:.4g}")
+        _position_lines(ax2, None, iterates, bounds or {}, labels, end=True)
         ax2.set_ylim(-0.05, 1.05)
         ax2.set_xlim(ax.get_xlim())
         ax2.set_xlabel(xlabel)
         ax2.set_ylabel("position between bounds\n(0 low, 1 high; ln if positive)")
         ax2.legend(loc="upper center", bbox_to_anchor=(0.5, -0.28), ncol=1)
     return fig
+
+
+def _position_lines(ax, x, series, bounds, labels, end=False):
+    """One line per parameter of ``series`` ({path: values}) at ``x`` (None: the index),
+    as its position between its ``bounds`` (:func:`bound_position`); the legend names the
+    parameter (``labels``), its bounds and, with ``end``, its last value. Returns
+    [(path, values, positions, colour)]."""
+    out = []
+    for i, (path, v) in enumerate(series.items()):
+        v = np.asarray(v, float)
+        low, high = bounds[path]
+        pos = bound_position(v, low, high)
+        color = COLORS[(i + 2) % len(COLORS)]
+        name = (labels or {}).get(path, path)
+        label = f"{name}: {low:.4g} to {high:.4g}" + (f", end {v[-1]:.4g}" if end else "")
+        ax.plot(np.arange(v.size) if x is None else x, pos, marker=".",
+                ms=3 if x is None else None, color=color, label=label)
+        out.append((path, v, pos, color))
+    return out
 
 
 def pareto_figure(limits, values, active, feasible, designs, bounds, xlabel: str,
@@ -421,13 +434,8 @@ def pareto_figure(limits, values, active, feasible, designs, bounds, xlabel: str
         ax.set_title(f"{title}: Pareto front" if title else "Pareto front")
         ax.legend(loc="best")
         marks = sorted({0, x.size // 2, x.size - 1})
-        for i, (path, v) in enumerate(designs.items()):
-            v = np.asarray(v, float)
-            low, high = bounds[path]
-            pos = bound_position(v, low, high)
-            color = COLORS[(i + 2) % len(COLORS)]
-            name = (labels or {}).get(path, path)
-            ax2.plot(x, pos, marker=".", color=color, label=f"{name}: {low:.4g} to {high:.4g}")
+        for i, (path, v, pos, color) in enumerate(_position_lines(ax2, x, designs, bounds,
+                                                                   labels)):
             unit = (units or {}).get(path, "")
             for k in marks:
                 ax2.annotate(f"{v[k]:.3g}{' ' + unit if unit else ''}", (x[k], pos[k]),
