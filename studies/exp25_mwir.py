@@ -72,7 +72,7 @@ def main():
                     OUT / "exp25_mwir.png", ylabel="P(ID), chance removed", style="o-")
 
     lines = ["# Experiment 25 (MWIR staring, display interpolation)", "",
-             "Scenario `exp25-mwir` (assumptions in the TOML header); per-pixel NETD "
+             "Scenario `exp25-mwir` (assumptions in the TOML header); per-pixel datasheet NETD "
              f"{netd * 1000:.1f} mK at 60 Hz.", "",
              "| line | interpolation | zoom | SMAG | SRR_H | SRR_V | sampling factor | "
              "Table A3 |", "|---|---|---|---|---|---|---|---|"]

@@ -13,8 +13,8 @@ chance removed) for the 12-target ID task, maximised by ``ttpjax.optimize``
 (L-BFGS-B on the log-scaled unit box, augmented Lagrangian for the inequality constraints,
 one extra random start). Two detector cases:
 
-* noise-limited: D* = 2e9 cm sqrt(Hz)/W (per-pixel NETD about 2 K at the start);
-* blur-limited: D* = 1e12 (NETD about 4 mK): optics and detector blur set the range.
+* noise-limited: D* = 2e9 cm sqrt(Hz)/W (per-pixel datasheet NETD about 0.9 K at the start);
+* blur-limited: D* = 1e12 (NETD about 2 mK): optics and detector blur set the range.
 
 Why the pixel count matters: TR-230's detector noise is a density per mrad^2 (Eq 9.10:
 SN_det ~ Fo eta D* / F#^2 = D eta D* / F#), independent of the pitch, so without a
@@ -305,7 +305,7 @@ chain, 60 Hz. {formulation} N_max = {N_MAX}. Objective: maximise R50 (km; 12-tar
 V50 = 23.3, chance removed). Solver: `ttpjax.optimize`, L-BFGS-B on the log-scaled
 unit box, augmented Lagrangian for the inequality constraint(s), the Exp 25 design as the
 start plus random starts. Cases: noise-limited D* = {CASES['noise-limited']:.0e}, blur-limited
-D* = {CASES['blur-limited']:.0e} cm sqrt(Hz)/W (NETDs in the table).
+D* = {CASES['blur-limited']:.0e} cm sqrt(Hz)/W (datasheet NETDs in the table).
 
 The identity that organises the result: TR-230's detector noise is a density per mrad^2
 (Eq 9.10, SN_det ~ Fo eta D* / F#^2 = D eta D* / F# at fixed D), independent of the pitch.

@@ -106,5 +106,6 @@ def test_thermal_mrt_scales_with_detector_noise():
     np.testing.assert_allclose(other, base, rtol=1e-10)
     full = np.asarray(lab.mrt(_thermal(), xi, 10.0))
     assert np.all(full > base) and full[2] > full[1]  # rises towards the resolution limit
-    # order of magnitude: the eye integrates ~1e3 pixel-frames of a 34 mK NETD at low xi
+    # order of magnitude: the eye integrates ~1e3 pixel-frames of the 34 mK per-pixel noise
+    # that Gamma_det implies (a 17 mK datasheet NETD) at low xi
     assert 2e-4 < base[0] < 0.01

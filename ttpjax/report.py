@@ -66,9 +66,10 @@ OUTPUT_KEYS = {
         "range_km_at_probability": "object keyed by \"0.5\", \"0.8\", \"0.9\": range in km "
                                    "where the model probability falls to that value, null "
                                    "when it is not crossed within 0.01-100 km",
-        "netd_mK": "thermal imagers: per-pixel, per-frame NETD in mK at the imager's frame "
-                   "rate (the one its D* gives, or imager.netd_mK as given); null for other "
-                   "front ends",
+        "netd_mK": "thermal imagers: per-pixel, per-frame NETD in mK, datasheet definition "
+                   "(NEP/(dP/dT), noise bandwidth 1/(2 t_int); half the NETD of the model's "
+                   "2 Hz convention, docs/model.md section 7): the one its D* gives, or "
+                   "imager.netd_mK as given; null for other front ends",
         "uncertainty": "with --uncertainty N: the Monte Carlo and delta-method bands "
                        "(ttpjax.report.uncertainty_json: inputs, percentiles of P at each "
                        "range and of the range at P = 0.5); null without it",
@@ -253,7 +254,7 @@ def netd_pairs(netd_mK) -> list:
     """The ``ttpjax evaluate`` text line of a thermal imager's NETD (mK); none for None."""
     if netd_mK is None:
         return []
-    return [("NETD", f"{netd_mK:.4g} mK (per pixel, per frame)")]
+    return [("NETD", f"{netd_mK:.4g} mK (per pixel, per frame, datasheet definition)")]
 
 
 def format_pairs(pairs) -> str:

@@ -98,11 +98,11 @@ def scenario(name):
 
 
 def netd_config():
-    """lwir-staring given by its NETD (imager.netd_mK, 35.5 mK: about the NETD of its D*)
-    instead of D*."""
+    """lwir-staring given by its datasheet NETD (imager.netd_mK, 17.75 mK: about the NETD of
+    its D*, 17.76 mK) instead of D*."""
     raw = scenarios.read("lwir-staring")
     im = {k: v for k, v in raw["imager"].items() if k != "dstar_cm_sqrtHz_per_W"}
-    return scenarios.validate_config(dict(raw, name="lwir-netd", imager=dict(im, netd_mK=35.5)))
+    return scenarios.validate_config(dict(raw, name="lwir-netd", imager=dict(im, netd_mK=17.75)))
 
 
 def freeable(config):

@@ -1,13 +1,15 @@
 """NETD as the thermal front end's noise input (``netd_mK`` instead of D*).
 
-Checks: the front end's NETD against the textbook definition computed here (NETD = 1/(SNR
-per kelvin) of one detector: NEP = sqrt(A_d df)/D*, signal pi tau A_d delta / (4 F#^2) per
-kelvin, df = 1/(2 t_int), delta by scipy quadrature of Planck's law with CODATA constants),
-which the model's NETD is twice (the sqrt(2) of Eq 9.10, docs/model.md section 7);
-the round trip netd_mK -> D* -> NETD to 1e-12 on both the JAX and the reference paths; the
-D* a NETD implies is the scenario's D* when the NETD is the one that D* gives; the exact
-derivative of that D* in netd_mK (D* ~ 1/NETD); exactly one of the two keys; and the NETD
-that ``ttpjax evaluate`` reports.
+Checks: the front end's NETD equals the textbook (datasheet) definition computed here (NETD
+= 1/(SNR per kelvin) of one detector: NEP = sqrt(A_d df)/D*, signal pi tau A_d delta / (4
+F#^2) per kelvin, df = 1/(2 t) for a detector integrating for t, delta by scipy quadrature
+of Planck's law with CODATA constants), for a staring array (t = t_int) and a parallel scan
+(t = the time a sample cell is integrated, summed over its TDI detectors), on the JAX and
+the reference paths, and Gamma_det implies twice it (the 2 Hz of Eq 9.5, docs/model.md
+section 7); the round trip netd_mK -> D* -> NETD to 1e-12 on both the JAX and the reference
+paths; the D* a NETD implies is the scenario's D* when the NETD is the one that D* gives;
+the exact derivative of that D* in netd_mK (D* ~ 1/NETD); exactly one of the two keys; and
+the NETD that ``ttpjax evaluate`` reports.
 """
 
 from __future__ import annotations
@@ -39,21 +41,40 @@ def _planck_dl_dt(lam_um, t_k=300.0):
     return d_dt * 1e-4 * 1e-6  # per cm^2, per um
 
 
+def _textbook_netd_K(band_um, f_number, transmission, detector_cm, dstar, t_s):
+    """NEP / (dP/dT) of one square detector integrating for t_s (df = 1/(2 t_s)), K."""
+    delta = integrate.quad(_planck_dl_dt, *band_um, epsabs=0.0, epsrel=1e-13)[0]
+    area_cm2 = detector_cm**2
+    nep_w = math.sqrt(area_cm2 / (2.0 * t_s)) / dstar
+    return nep_w / (math.pi * transmission * area_cm2 * delta / (4.0 * f_number**2))
+
+
+# The model's c2 is CODATA's hc/k rounded to 10 digits (3.5e-10 relative), which moves
+# dL/dT at x = c2/(lambda T) ~ 5 by ~1e-9.
+C2_ROUNDING = 5e-9
+
+
 def test_netd_is_the_textbook_definition():
     im = scenarios.build(scenarios.load_config("lwir-staring")).imager
     # lwir-staring: F/2, tau 0.8, 15 um pixels (fill 1), D* 6e10, 8-12 um flat, t_int 2 ms
-    delta = integrate.quad(_planck_dl_dt, 8.0, 12.0, epsabs=0.0, epsrel=1e-13)[0]
-    area_cm2 = (15e-4) ** 2
-    bandwidth_hz = 1.0 / (2.0 * 0.002)  # an integrating detector: df = 1/(2 t_int)
-    nep_w = math.sqrt(area_cm2 * bandwidth_hz) / 6e10
-    signal_w_per_k = math.pi * 0.8 * area_cm2 * delta / (4.0 * 2.0**2)
-    textbook = nep_w / signal_w_per_k
-    # Eq 9.10 divides by sqrt(2) where the textbook's 1 s of integration (df = 1/2 Hz)
-    # multiplies by it: the model's NETD is exactly twice the textbook's (docs/model.md
-    # section 7). The model's c2 is CODATA's hc/k rounded to 10 digits (3.5e-10 relative),
-    # which moves dL/dT at x = c2/(lambda T) ~ 5 by ~1e-9.
-    assert float(im.netd_K()) == pytest.approx(2.0 * textbook, rel=5e-9)
-    assert RT.thermal_netd_K(im.spec()) == pytest.approx(2.0 * textbook, rel=5e-9)
+    textbook = _textbook_netd_K((8.0, 12.0), 2.0, 0.8, 15e-4, 6e10, 0.002)
+    assert float(im.netd_K()) == pytest.approx(textbook, rel=C2_ROUNDING)
+    assert RT.thermal_netd_K(im.spec()) == pytest.approx(textbook, rel=C2_ROUNDING)
+    # Gamma_det (Eq 9.10, 2 Hz for one second) implies twice the datasheet NETD per pixel
+    # and frame: 1/(SN_det sqrt(Omega_pix / T_CCD)), Omega_pix = (0.075 mrad)^2, 60 Hz
+    model = 1.0 / (float(im.sn_det()) * math.sqrt(0.075**2 / 60.0))
+    assert model == pytest.approx(2.0 * textbook, rel=C2_ROUNDING)
+
+
+def test_parallel_scan_netd_is_the_textbook_definition():
+    im = scenarios.build(parallel_config()).imager
+    # 960 detectors (240 rows x 4 TDI), scan efficiency 0.6, 48 x 18 mrad at 60 Hz, cells
+    # of 0.075 mrad: each cell is crossed by 4 detectors, each integrating it for one
+    # output sample, 0.075 mrad of a 48 mrad line swept in 0.6/60 s
+    t_s = 4 * 0.6 / 60.0 * 0.075 / 48.0
+    textbook = _textbook_netd_K((8.0, 12.0), 2.0, 0.8, 15e-4, 6e10, t_s)
+    assert float(im.netd_K()) == pytest.approx(textbook, rel=C2_ROUNDING)
+    assert RT.thermal_netd_K(im.spec()) == pytest.approx(textbook, rel=C2_ROUNDING)
 
 
 @pytest.mark.parametrize("config", [lambda: scenarios.load_config("lwir-staring"),
@@ -111,7 +132,8 @@ def test_exactly_one_of_dstar_and_netd(keys):
 
 def test_netd_report_line():
     assert netd_pairs(None) == []
-    assert netd_pairs(36.7904) == [("NETD", "36.79 mK (per pixel, per frame)")]
+    assert netd_pairs(18.3952) == [("NETD", "18.4 mK (per pixel, per frame, datasheet "
+                                           "definition)")]
     generic = scenarios.build(scenarios.load_config("report-4.5")).imager
     assert netd_mK(generic) is None
     assert np.isfinite(netd_mK(scenarios.build(scenarios.load_config("exp25-mwir")).imager))

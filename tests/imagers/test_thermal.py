@@ -78,7 +78,7 @@ def test_delta_tabulated_response_matches_reference_quad():
 def test_sn_det_and_netd_sanity_check():
     im = _sanity()
     assert float(im.sn_det()) == pytest.approx(1.66e3, rel=0.05)
-    assert float(im.netd_K(60.0)) == pytest.approx(0.034, rel=0.05)
+    assert float(im.netd_K()) == pytest.approx(0.017, rel=0.05)  # datasheet NETD at 60 Hz
     assert float(im.netd_K()) == pytest.approx(RT.thermal_netd_K(im.spec()), rel=1e-10)
     assert float(im.gamma_det()) == pytest.approx(1.0 / float(im.sn_det()) ** 2, rel=1e-12)
 

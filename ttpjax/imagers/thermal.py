@@ -26,12 +26,27 @@ root restored: "square root of the fill factor ratio", Section 9.1), T_CCD = fra
 rate; parallel scan eta_eff = sqrt(eta_scan N_det Hdet Vdet / (FOV_H FOV_V Fo^2)) (Eq 9.18,
 FOV in rad, sizes and Fo in cm).
 
+NETD (docs/model.md section 7). The NETD printed and taken as input (``netd_mK``) is the
+datasheet (textbook) one, NEP / (dP/dT), with the noise bandwidth Delta f = 1/(2 t) of a
+detector integrating for t. Eq 9.5 takes the noise "in one second" as sqrt(2 A_det)/D*:
+"2 Hertz is the bandwidth Delta f" (after Eq 9.6), where integrating for one second gives
+1/2 Hz. Noise goes as sqrt(Delta f), so the per-pixel, per-frame NETD that Gamma_det
+implies, 1/(SN_det sqrt(Omega_pix / T_CCD)) (Omega_pix = Hpit Vpit / Fo^2, mrad^2), is
+sqrt(2 / (1/2)) = 2 (:data:`MODEL_NETD_PER_DATASHEET_NETD`) times the datasheet NETD:
+
+    NETD = 1 / (2 SN_det sqrt(Omega_pix / T_CCD))
+         = 4 F#^2 / (sqrt(2) pi tau delta D* sqrt(Hdet Vdet t))
+
+with t = t_int for a staring array, and for a parallel scan the time each sample cell is
+integrated per frame, summed over the detectors that cross it (TDI),
+t_s = eta_scan N_det Omega_pix / (FOV_H FOV_V T_CCD): eta_eff (Eq 9.18) gives
+eta_eff^2 Hpit Vpit / T_CCD = Hdet Vdet t_s as eta_stare (Eq 9.17) gives Hdet Vdet t_int.
+Gamma_det stays the model's (Eqs 9.10-9.12); an imager given by ``netd_mK`` runs on the D*
+that this NETD inverts to (:meth:`ThermalImager.dstar`).
+
 Sanity check (docs/model.md section 7, tested): F/2, Fo 22 cm, 30 um pitch, 100 % fill,
 D* 1e11, tau 0.8, flat 3-5 um -> delta 6.8e-6, SN_det 1.66e3, per-pixel per-frame NETD at
-60 Hz 0.034 K
-(NETD = 1/(SN_det sqrt(Omega_pix / frame rate)), Omega_pix = Hpit Vpit / Fo^2 in mrad^2).
-An imager may be given by that NETD (``netd_mK``) instead of D*: the D* that gives it is
-D* = 1/(NETD (SN_det/D*) sqrt(Omega_pix / frame rate)) (:meth:`ThermalImager.dstar`).
+60 Hz 0.017 K.
 
 MTFs (Section 9.2, App E): pre-noise = diffraction at the response-weighted mean wavelength
 (the band centre for a flat band; Eq E.6), detector sinc (active size / Fo), optional
@@ -88,6 +103,11 @@ BACKGROUND_K = 300.0  # Section 9.1: detectors specified for a 300 K background
 GL_NODES = 16  # Gauss-Legendre nodes per interval of the spectral-response table
 
 SCAN_MODES = ("staring", "parallel")
+#: The model's per-pixel, per-frame NETD over the datasheet (textbook) NETD of the same
+#: detector: the noise bandwidth of Eq 9.5's "one second" is 2 Hz (after Eq 9.6), an
+#: integrating detector's for one second 1/(2 s) = 1/2 Hz, and noise ~ sqrt(Delta f):
+#: sqrt(2 / (1/2)) = 2.
+MODEL_NETD_PER_DATASHEET_NETD = 2.0
 EZOOM_INTERPOLATIONS = ("replicate", "bilinear", "eq-a1")
 
 
@@ -239,23 +259,23 @@ class ThermalImager(FrontEnd):
     """A staring (``scan="staring"``) or parallel-scan (``"parallel"``) thermal imager.
 
     Leaves (units in the names): f_number; focal_length_cm (Fo); optics_transmission (tau);
-    wavelength_um / spectral_response (relative response S(lambda), a piecewise-linear table,
-    strictly increasing wavelengths; a flat band is [lo, hi] with [1, 1]);
-    diffraction_wavelength_um (None: the response centroid); pitch_h_um / pitch_v_um
-    (sample spacing at the focal plane; for a parallel scan pitch_h is the electronic sample
-    spacing along the scan); detector_h_um / detector_v_um (active size, <= pitch);
-    dstar_cm_sqrtHz_per_W (D*_peak) or netd_mK (the per-pixel per-frame NETD it gives,
-    :meth:`dstar`; exactly one of the two); frame_rate_hz (T_CCD, Eq 9.17); integration_time_s
-    (t_int <= 1/T_CCD); scn_tmp_K (SCN_TMP, Section 9.2: the scene temperature contrast
-    that drives the display from zero to average luminance); fov_h_mrad / fov_v_mrad;
-    boost_gain (>= 1); scan_efficiency, n_detectors (Eq 9.18, parallel scan);
+    wavelength_um / spectral_response (relative response S(lambda), a piecewise-linear
+    table, strictly increasing wavelengths; a flat band is [lo, hi] with [1, 1]);
+    diffraction_wavelength_um (None: the response centroid); pitch_h_um / pitch_v_um (sample
+    spacing at the focal plane; for a parallel scan pitch_h is the electronic sample spacing
+    along the scan); detector_h_um / detector_v_um (active size, <= pitch);
+    dstar_cm_sqrtHz_per_W (D*_peak) or netd_mK (the per-pixel per-frame datasheet NETD it
+    gives, :meth:`netd_K`, :meth:`dstar`; exactly one of the two); frame_rate_hz (T_CCD, Eq
+    9.17); integration_time_s (t_int <= 1/T_CCD); scn_tmp_K (SCN_TMP, Section 9.2: the scene
+    temperature contrast that drives the display from zero to average luminance); fov_h_mrad
+    / fov_v_mrad; boost_gain (>= 1); scan_efficiency, n_detectors (Eq 9.18, parallel scan);
     scan_blur_um (scan-direction temporal blur, parallel scan); jitter_rms_mrad,
     smear_rate_h_mrad_per_s / smear_rate_v_mrad_per_s, vibration_h_mrad / vibration_v_mrad
-    (line-of-sight motion, :mod:`ttpjax.imagers._motion`);
-    sensor_mtf_coef / sensor_mtf_exponent (optional exp(-a f^b), Eq A-2);
-    electronics_cutoff_fraction / electronics_poles (optional horizontal low-pass,
-    cutoff as a fraction of the half-sample frequency); display_mtf_* (optional measured
-    display MTF at the eye, Table A1). Static: scan, ezoom_stages, ezoom_interpolation.
+    (line-of-sight motion, :mod:`ttpjax.imagers._motion`); sensor_mtf_coef /
+    sensor_mtf_exponent (optional exp(-a f^b), Eq A-2); electronics_cutoff_fraction /
+    electronics_poles (optional horizontal low-pass, cutoff as a fraction of the half-sample
+    frequency); display_mtf_* (optional measured display MTF at the eye, Table A1). Static:
+    scan, ezoom_stages, ezoom_interpolation.
     """
 
     DOMAIN = Domain(
@@ -307,8 +327,9 @@ class ThermalImager(FrontEnd):
                "pitch_v / Fo)", high=180.0, optional=True, **_POS),
             _p("dstar_cm_sqrtHz_per_W", "float", "cm sqrt(Hz)/W", "peak spectral D* (or give "
                "netd_mK)", high=1e16, optional=True, **_POS),
-            _p("netd_mK", "float", "mK", "per-pixel, per-frame NETD at the imager's own band, "
-               "F-number, transmission and frame rate (instead of dstar_cm_sqrtHz_per_W)",
+            _p("netd_mK", "float", "mK", "per-pixel, per-frame NETD, datasheet definition "
+               "(NEP/(dP/dT), bandwidth 1/(2 t_int)), at the imager's own band, F-number, "
+               "transmission and integration time (instead of dstar_cm_sqrtHz_per_W)",
                high=1e6, optional=True, **_POS),
             _p("frame_rate_hz", "float", "Hz", "frame (field) rate T_CCD of Eq 9.17",
                high=1e6, default=60.0, **_POS),
@@ -571,16 +592,15 @@ class ThermalImager(FrontEnd):
     def dstar(self):
         """D*_peak, cm sqrt(Hz)/W: given, or the one whose NETD (:meth:`netd_K`) is netd_mK.
 
-        NETD = 1/(SN_det sqrt(Omega_pix / T_CCD)) with SN_det = D* (SN_det/D*) (Eq 9.10)
-        inverts to D* = 1/(NETD (SN_det/D*) sqrt(Omega_pix / T_CCD)), at this imager's own
+        NETD = 1/(2 SN_det sqrt(Omega_pix / T_CCD)) with SN_det = D* (SN_det/D*) (Eq 9.10)
+        inverts to D* = 1/(2 NETD (SN_det/D*) sqrt(Omega_pix / T_CCD)), at this imager's own
         band, F-number, transmission, focal length, efficiency (Eqs 9.17-9.18) and frame
         rate; NETD in K = 1e-3 netd_mK.
         """
         if self.dstar_cm_sqrtHz_per_W is not None:
             return self.dstar_cm_sqrtHz_per_W
-        ph, pv = self.sample_pitch_mrad()
-        return 1.0 / (1e-3 * self.netd_mK * self.sn_det_per_dstar()
-                      * jnp.sqrt(ph * pv / self.frame_rate_hz))
+        return 1.0 / (1e-3 * self.netd_mK * self._netd_per_inverse_sn_det()
+                      * self.sn_det_per_dstar())
 
     def sn_det(self):
         """SN_det (Eq 9.10, docs/model.md section 7): 1 K, 1 s, 1 mrad^2; K^-1 s^-1/2 mrad^-1."""
@@ -595,19 +615,23 @@ class ThermalImager(FrontEnd):
         return (0.1 * self.pitch_h_um / self.focal_length_cm,
                 0.1 * self.pitch_v_um / self.focal_length_cm)
 
-    def netd_K(self, frame_rate_hz=None):
-        """Per-pixel, per-frame NETD, K: 1/(SN_det sqrt(Omega_pix t_frame)).
-
-        For an imager given by ``netd_mK`` this returns 1e-3 netd_mK at its own frame rate
-        (the D* of :meth:`dstar` is its inverse).
-
-        Omega_pix = Hpit Vpit / Fo^2 (mrad^2) is the sample cell, t_frame = 1/frame_rate
-        (default: the imager's own frame rate). About 0.034 K for the sanity design of
-        docs/model.md section 7.
-        """
-        rate = self.frame_rate_hz if frame_rate_hz is None else jnp.asarray(frame_rate_hz, float)
+    def _netd_per_inverse_sn_det(self):
+        """NETD x SN_det, mrad s^1/2: 2 sqrt(Omega_pix / T_CCD) (:meth:`netd_K`)."""
         ph, pv = self.sample_pitch_mrad()
-        return 1.0 / (self.sn_det() * jnp.sqrt(ph * pv / rate))
+        return MODEL_NETD_PER_DATASHEET_NETD * jnp.sqrt(ph * pv / self.frame_rate_hz)
+
+    def netd_K(self):
+        """Per-pixel, per-frame NETD, K, datasheet definition (module docstring):
+        1/(2 SN_det sqrt(Omega_pix / T_CCD)).
+
+        Omega_pix = Hpit Vpit / Fo^2 (mrad^2) is the sample cell, T_CCD the frame rate; the
+        2 is :data:`MODEL_NETD_PER_DATASHEET_NETD`. Equal to NEP/(dP/dT) =
+        4 F#^2 / (sqrt(2) pi tau delta D* sqrt(Hdet Vdet t)) with t = t_int (staring) or
+        t_s (parallel scan, module docstring). For an imager given by ``netd_mK`` this
+        returns 1e-3 netd_mK (the D* of :meth:`dstar` is its inverse). About 0.017 K for the
+        sanity design of docs/model.md section 7.
+        """
+        return 1.0 / (self.sn_det() * self._netd_per_inverse_sn_det())
 
     def dwell_time_s(self):
         """Parallel scan: the time a scene point is integrated per frame, s (Eq 9.18's
@@ -753,8 +777,8 @@ class ThermalImager(FrontEnd):
 
 
 def netd_mK(imager):
-    """Per-pixel, per-frame NETD of ``imager`` in mK at its own frame rate
-    (:meth:`ThermalImager.netd_K`), or None for a front end that is not thermal."""
+    """Per-pixel, per-frame datasheet NETD of ``imager`` in mK (:meth:`ThermalImager.netd_K`),
+    or None for a front end that is not thermal."""
     if not isinstance(imager, ThermalImager):
         return None
     return 1e3 * float(imager.netd_K())

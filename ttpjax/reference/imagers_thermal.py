@@ -17,6 +17,8 @@ Physics (TR-230 Part 9 and Appendix D, docs/model.md section 7):
     eta_stare = sqrt(t_int T_CCD Hdet Vdet / (Hpit Vpit))                     (Eq 9.17)
     eta_eff = sqrt(eta_scan N_det Hdet Vdet / (FOV_H FOV_V Fo^2))             (Eq 9.18)
     noise density = Gamma_det / SCN_TMP^2                                    (Eqs 9.11-9.12)
+    NETD = sqrt(A_d Delta f) / D* / (pi tau A_d delta / (4 F#^2)),  Delta f = 1/(2 t)
+        (datasheet NETD: t = t_int, or the parallel scan's integration time per sample)
 
 LRG: SMAG = M = 0.01028 R (R in m), speckle noise density C_s^2 / N with the filters
 [sqrt(S_n/L), prox, det, display] (Eqs D.11-D.14). The extra component kind
@@ -107,19 +109,36 @@ def _sn_det_unit_dstar(spec):
             / (4.0 * math.sqrt(2.0) * spec["f_number"] ** 2))
 
 
-def _cell_mrad2(spec):
+def _netd_integration_time_s(spec):
+    """The time t (s) a sample cell is integrated per frame: t_int (staring, default
+    1/T_CCD) or, for a parallel scan, eta_scan N_det (Hpit/Fo)(Vpit/Fo) / (FOV_H FOV_V T_CCD)
+    (one output sample's time times the TDI detectors that cross the cell)."""
+    if spec["scan"] == "staring":
+        t_int = spec["integration_time_s"]
+        return 1.0 / spec["frame_rate_hz"] if t_int is None else t_int
     fo = spec["focal_length_cm"]
-    return (0.1 * spec["pitch_h_um"] / fo) * (0.1 * spec["pitch_v_um"] / fo)
+    cell = (0.1 * spec["pitch_h_um"] / fo) * (0.1 * spec["pitch_v_um"] / fo)  # mrad^2
+    return (spec["scan_efficiency"] * spec["n_detectors"] * cell
+            / (spec["fov_h_mrad"] * spec["fov_v_mrad"] * spec["frame_rate_hz"]))
+
+
+def _netd_times_dstar(spec):
+    """Datasheet NETD x D* (K cm sqrt(Hz)/W): NEP/(dP/dT) with NEP = sqrt(A_d Delta f)/D*,
+    Delta f = 1/(2 t) (an integrating detector), dP/dT = pi tau A_d delta / (4 F#^2)."""
+    area_cm2 = spec["detector_h_um"] * spec["detector_v_um"] * 1e-8
+    bandwidth_hz = 1.0 / (2.0 * _netd_integration_time_s(spec))
+    delta = delta_planck(spec["wavelength_um"], spec["spectral_response"])
+    d_power_d_t = math.pi * spec["optics_transmission"] * area_cm2 * delta / (
+        4.0 * spec["f_number"] ** 2)
+    return math.sqrt(area_cm2 * bandwidth_hz) / d_power_d_t
 
 
 def thermal_dstar(spec):
-    """D*_peak (cm sqrt(Hz)/W): given, or from netd_mK by inverting :func:`thermal_netd_K`
-    at the spec's own frame rate: D* = 1/(NETD SN_det(D* = 1) sqrt(cell / frame_rate))."""
+    """D*_peak (cm sqrt(Hz)/W): given, or the one whose datasheet NETD
+    (:func:`thermal_netd_K`) is netd_mK."""
     if spec.get("dstar_cm_sqrtHz_per_W") is not None:
         return spec["dstar_cm_sqrtHz_per_W"]
-    netd_K = 1e-3 * spec["netd_mK"]
-    return 1.0 / (netd_K * _sn_det_unit_dstar(spec)
-                  * math.sqrt(_cell_mrad2(spec) / spec["frame_rate_hz"]))
+    return _netd_times_dstar(spec) / (1e-3 * spec["netd_mK"])
 
 
 def thermal_sn_det(spec):
@@ -127,10 +146,10 @@ def thermal_sn_det(spec):
     return _sn_det_unit_dstar(spec) * thermal_dstar(spec)
 
 
-def thermal_netd_K(spec, frame_rate_hz=None):
-    """Per-pixel per-frame NETD (K) = 1/(SN_det sqrt(Hpit Vpit / Fo^2 / frame_rate))."""
-    rate = spec["frame_rate_hz"] if frame_rate_hz is None else frame_rate_hz
-    return 1.0 / (thermal_sn_det(spec) * math.sqrt(_cell_mrad2(spec) / rate))
+def thermal_netd_K(spec):
+    """Per-pixel per-frame NETD (K), datasheet definition: NEP/(dP/dT) with the noise
+    bandwidth 1/(2 t) of a detector integrating for t (:func:`_netd_integration_time_s`)."""
+    return _netd_times_dstar(spec) / thermal_dstar(spec)
 
 
 def thermal_smear_time_s(spec):
