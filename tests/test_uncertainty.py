@@ -281,6 +281,22 @@ def test_delta_method_derivatives_match_the_reference_path(small_band, tight_ref
 
 
 @pytest.mark.slow
+def test_delta_method_of_a_range_that_is_not_reached():
+    """Without extinction report-4.5's P at 100 km is ~4e-3 (N ~ 0.55 cycles: N ~ 1/R from
+    20 cycles at 2.7 km), so P = 1e-3 is not reached in 0.01-100 km: its R is the 100 km end,
+    unbracketed, and its delta-method derivative and sigma are 0 (the end does not move with
+    the inputs); R50 is bracketed, its derivative finite and the sd positive."""
+    cfg = load_config("report-4.5", ["atmosphere.transmission_per_km=1.0"])
+    res = ttpjax.uncertainty(cfg, 16, seed=1, probabilities=(0.5, 1e-3),
+                             inputs={"v50": {"dist": "lognormal", "sigma": 0.01}})
+    np.testing.assert_array_equal(res.range_bracketed, [True, False])
+    assert res.range_at_probability[1] == pytest.approx(100.0, rel=1e-12)
+    assert res.gradient_range[1, 0] == 0.0 and res.range_delta_sd[1] == 0.0
+    assert np.isfinite(res.gradient_range[0, 0]) and res.gradient_range[0, 0] < 0.0
+    assert res.range_delta_sd[0] > 0.0
+
+
+@pytest.mark.slow
 def test_cli_evaluate_uncertainty_json_table_and_plot(tmp_path, capsys):
     """evaluate --uncertainty N --seed S --json carries the bands; --plot writes the PNG;
     the text table lists the inputs and the range interval."""

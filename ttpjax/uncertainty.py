@@ -20,10 +20,15 @@ section given in Python. Two estimates are computed side by side:
   percentiles of the samples are the band. It assumes only that the inputs are
   independent and follow their laws; its error falls as 1/sqrt(n_samples).
 * **Delta method.** The exact derivatives of P(R) and of R(p) with respect to the inputs
-  at the scenario's values (``jax.jacfwd``; R(p) through the implicit-function derivative
-  of :func:`ttpjax.range_at_probability`) give sigma^2 = sum_i (dP/dtheta_i)^2 var(theta_i)
-  (var: each truncated law's variance), and the band P0 + z_q sigma (z_q the standard
-  normal quantile of each percentile; P clipped to [0, 1]). It assumes P is linear in the
+  at the scenario's values give sigma^2 = sum_i (dP/dtheta_i)^2 var(theta_i) (var: each
+  truncated law's variance), and the band P0 + z_q sigma (z_q the standard normal quantile
+  of each percentile; P clipped to [0, 1]). Both come from one forward-mode Jacobian
+  (``jax.jacfwd``) of P(theta, R), not through the range solve: at the scenario's ranges
+  and at R*_p, the range at each p of the scenario's values (from the Monte Carlo model's
+  first row), with one more column for dP/dR there. R*(theta) is defined by
+  P(R*, theta) = p, so the implicit-function theorem gives dR*/dtheta = -(dP/dtheta) /
+  (dP/dR) at R*; 0 where p is not reached in 0.01-100 km (the end is returned, whatever the
+  inputs) or where dP/dR = 0. It assumes P is linear in the
   inputs over their spread and the result normal: where it matches the Monte Carlo band,
   the linear band is enough.
 
@@ -128,16 +133,20 @@ class UncertaintyResult:
     range_samples: np.ndarray
 
 
+def _scenario(cfg, paths, theta):
+    """The scenario of ``cfg`` with the inputs at ``paths`` set to theta [k]."""
+    for i, path in enumerate(paths):
+        cfg = set_free_value(cfg, path, theta[i])
+    return build(cfg)
+
+
 def _model(cfg, paths, range_km, probabilities):
     """theta [k] -> (P [m], R(p) [j], bracketed [j]) of ``cfg`` with the inputs at theta."""
     ranges = jnp.asarray(range_km)
     probs = jnp.asarray(probabilities) if len(probabilities) else None
 
     def model(theta):
-        c = cfg
-        for i, path in enumerate(paths):
-            c = set_free_value(c, path, theta[i])
-        sc = build(c)
+        sc = _scenario(cfg, paths, theta)
         perf = evaluate(sc.imager, sc.target, sc.task, ranges, atmosphere=sc.atmosphere,
                         enhancement=sc.enhancement, probabilities=probs)
         if probs is None:
@@ -147,22 +156,45 @@ def _model(cfg, paths, range_km, probabilities):
     return model
 
 
+def _jacobian(cfg, paths, range_km):
+    """(theta [k], R* [j]) -> d/d(theta, s) of P(theta) at the ranges [range_km..., R* + s],
+    [m + j, k + 1], at s = 0: the first k columns dP/dtheta, the last dP/dR at the R* rows
+    (P at one range depends on that range only, so one shift of every R* gives each row's
+    own derivative)."""
+    ranges = jnp.asarray(range_km)
+
+    def probability(z, r_star):
+        sc = _scenario(cfg, paths, z[:-1])
+        at = jnp.concatenate([ranges, r_star + z[-1]])
+        return evaluate(sc.imager, sc.target, sc.task, at, atmosphere=sc.atmosphere,
+                        enhancement=sc.enhancement).probability
+
+    def jacobian(theta, r_star):
+        return jax.jacfwd(probability)(jnp.append(theta, 0.0), r_star)
+
+    return jacobian
+
+
+def _range_gradient(jac, bracketed):
+    """dR*/dtheta [j, k], km per input unit, from :func:`_jacobian`'s rows of R* [j, k + 1]:
+    -(dP/dtheta)/(dP/dR) (implicit-function theorem); 0 where p is not bracketed or
+    dP/dR = 0."""
+    dp_dr = jac[:, -1]
+    ok = bracketed & (dp_dr != 0.0)
+    return np.where(ok[:, None], -jac[:, :-1] / np.where(ok, dp_dr, 1.0)[:, None], 0.0)
+
+
 @functools.lru_cache(maxsize=8)
 def _compiled(key: str, kind: str):
     """The jitted batch ("batch": theta [w, k] -> outputs [w, ...]) or Jacobian
-    ("jacobian": theta [k] -> ((dP, dR), outputs)) of the model a key describes (JSON of
-    config, paths, ranges, probabilities; the config's tables in their own order, floats
-    written exactly): one trace per model and kind in a process."""
+    ("jacobian": (theta [k], R* [j]) -> [m + j, k + 1], :func:`_jacobian`) of the model a
+    key describes (JSON of config, paths, ranges, probabilities; the config's tables in
+    their own order, floats written exactly): one trace per model and kind in a process."""
     spec = json.loads(key)
-    model = _model(spec["config"], spec["paths"], spec["range_km"], spec["probabilities"])
     if kind == "batch":
-        return jax.jit(jax.vmap(model))
-
-    def with_aux(theta):
-        out = model(theta)
-        return out[:2], out
-
-    return jax.jit(jax.jacfwd(with_aux, has_aux=True))
+        return jax.jit(jax.vmap(_model(spec["config"], spec["paths"], spec["range_km"],
+                                       spec["probabilities"])))
+    return jax.jit(_jacobian(spec["config"], spec["paths"], spec["range_km"]))
 
 
 def _check_arguments(n_samples, seed, percentiles, probabilities):
@@ -251,8 +283,10 @@ def uncertainty(scenario, n_samples: int, *, seed: int = 0, percentiles=(5, 50, 
                  range_delta_percentiles=None, gradient_probability=None,
                  gradient_range=None)
     if delta_method:
-        (jac_p, jac_r), _ = _compiled(key, "jacobian")(jnp.asarray(theta0))
-        jac_p, jac_r = np.asarray(jac_p), np.asarray(jac_r)
+        jac = np.asarray(_compiled(key, "jacobian")(jnp.asarray(theta0),
+                                                    jnp.asarray(r_at[0], float)))
+        m = range_km.size
+        jac_p, jac_r = jac[:m, :-1], _range_gradient(jac[m:], ok[0])
         sd_p, sd_r = np.sqrt(jac_p**2 @ var), np.sqrt(jac_r**2 @ var)
         delta = dict(delta_sd=sd_p,
                      delta_percentiles=np.clip(prob[0] + z[:, None] * sd_p, 0.0, 1.0),
