@@ -6,8 +6,9 @@ vmapped model and of the delta method's Jacobian, then the run) is timed separat
 ``repeats`` calls with the same structure (the compiled model is reused) give the minimum
 and median of the whole call: drawing the samples, the chunked vmapped model (P at the
 scenario's ranges and R at P = 0.5 per sample), the delta method and the percentiles.
-Reported with and without the delta method; ``min_cpu_s`` is the process CPU time of the
-fastest call (on a shared machine less inflated by other jobs than the wall time).
+Reported with and without the delta method; ``first_call_cpu_s`` and ``min_cpu_s`` are the
+process CPU times of the first and of the fastest call (on a shared machine less inflated
+by other jobs than the wall time).
 """
 
 from __future__ import annotations
@@ -46,9 +47,9 @@ def main():
                 return ttpjax.uncertainty(name, args.samples, seed=seed, inputs=INPUTS[name],
                                           delta_method=delta)
 
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             call(0)
-            first = time.perf_counter() - t0
+            first, first_cpu = time.perf_counter() - t0, time.process_time() - c0
             runs, cpu = [], []
             for seed in range(1, args.repeats + 1):
                 t0, c0 = time.perf_counter(), time.process_time()
@@ -56,10 +57,10 @@ def main():
                 runs.append(time.perf_counter() - t0)
                 cpu.append(time.process_time() - c0)
             rows.append({"scenario": name, "samples": args.samples, "delta_method": delta,
-                         "first_call_s": first, "min_s": min(runs),
+                         "first_call_s": first, "first_call_cpu_s": first_cpu, "min_s": min(runs),
                          "median_s": sorted(runs)[len(runs) // 2], "min_cpu_s": min(cpu)})
-    C.table(rows, ["scenario", "samples", "delta_method", "first_call_s", "min_s",
-                   "median_s", "min_cpu_s"])
+    C.table(rows, ["scenario", "samples", "delta_method", "first_call_s", "first_call_cpu_s",
+                   "min_s", "median_s", "min_cpu_s"])
     C.finish("uncertainty", args, rows)
 
 
