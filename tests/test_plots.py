@@ -38,6 +38,9 @@ def _figures():
             xlabel="minimum horizontal field of view (deg)", ylabel="range at P = 0.5 (km)",
             units={"imager.pitch_um": "um"}),
         "tornado": plots.tornado_figure({"a.b": 0.6, "c.d": -0.3, "e.f": 2.1, "g": np.nan}),
+        "f_lambda_d": plots.f_lambda_d_figure(
+            {"pitch 5 um": (x / 4, -(x - 2.5) ** 2), "pitch 10 um": (x / 8, [np.nan] + [
+                -1.0] * 6)}, (0.62, 0.0, "optimum"), limit=0.9, limit_label="array limit"),
     }
 
 
@@ -204,3 +207,14 @@ def test_tornado_bars_carry_their_values_and_the_design():
     assert [t.get_text() for t in ax.get_yticklabels()] == ["p.b = 2", "aperture (cm) = 11"]
     assert sorted(t.get_text() for t in ax.texts) == ["+0.62", "-0.3"]
     assert "at R = 4 km" in ax.get_title()
+
+
+def test_f_lambda_d_figure_shades_holst_band_and_marks_limit_and_optimum():
+    fig = _figures()["f_lambda_d"]
+    (ax,) = fig.axes
+    assert ax.get_xscale() == "log" and "lambda" in ax.get_xlabel()
+    labels = [h.get_label() for h in ax.get_legend().legend_handles]
+    assert any("0.41" in s and "1" in s for s in labels)  # Holst's band
+    assert "array limit" in labels and "optimum" in labels
+    star = next(ln for ln in ax.lines if ln.get_label() == "optimum")
+    assert list(star.get_xdata()) == [0.62]

@@ -17,6 +17,8 @@ and never touch the user's interactive backend.
 * :func:`pareto_figure`: a Pareto front (optimal objective vs a constraint's limit), the
   optimal design below.
 * :func:`tornado_figure`: elasticities with their values, largest first, at a design.
+* :func:`f_lambda_d_figure`: an objective against F lambda / d (one curve per family of
+  designs), Holst's band shaded, a limit and the optimum marked.
 """
 
 from __future__ import annotations
@@ -482,4 +484,35 @@ def tornado_figure(elasticity: dict, title: str = "", labels=None, design=None,
         ax.set_ylabel("parameter at the design")
         ax.set_title("\n".join(t for t in (title, objective) if t))
         ax.grid(axis="y", visible=False)
+    return fig
+
+
+def f_lambda_d_figure(curves: dict, optimum, band=(0.41, 1.0), limit=None,
+                      limit_label: str = "limit", title: str = "",
+                      ylabel: str = "range at P = 0.5 (km)") -> Figure:
+    """An objective against F lambda / d (log axis): ``curves = {label: (x, y)}``, one line
+    per family of designs (NaN where a design is infeasible); ``optimum``: (x, y, label),
+    starred; ``band``: Holst's transition band (Opt. Eng. 46(10) 103204, 2007), shaded;
+    ``limit``: an F lambda / d no feasible design passes, a dashed line (``limit_label``).
+    """
+    fig = _figure((6.8, 4.4))
+    with _style():
+        ax = fig.add_subplot()
+        ax.axvspan(*band, color="0.9", zorder=0,
+                   label=f"Holst's band {band[0]:g} < F$\\lambda$/d < {band[1]:g}")
+        for i, (label, (x, y)) in enumerate(curves.items()):
+            ax.plot(x, y, marker="o", ms=3, color=COLORS[i % len(COLORS)], label=label)
+        if limit is not None:
+            ax.axvline(limit, color="k", lw=1.0, ls="--", label=limit_label)
+        x, y, label = optimum
+        ax.plot(x, y, "*", color=COLORS[1], ms=14, mec="k", mew=0.6, zorder=4, label=label)
+        ax.set_xscale("log")
+        ticks = [t for t in (0.05, 0.1, 0.2, 0.3, 0.5, 1.0, 2.0, 3.0, 5.0)
+                 if ax.get_xlim()[0] <= t <= ax.get_xlim()[1]]
+        ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+        ax.set_xticks([], minor=True)
+        ax.set_xlabel("F$\\lambda$/d (F-number x wavelength / detector pitch)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(title)
+        ax.legend(loc="lower right", fontsize=8)
     return fig

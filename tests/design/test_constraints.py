@@ -71,6 +71,23 @@ def test_min_field_of_view_is_the_exact_angle_in_degrees():
         design.min_field_of_view(10.0, axis="x")
 
 
+def test_max_array_for_field_inverts_the_field_of_view():
+    """The pixels that cover a given field, N = 2 f tan(FOV/2) / p: at the field that
+    lwir-staring's 640 x 15 um at 20 cm cover, exactly 640 (g = 0 at n_max = 640, and
+    1 - 640 / n_max otherwise), and min_field_of_view agrees at that design."""
+    cfg = load_config("lwir-staring")
+    fov = float(np.degrees(2.0 * np.arctan(640 * 15e-4 / (2.0 * 20.0))))
+    cfg = set_value(cfg, "imager.fov_h_deg", fov)
+    for n_max in (320.0, 640.0, 1280.0):
+        g = float(design.max_array_for_field(n_max).value(cfg))
+        assert g == pytest.approx(1.0 - 640.0 / n_max, rel=1e-12, abs=1e-12)
+    assert float(design.min_field_of_view(fov).value(cfg)) == pytest.approx(0.0, abs=1e-12)
+    c = design.max_array_for_field(800.0)
+    assert c.unit == "pixel" and "800" in c.describe
+    # d g / d n_max = N / n_max^2 (the shadow price's factor)
+    assert c.limit_derivative(cfg) == pytest.approx(640.0 / 800.0**2, rel=1e-9)
+
+
 def test_config_constraints_build_the_same_objects():
     cfg = load_config("lwir-staring", ["constraints.min_fov_h_deg=2.5",
                                        "constraints.min_fov_v_deg=2.0",

@@ -4,8 +4,9 @@
   at a fixed aperture: :func:`fixed_aperture`; :func:`fixed_focal_length`);
 * :class:`Constraint`: an inequality g(design) >= 0, dimensionless and scaled to O(1)
   (:func:`min_field_of_view` in degrees, :func:`detector_within_pitch`,
-  :func:`max_array_size`, :func:`max_pixels`, :func:`max_f_number`, :func:`max_aperture`
-  in focal-length units, :func:`bound_constraint` on any path);
+  :func:`max_array_size`, :func:`max_array_for_field`, :func:`max_pixels`,
+  :func:`max_f_number`, :func:`max_aperture` in focal-length units, :func:`bound_constraint`
+  on any path);
 * :class:`Penalty`: ``weight x fn(design)`` subtracted from the maximised objective
   (:func:`aperture_penalty`, in objective units per focal-length unit).
 
@@ -39,7 +40,8 @@ from ..params import ParameterError
 
 __all__ = ["Constraint", "Coupling", "Penalty", "aperture_penalty", "bound_constraint",
            "config_constraints", "detector_within_pitch", "feasibility", "fixed_aperture",
-           "fixed_focal_length", "max_aperture", "max_array_size", "max_f_number", "max_pixels",
+           "fixed_focal_length", "max_aperture", "max_array_for_field", "max_array_size",
+           "max_f_number", "max_pixels",
            "min_field_of_view"]
 
 
@@ -270,6 +272,33 @@ def max_array_size(n_max, *, pixels="imager.pixels_h", name="maximum array size"
     """pixels <= n_max (one axis)."""
     return Constraint(name, _array_fn(pixels), f"{pixels} <= {{0:g}}", (pixels,), (n_max,),
                       unit="pixel")
+
+
+@functools.cache
+def _field_array_fn(fov, pitch, focal_length):
+    def fn(get, n_max, pitch_per_focal_unit):
+        n = (2.0 * get(focal_length) * jnp.tan(jnp.radians(get(fov)) / 2.0)
+             / (get(pitch) * pitch_per_focal_unit))
+        return 1.0 - n / n_max
+
+    return fn
+
+
+def max_array_for_field(n_max, *, fov="imager.fov_h_deg", pitch="imager.pitch_um",
+                        focal_length="imager.focal_length_cm", pitch_per_focal_unit=1e-4,
+                        name="maximum array size"):
+    """The array that covers a given field has at most ``n_max`` pixels along its axis.
+
+    For an imager given by its field of view (``fov``, degrees, a config key) rather than
+    by its pixel count: the pixels across the field are N = 2 f tan(FOV/2) / p (the exact
+    inverse of :func:`min_field_of_view`'s 2 atan(N p / (2 f))), f the focal length and p
+    the pitch (``pitch_per_focal_unit`` converts it to focal-length units: 1e-4, um to cm).
+    N is continuous (the smallest array that covers the field, before rounding up).
+    g = 1 - N / n_max.
+    """
+    return Constraint(name, _field_array_fn(fov, pitch, focal_length),
+                      f"2 {focal_length} tan({fov} / 2) / {pitch} <= {{0:g}}",
+                      (fov, pitch, focal_length), (n_max, pitch_per_focal_unit), unit="pixel")
 
 
 @functools.cache

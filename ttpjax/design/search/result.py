@@ -116,33 +116,41 @@ class OptimizeResult:
         conv = self.plot_convergence(out / f"{stem}-convergence.png",
                                      f"{self.scenario}: {self.objective}".strip(": "))
         pvr = out / f"{stem}-p-vs-range.png"
-        s = self.summary
-        c = s["curve"]
-        r = np.asarray(c["range_km"])
-        fig = plots.probability_figure(
-            {"initial": (r, np.asarray(c["initial"])), "optimal": (r, np.asarray(c["optimal"]))},
-            task=s["task"], title=self.scenario, ylabel="P (chance removed)",
-            marks={"initial": s["range_km_initial"].get("0.5"),
-                   "optimal": s["range_km_optimal"].get("0.5")})
-        plots.save(fig, pvr)
+        plots.save(self.probability_figure(), pvr)
         js = out / f"{stem}-result.json"
         self.files = [conv, pvr, js]
         text = dumps(self.to_dict(), indent=1) + "\n"
         atomic_write(js, lambda tmp: Path(tmp).write_text(text))
         return list(self.files)
 
-    def plot_convergence(self, path, title=""):
-        """Write the objective (physical units) against the iteration, and each parameter
-        (normalised to its bounds) in a second panel, to ``path`` (.png or .pdf); returns
-        the path."""
+    def probability_figure(self, labels=("initial", "optimal")):
+        """P (chance removed) against range of the initial and optimal designs (the
+        :meth:`summarize` curves, made if needed), each R50 marked by a dotted line;
+        ``labels``: the two curves' legend labels."""
+        s = self.summarize()
+        c = s["curve"]
+        r = np.asarray(c["range_km"])
+        first, last = labels
+        return plots.probability_figure(
+            {first: (r, np.asarray(c["initial"])), last: (r, np.asarray(c["optimal"]))},
+            task=s["task"], title=self.scenario, ylabel="P (chance removed)",
+            marks={first: s["range_km_initial"].get("0.5"),
+                   last: s["range_km_optimal"].get("0.5")})
+
+    def convergence_figure(self, title=""):
+        """The objective (physical units) against the iteration, and each parameter
+        (normalised to its bounds) in a second panel."""
         cfg = self.config or self.config_initial
         labels = {p: param_label(cfg, p) if cfg else p for p in self.iterates}
-        fig = plots.convergence_figure(
+        return plots.convergence_figure(
             self.history, title=title or self.scenario,
             ylabel=objective_label(self.objective, self.unit),
             xlabel=f"iteration ({self.solver})", iterates=self.iterates or None,
             bounds=self.bounds, labels=labels)
-        plots.save(fig, path)
+
+    def plot_convergence(self, path, title=""):
+        """Write :meth:`convergence_figure` to ``path`` (.png or .pdf); returns the path."""
+        plots.save(self.convergence_figure(title), path)
         return path
 
     def report(self, out, stem="optimize", ranges_km=None, start_config=None) -> list:
