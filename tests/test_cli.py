@@ -404,7 +404,8 @@ def test_demo_writes_figures(tmp_path):
     out = strict_json(res.stdout)
     assert set(OUTPUT_KEYS["demo"]) <= set(out)
     assert out["elapsed_s"] > 0.0  # its speed is benchmarks/bench_cli.py's, not a test's
-    stems = {"p_vs_range", "ctf_vs_contrast", "mtf_budget", "tornado", "convergence"}
+    stems = {"p_vs_range", "ctf_vs_contrast", "mtf_budget", "tornado", "convergence",
+             "f_lambda_d"}
     files = [Path(f) for f in out["files"]]
     assert {f.stem for f in files} == stems
     for f in files:
@@ -412,6 +413,26 @@ def test_demo_writes_figures(tmp_path):
         assert len(data) > 2000
         assert data.startswith(PNG if f.suffix == ".png" else PDF)
     assert out["value_optimal"] >= out["value_initial"] - 1e-9
+    # the limits and their prices: the aperture and the field are held, and priced in km
+    # per mm and per degree; every row names its limit and unit
+    prices = {row["name"]: row for row in out["shadow_prices"]}
+    assert prices["fixed aperture"]["price_unit"] == "km per mm"
+    assert prices["field of view"]["price_unit"] == "km per deg"
+    assert prices["maximum array size"]["price_unit"] == "km per 1000 pixels"
+    for row in prices.values():
+        assert set(row) >= {"name", "limit", "unit", "value", "price", "price_unit", "active"}
+        assert isinstance(row["price"], float)
+    # F lambda / d = F# lambda / pitch at the optimum, lambda the 3-5 um band's mean (4 um)
+    fl = out["f_lambda_d"]
+    assert fl["wavelength_um"] == pytest.approx(4.0)
+    assert fl["value"] == pytest.approx(
+        out["optimal"]["imager.f_number"] * 4.0 / out["optimal"]["imager.pitch_um"])
+    assert fl["holst_band"] == [0.41, 1.0]
+    assert fl["where"] in ("inside", "below", "above")
+    grid = out["grid_check"]
+    assert grid["value"] <= out["value_optimal"] * (1 + 1e-6)  # the optimum is the best
+    assert 0 < grid["feasible"] < grid["designs"]  # the array limit excludes designs
+    assert set(out["elasticity"]) >= set(out["optimal"])
 
 
 @pytest.mark.slow

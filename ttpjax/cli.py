@@ -30,34 +30,6 @@ from .params import ParameterError
 
 PROBABILITIES = (0.5, 0.8, 0.9)
 
-#: The embedded design the demo runs; it falls back to ``_DEMO_FALLBACK`` while that
-#: scenario (or its front end) is not available.
-DEMO_SCENARIO = "exp25-mwir"
-_DEMO_FALLBACK = "report-4.5"
-#: Per demo scenario: optimised parameters with bounds (the FOV constraint of the thermal
-#: design is the lower bound on pitch: FOV = pixels pitch / focal length >= the baseline's,
-#: at fixed focal length and pixel count), and the parameters of the tornado chart.
-_DEMO_SETUPS = {
-    "exp25-mwir": {
-        "objective": "range@0.5",
-        "params": {"imager.f_number": (1.0, 6.0), "imager.pitch_um": ("fov", 60.0),
-                   "imager.boost_gain": (1.0, 4.0)},
-        "tornado": ["imager.f_number", "imager.pitch_um", "imager.boost_gain",
-                    "imager.focal_length_cm", "imager.dstar_cm_sqrtHz_per_W",
-                    "imager.optics_transmission", "target.size_m", "target.delta_t_K",
-                    "atmosphere.transmission_per_km", "task.v50"],
-    },
-    "report-4.5": {
-        "objective": "range@0.5",
-        "params": {"imager.display.magnification": (2.0, 40.0)},
-        "tornado": ["imager.display.magnification", "imager.noise_psd_fL2_s_mrad2",
-                    "imager.display.luminance_fL", "target.size_m", "target.contrast",
-                    "atmosphere.transmission_per_km", "atmosphere.sky_to_ground",
-                    "task.v50"],
-    },
-}
-
-
 # ----------------------------------------------------------------------------- helpers
 
 
@@ -805,110 +777,32 @@ def _sweep_interrupted(store: ChunkStore) -> str:
 # ------------------------------------------------------------------ demo
 
 
-def demo_scenario() -> str:
-    """DEMO_SCENARIO when it and its front end are available, else the fallback."""
-    from . import scenarios as S
-    from .imagers import REGISTRY
-
-    if DEMO_SCENARIO in S.available():
-        try:
-            if S.read(DEMO_SCENARIO)["imager"]["type"] in REGISTRY:
-                return DEMO_SCENARIO
-        except (KeyError, TypeError, ParameterError):
-            pass
-    return _DEMO_FALLBACK
-
-
 def cmd_demo(args) -> int:
-    import numpy as np
-
-    from . import design, plots
-    from . import scenarios as S
-    from .curves import ctf_at_range, half_sample_frequencies, mtf_budget
-    from .report import format_table
+    from . import plots
+    from .design import demo
 
     t0 = time.perf_counter()
     outdir = _check_out_dir(args.out)
-    name = demo_scenario()
-    setup = _DEMO_SETUPS[name]
-    cfg = S.load_config(name)
-    (term,) = design.parse_objective(setup["objective"]).terms
-    p_obj = term.a
-    opt = list(setup["params"])
-    others = [p for p in setup["tornado"] if p not in opt and _has_float(cfg, p)]
-    bounds = {p: (_float_path(cfg, p) if lo == "fov" else lo, hi)  # FOV >= baseline's
-              for p, (lo, hi) in setup["params"].items()}
 
     def log(msg):
         print(msg, file=sys.stderr if args.json else sys.stdout, flush=True)
 
-    log(f"ttpjax demo: {name} ({cfg.get('description', '')})")
-    log(f"  maximising the range at P = {p_obj:g} over {', '.join(opt)} "
-        "(ttpjax.optimize, jaxopt LBFGSB) ...")
-    res = design.optimize(cfg, setup["objective"], opt, solver="lbfgsb", bounds=bounds)
-    log(f"  optimised: {res.iterations} iterations, {res.evaluations} model evaluations "
-        f"({time.perf_counter() - t0:.1f} s)")
-    summary = res.summarize()
-    cfg1 = res.config
-    sc0, sc1 = S.build(cfg), S.build(cfg1)
-    r_star = res.value_optimal
-    ela = {p: row["elasticity"] for p, row in
-           design.elasticities(cfg1, opt + others, setup["objective"]).items()}
-    log(f"  elasticities at the optimum ({time.perf_counter() - t0:.1f} s)")
-    at_r = ctf_at_range(sc1.imager, sc1.target, r_star, **_model_kwargs(sc1))
-    curves, ctf_h, ctf_v, c = at_r.curves, at_r.ctf_sys_h, at_r.ctf_sys_v, at_r.contrast
-    f = np.asarray(curves.frequency)
-    budget = {d: mtf_budget(sc1.imager, r_star, f, direction=d) for d in ("h", "v")}
-    task = f"{_task_name(cfg)}, V50 = {float(sc0.task.v50):g} cycles"
-    curve = summary["curve"]
-    r = np.asarray(curve["range_km"])
-    figs = {
-        "p_vs_range": plots.probability_figure(
-            {"before": (r, np.asarray(curve["initial"])),
-             "after (optimised)": (r, np.asarray(curve["optimal"]))},
-            task=task, title=name),
-        "ctf_vs_contrast": plots.ctf_figure(
-            f, np.asarray(ctf_h), np.asarray(ctf_v), float(c), ctf_eye=np.asarray(curves.ctf_eye),
-            title=f"{name} (optimised) at R = {r_star:.3g} km (P = {p_obj:g})",
-            half_sample=half_sample_frequencies(sc1.imager, r_star)),
-        "mtf_budget": plots.mtf_budget_figure(f, budget["h"], title=f"{name} (optimised)",
-                                              budget_v=budget["v"]),
-        "tornado": plots.tornado_figure(
-            ela, title=f"{name}: elasticity of the range at P = {p_obj:g}",
-            labels={p: design.param_label(cfg1, p) for p in ela},
-            design={p: design.get_value(cfg1, p) for p in ela},
-            objective=f"at the optimised design, R = {r_star:.3g} km"),
-        "convergence": plots.convergence_figure(
-            res.history, title=name, ylabel=f"range at P = {p_obj:g} (km)"),
-    }
-    figs["convergence"].axes[0].set_xlabel("iteration (jaxopt LBFGSB)")
+    log(f"ttpjax demo: {demo.SCENARIO} at a {demo.APERTURE_MM:g} mm aperture, a "
+        f"{demo.FOV_DEG:g} deg field and at most {demo.N_MAX:.0f} pixels across it, "
+        f"D* {demo.DSTAR:.3g} cm sqrt(Hz)/W")
+    log(f"  maximising R50 over {', '.join(demo.BOUNDS)} (ttpjax.optimize, L-BFGS-B) ...")
+    res = demo.run(log)
+    figs = demo.figures(res)
     make_dir(outdir)
     files = []
     for stem, fig in figs.items():
         files += plots.save(fig, outdir / stem, formats=("png", "pdf"))
     elapsed = time.perf_counter() - t0
-    obj = {"scenario": name, "objective": setup["objective"], "initial": res.initial,
-           "optimal": res.optimal, "value_initial": res.value_initial,
-           "value_optimal": res.value_optimal, "iterations": res.iterations,
-           "converged": res.converged, "status": res.status, "solver": res.solver,
-           "grad_norm": res.grad_norm,
-           "elasticity": ela, "files": [str(p) for p in files], "elapsed_s": elapsed}
-    text = ("\n" + res.table()
-            + f"\n\nelasticities of the range at P = {p_obj:g}, at the optimum:\n"
-            + format_table(["parameter", "elasticity"],
-                           sorted(ela.items(), key=lambda kv: -abs(kv[1])))
-            + f"\n\nwrote {len(files)} figure files to {outdir}/:\n"
+    obj = {**res.to_dict(), "files": [str(p) for p in files], "elapsed_s": elapsed}
+    text = ("\n" + res.text() + f"\n\nwrote {len(files)} figure files to {outdir}/:\n"
             + "\n".join(f"  {p}" for p in files) + f"\n\ndone in {elapsed:.1f} s")
     _emit(args, obj, text)
     return 0
-
-
-def _has_float(cfg, path) -> bool:
-    try:
-        _float_path(cfg, path)
-        return True
-    except ParameterError:
-        return False
 
 
 # ----------------------------------------------------------------------------- parser
@@ -1085,9 +979,12 @@ def build_parser() -> argparse.ArgumentParser:
     _add_constraints(p, "sweep (infeasible designs marked, the best feasible one starred)")
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("demo", help="optimise an embedded MWIR design and save figures",
-                       description="Evaluate the embedded demo design, optimise it, print "
-                                   "the before/after table and save the figures.")
+    p = sub.add_parser("demo", help="optimise an MWIR design under binding limits and save "
+                       "figures", description="Maximise R50 of the Exp 25 MWIR imager over "
+                       "F#, pitch, fill factor and boost at a fixed aperture, a required "
+                       "field and an array limit (ttpjax.design.demo); print the before/after "
+                       "table, the shadow prices of the limits, F lambda/d against Holst's "
+                       "band, the elasticities and a brute-force check; save the figures.")
     _add_common(p, scenario=False)
     p.add_argument("--out", default="ttpjax-demo", metavar="DIR",
                    help="folder for the figures (default ./ttpjax-demo/)")

@@ -164,12 +164,32 @@ OUTPUT_KEYS = {
         "constraints": "names of the constraints applied ([constraints] and the options)",
     },
     "demo": {
-        "scenario": "the embedded scenario the demo runs",
-        "objective": "the optimised objective",
-        "initial": "object: parameter path -> starting value",
-        "optimal": "object: parameter path -> optimised value",
-        "value_initial": "objective at the start",
-        "value_optimal": "objective at the optimum",
+        "scenario": "the embedded scenario the demo design starts from (ttpjax.design.demo)",
+        "objective": "the optimised objective (range@0.5: R50, km)",
+        "initial": "object: free parameter path -> starting value",
+        "optimal": "object: free parameter path -> optimised value",
+        "value_initial": "R50 at the start, km",
+        "value_optimal": "R50 at the optimum, km",
+        "iterations": "search iterations",
+        "converged": "whether a convergence test passed",
+        "status": "which convergence test passed (or why the search stopped)",
+        "solver": "the search's solver",
+        "grad_norm": "projected-gradient norm of the normalised objective at the optimum",
+        "constraints": "object: constraint name -> g at the optimum (>= 0 feasible)",
+        "held": "object: the limits held: aperture_mm, fov_deg (both axes), n_max (pixels "
+                "across the field), dstar_cm_sqrtHz_per_W",
+        "shadow_prices": "list of objects, one per limit (aperture, field, array, each search "
+                         "bound the optimum sits on): name, limit, unit, value (at the "
+                         "optimum), price (d R50* / d limit), price_unit (km per mm, per "
+                         "deg, per 1000 pixels, per um...), active",
+        "f_lambda_d": "object: value (F lambda / d at the optimum), wavelength_um (the "
+                      "band's response-weighted mean), holst_band ([0.41, 1.0]), where "
+                      "(inside/below/above), initial (at the start)",
+        "elasticity": "object: parameter or limit -> d ln R50 / d ln x at the optimum",
+        "grid_check": "object: the brute-force grid's best against the optimum: best "
+                      "(design), value, optimum (km), difference_km, resolution_km (the "
+                      "grid's R50 step at its best), agrees, step_ratio, "
+                      "distance_in_steps, designs, feasible",
         "files": "list of the figure files written",
         "elapsed_s": "wall time, s",
     },

@@ -24,6 +24,8 @@ per concept:
 * :mod:`~ttpjax.design.pareto`: Pareto fronts, the optimum against a constraint's limit
   (``ttpjax.pareto``), all searches in one batch;
 * :mod:`~ttpjax.design.summary`: the task performance of designs that results report;
+* :mod:`~ttpjax.design.demo`: the demo's design problem (``ttpjax demo``): a binding
+  trade, its shadow prices and a brute-force check;
 * :mod:`~ttpjax.design.numpy_reference`: the objectives on the numpy reference path.
 
 Units: physical values and units throughout (the units of the config keys; P
