@@ -45,8 +45,9 @@ from .problem import Problem
 from .search import optimize
 
 __all__ = ["APERTURE_MM", "BOUNDS", "DSTAR", "FOV_DEG", "HOLST_BAND", "N_MAX", "OBJECTIVE",
-           "SCENARIO", "DemoResult", "brute_force", "demo_config", "demo_constraints",
-           "f_lambda_over_d", "figures", "optimum", "prices", "run"]
+           "SCENARIO", "DemoResult", "GridCheck", "array_limit_f_lambda_d", "brute_force",
+           "demo_config", "demo_constraints", "evaluate", "f_lambda_over_d", "figures",
+           "optimum", "prices", "run"]
 
 SCENARIO = "exp25-mwir"
 OBJECTIVE = "range@0.5"
@@ -365,7 +366,11 @@ class DemoResult:
             r.table(), "",
             "limits at the optimum and their shadow prices (d R50* / d limit):",
             format_table(["limit", "at optimum", "limit", "state", "shadow price", "unit"],
-                         rows), "",
+                         rows),
+            "(the pitch floor is a bound of the search, the technology's smallest pitch: at "
+            "a fixed aperture the detector noise density, Eq 9.10, does not depend on the "
+            "pitch, so the finest pitch allows the smallest F# for a given angular sample; "
+            "the fill factor's ceiling of 1 is the detector filling its pitch)", "",
             f"F lambda/d at the optimum: {fl['value']:.3f} (lambda = {fl['wavelength_um']:.3g} "
             f"um, the band's response-weighted mean), {fl['where']} Holst's "
             f"{HOLST_BAND[0]:g}-{HOLST_BAND[1]:g} (Opt. Eng. 46(10) 103204, 2007); at the "
