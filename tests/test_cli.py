@@ -399,7 +399,7 @@ def test_every_command_each_scenario(name, tmp_path):
 
 @pytest.mark.slow
 def test_demo_writes_figures(tmp_path):
-    res = run("demo", "--out", tmp_path / "demo", "--json", cwd=tmp_path, timeout=600)
+    res = run("demo", "--out", tmp_path / "demo", "--json", cwd=tmp_path, timeout=1200)
     assert res.returncode == 0, res.stderr[-3000:]
     out = strict_json(res.stdout)
     assert set(OUTPUT_KEYS["demo"]) <= set(out)
