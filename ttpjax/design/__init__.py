@@ -24,6 +24,8 @@ per concept:
 * :mod:`~ttpjax.design.pareto`: Pareto fronts, the optimum against a constraint's limit
   (``ttpjax.pareto``), all searches in one batch;
 * :mod:`~ttpjax.design.summary`: the task performance of designs that results report;
+* :mod:`~ttpjax.design.demo`: the demo's design problem (``ttpjax demo``): a binding
+  trade, its shadow prices and a brute-force check;
 * :mod:`~ttpjax.design.numpy_reference`: the objectives on the numpy reference path.
 
 Units: physical values and units throughout (the units of the config keys; P
@@ -49,6 +51,7 @@ from .constraints import (
     fixed_aperture,
     fixed_focal_length,
     max_aperture,
+    max_array_for_field,
     max_array_size,
     max_f_number,
     max_pixels,
@@ -141,6 +144,7 @@ __all__ = [
     "in_gradient_passes",
     "load_scenario",
     "max_aperture",
+    "max_array_for_field",
     "max_array_size",
     "max_f_number",
     "max_pixels",
