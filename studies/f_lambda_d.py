@@ -1,17 +1,18 @@
 """The F lambda / d trade at fixed aperture (design issue; Holst, Opt. Eng. 46, 103204, 2007).
 
-MWIR staring imager of Experiment 25 (``exp25-mwir``: 256 x 256, F/2, 22 cm, 30 um pitch,
-3-5 um, lambda = 4 um for F lambda/d). Held fixed: the aperture D = 11 cm (focal length =
-F# x D, a coupling), the linear fill factor 28/30 (the detector scales with the pitch), the
-display magnification (SMAG 9) and e-zoom chain, the frame rate. Free: F# in [0.7, 8],
-pitch in [5, 60] um (5 um is the technology floor). The pixel count N (square array) is
-implied: the smallest array covering the Exp 25 field, N = FOV x focal length / pitch
-with FOV = 34.9 mrad (a coupling: the minimum-FOV constraint holds with equality), and
-N <= N_MAX = 1280 (``design.max_array_size``). ``--free-pixels`` frees N instead, with
-``design.min_field_of_view`` (same optima; slower). Objective: R50 (range at P = 0.5,
-chance removed) for the 12-target ID task, maximised by ``ttpjax.optimize``
-(L-BFGS-B on the log-scaled unit box, augmented Lagrangian for the inequality constraints,
-one extra random start). Two detector cases:
+MWIR staring imager of Experiment 25 (``exp25-mwir``: F/2, 22 cm, 30 um pitch, 3-5 um;
+lambda = 4 um, the band's response-weighted mean, the diffraction wavelength of the model)
+given by its field: the Exp 25 field (256 x 30 um / 22 cm = 34.91 mrad), both axes
+(``imager.fov_h_deg``, ``imager.fov_v_deg``; the design of ``ttpjax.design.demo``, whose
+config, constraints and F lambda / d this study uses). Held fixed: the aperture
+D = 11 cm (focal length = F# x D, a coupling), the linear fill factor 28/30 (the detector
+scales with the pitch), the display magnification (SMAG 9) and e-zoom chain, the frame
+rate. Free: F# in [0.7, 8], pitch in [5, 60] um (5 um is the technology floor). The pixels
+that cover the field, N = 2 Fo tan(FOV/2) / pitch, are limited to N <= N_MAX = 1280
+(``design.max_array_for_field``). Objective: R50 (range at P = 0.5, chance removed) for
+the 12-target ID task, maximised by ``ttpjax.optimize`` (L-BFGS-B on the log-scaled unit
+box, augmented Lagrangian for the array limit, one extra random start). Two detector
+cases:
 
 * noise-limited: D* = 2e9 cm sqrt(Hz)/W (per-pixel datasheet NETD about 0.9 K at the start);
 * blur-limited: D* = 1e12 (NETD about 2 mK): optics and detector blur set the range.
@@ -19,7 +20,7 @@ one extra random start). Two detector cases:
 Why the pixel count matters: TR-230's detector noise is a density per mrad^2 (Eq 9.10:
 SN_det ~ Fo eta D* / F#^2 = D eta D* / F#), independent of the pitch, so without a
 field-of-view requirement small pixels cost nothing and the search runs to the bounds. At
-fixed aperture with the FOV requirement met, F lambda/d = lambda N / (D FOV): the
+fixed aperture with the field given, F lambda/d = lambda N / (2 D tan(FOV/2)): the
 array-size limit is a limit on F lambda/d. Besides the two optimisations the script
 evaluates R50 along the best-design path (pitch at its 5 um floor, or F# at its 0.7
 floor below F lambda/d = 0.56), a 21 x 21 (F#, pitch) grid that checks that path, and
@@ -36,6 +37,14 @@ import numpy as np
 
 import ttpjax  # noqa: F401
 from ttpjax import design
+from ttpjax.design.demo import (
+    CM_PER_MM,
+    SCENARIO,
+    demo_config,
+    demo_constraints,
+    f_lambda_d_of_array,
+    f_lambda_over_d,
+)
 from ttpjax.scenarios import build, load_config
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -49,55 +58,43 @@ from _common import (  # noqa: E402
 )
 
 OUT = Path(__file__).parent / "results"
-LAMBDA_UM = 4.0
-F, PITCH, PIX = "imager.f_number", "imager.pitch_um", "imager.pixels_h"
-BOUNDS = {F: (0.7, 8.0), PITCH: (5.0, 60.0), PIX: (64.0, 8192.0)}
+F, PITCH = "imager.f_number", "imager.pitch_um"
+BOUNDS = {F: (0.7, 8.0), PITCH: (5.0, 60.0)}
 CASES = {"noise-limited": 2e9, "blur-limited": 1e12}
 N_MAX = 1280
 N_MAX_SWEEP = [256, 384, 512, 640, 800, 960, 1024, 1280, 1600, 2048, 3072, 4096, 6144]
-FOV_MRAD = 256 * 0.1 * 30.0 / 22.0  # the Exp 25 field (34.9 mrad = 2.0 deg)
-FOV_DEG = float(np.degrees(2.0 * np.arctan(256 * 30e-4 / (2.0 * 22.0))))  # the same, exact
+FOV_DEG = float(np.degrees(2.0 * np.arctan(256 * 30e-4 / (2.0 * 22.0))))  # the Exp 25 field
+FOV_MRAD = 2e3 * np.tan(np.radians(FOV_DEG) / 2.0)  # N pitch / Fo of the Exp 25 array
 D_CM = 22.0 / 2.0  # aperture held fixed
-
-FOCAL = "imager.focal_length_cm"
-#: argv flag: pixel count free with design.min_field_of_view (slower; same optima)
-FREE_PIXELS = "--free-pixels" in sys.argv[1:]
+#: The display magnification held (Exp 25's SMAG 9, Table A3), not derived from the field.
+SMAG = float(load_config(SCENARIO)["imager"]["display"]["magnification"])
 
 # One set of constraint objects for every search, so that both cases share one compile.
-APERTURE = design.fixed_aperture(D_CM)
-SQUARE = design.Coupling("square array", "imager.pixels_v", lambda get: get(PIX), (PIX,))
-IMPLIED_N = design.Coupling("pixels covering the FOV", PIX,
-                            lambda get: FOV_MRAD * get(FOCAL) / (0.1 * get(PITCH)),
-                            (FOCAL, PITCH))
-MIN_FOV = design.min_field_of_view(FOV_DEG, pixels=PIX)
-MAX_N = design.max_array_size(N_MAX, pixels=PIX)
-if FREE_PIXELS:
-    PARAMS, CONSTRAINTS = [F, PITCH, PIX], [APERTURE, SQUARE, MIN_FOV, MAX_N]
-else:
-    PARAMS, CONSTRAINTS = [F, PITCH], [APERTURE, IMPLIED_N, SQUARE, MAX_N]
-    BOUNDS = {k: v for k, v in BOUNDS.items() if k != PIX}
+APERTURE, MAX_N = demo_constraints(D_CM / CM_PER_MM, N_MAX)
+CONSTRAINTS = [APERTURE, MAX_N]
 
 
 def config(dstar):
-    cfg = load_config("exp25-mwir")
-    imager = {k: v for k, v in cfg["imager"].items() if k != "detector_um"}
-    imager["fill_factor"] = 28.0 / 30.0
-    imager["dstar_cm_sqrtHz_per_W"] = dstar
-    return {**cfg, "imager": imager}
+    """The demo's design (``demo_config``) at D* ``dstar`` and the Exp 25 field, SMAG held."""
+    cfg = demo_config(dstar, FOV_DEG)
+    imager = cfg["imager"]
+    display = {**imager["display"], "magnification": SMAG}
+    return {**cfg, "imager": {**imager, "display": display},
+            "description": "Exp 25 MWIR at a fixed aperture and field, SMAG 9"}
 
 
-def f_lambda_d(f_number, pitch_um):
-    return f_number * LAMBDA_UM / pitch_um
+#: Diffraction wavelength of the model (um): the flat 3-5 um band's centroid.
+LAMBDA_UM = f_lambda_over_d(config(CASES["noise-limited"]))["wavelength_um"]
 
 
 def x_max(n):
     """Largest F lambda/d an N-pixel array allows at the required FOV (fixed aperture)."""
-    return LAMBDA_UM * 1e-4 * n / (D_CM * FOV_MRAD * 1e-3)
+    return f_lambda_d_of_array(n, aperture_cm=D_CM, fov_deg=FOV_DEG, wavelength_um=LAMBDA_UM)
 
 
 def n_of_x(x):
     """Pixel count that covers the FOV at F lambda/d = x (fixed aperture)."""
-    return x * D_CM * FOV_MRAD * 1e-3 / (LAMBDA_UM * 1e-4)
+    return x / x_max(1.0)
 
 
 def path_design(x):
@@ -120,20 +117,22 @@ def netd_mK(cfg):
 def run_case(name, dstar):
     cfg = config(dstar)
     t0 = time.perf_counter()
-    r = design.optimize(cfg, "range@0.5", PARAMS, solver="lbfgsb", bounds=BOUNDS,
+    r = design.optimize(cfg, "range@0.5", list(BOUNDS), solver="lbfgsb", bounds=BOUNDS,
                      constraints=CONSTRAINTS, multistart=1)
     t_opt = time.perf_counter() - t0
     r.report(OUT, f"f_lambda_d-{name}", ranges_km=np.linspace(0.3, 8, 40),
                start_config=cfg)
     fn, d = r.optimal[F], r.optimal[PITCH]
-    fo, n = r.config["imager"]["focal_length_cm"], r.config["imager"]["pixels_h"]
-    n_fov = FOV_MRAD * fo / (0.1 * d)  # smallest array that meets the FOV at (F#, pitch)
+    fo = r.config["imager"]["focal_length_cm"]
+    n = N_MAX * (1.0 - r.constraints[MAX_N.name])  # pixels covering the field at (F#, pitch)
     return cfg, r, {
         "dstar_cm_sqrtHz_per_W": dstar, "netd_start_mK": netd_mK(cfg),
         "netd_optimal_mK": netd_mK(r.config), "optimal_f_number": fn, "optimal_pitch_um": d,
-        "optimal_pixels": n, "pixels_needed_for_fov": n_fov, "focal_length_cm": fo,
-        "fov_mrad": n * 0.1 * d / fo, "sample_pitch_mrad": 0.1 * d / fo,
-        "F_lambda_over_d": f_lambda_d(fn, d), "start_F_lambda_over_d": f_lambda_d(2.0, 30.0),
+        "optimal_pixels": n, "focal_length_cm": fo,
+        "fov_mrad": float(build(r.config).imager.fov_h_mrad),
+        "sample_pitch_mrad": 0.1 * d / fo,
+        "F_lambda_over_d": f_lambda_over_d(r.config)["value"],
+        "start_F_lambda_over_d": f_lambda_over_d(cfg)["value"],
         "r50_start_km": r.value_initial, "r50_optimal_km": r.value_optimal,
         "converged": r.converged, "iterations": r.iterations, "evaluations": r.evaluations,
         "grad_norm": r.grad_norm, "constraints_g": r.constraints,
@@ -150,6 +149,7 @@ def main():
     grid_f = np.geomspace(*BOUNDS[F], 21)
     grid_d = np.geomspace(*BOUNDS[PITCH], 21)
     grid = [(a, b) for a in grid_f for b in grid_d]
+    grid_cols = {F: np.array([a for a, _ in grid]), PITCH: np.array([b for _, b in grid])}
     res, scans = {}, {}
     for name, dstar in CASES.items():
         cfg, r, row = run_case(name, dstar)
@@ -172,8 +172,8 @@ def main():
                 active = "N = N_max"
             f_num, d = path_design(x_opt)
             # check: the best 21 x 21 grid design meeting the same constraints
-            ok = np.array([[f_lambda_d(a, b) <= xm * (1 + 1e-9) for b in grid_d]
-                           for a in grid_f])
+            ok = design.feasibility(cfg, grid_cols, [APERTURE, design.max_array_for_field(
+                n * (1 + 1e-9))])["feasible"].reshape(r_grid.shape)
             g_best = float(np.max(np.where(ok, r_grid, -np.inf))) if ok.any() else np.nan
             sweep.append({"n_max": n, "x_max": xm, "optimal_F_lambda_over_d": x_opt,
                           "f_number": f_num, "pitch_um": d, "pixels": n_of_x(x_opt),
@@ -217,12 +217,12 @@ def markdown(res, total):
         rows.append([name, f"{r['dstar_cm_sqrtHz_per_W']:.0e}",
                      f"{r['netd_start_mK']:.0f} / {r['netd_optimal_mK']:.0f}",
                      r["optimal_f_number"], r["optimal_pitch_um"], r["optimal_pixels"],
-                     r["pixels_needed_for_fov"], r["focal_length_cm"], r["F_lambda_over_d"],
+                     r["focal_length_cm"], r["F_lambda_over_d"],
                      r["r50_start_km"], r["r50_optimal_km"], "; ".join(act) or "none",
                      f"{r['iterations']} / {r['evaluations']}",
                      "yes" if r["converged"] else "NO"])
-    tab = md_table(["case", "D*", "NETD start / opt (mK)", "F#", "pitch (um)", "N",
-                    "N for FOV", "focal length (cm)", "F lambda/d", "R50 start (km)",
+    tab = md_table(["case", "D*", "NETD start / opt (mK)", "F#", "pitch (um)",
+                    "N across the field", "focal length (cm)", "F lambda/d", "R50 start (km)",
                     "R50 opt (km)", "active constraints / bounds", "iterations / evaluations",
                     "converged"], rows)
     gtab = md_table(["case", "constraint", "g at optimum (>= 0 feasible)"],
@@ -239,22 +239,14 @@ def markdown(res, total):
     spread = "; ".join(f"{n}: {r['spread']['n']} starts, best {r['spread']['max']:.5g} km, "
                        f"worst {r['spread']['min']:.5g} km, {r['spread']['converged']} "
                        "converged" for n, r in res.items() if r["spread"])
-    if FREE_PIXELS:
-        formulation = (f"Free: F# in {list(BOUNDS[F])}, pitch in {list(BOUNDS[PITCH])} um and "
-                       f"the pixel count N in {list(BOUNDS[PIX])} (square array). Constraints: "
-                       f"FOV = N pitch / focal length >= {FOV_MRAD:.2f} mrad "
-                       "(`design.min_field_of_view`) and N <= N_max "
-                       "(`design.max_array_size`).")
-    else:
-        formulation = (f"Free: F# in {list(BOUNDS[F])} and pitch in {list(BOUNDS[PITCH])} um. "
-                       "The pixel count is implied: the smallest square array covering the "
-                       f"Exp 25 field, N = FOV Fo / pitch with FOV = {FOV_MRAD:.2f} mrad (a "
-                       "coupling, so the minimum-FOV constraint holds with equality by "
-                       "construction), and N <= N_max (`design.max_array_size`). R50 does not "
-                       "depend on N beyond the field, so this is the same problem as N free "
-                       "with `design.min_field_of_view` (run `python studies/f_lambda_d.py "
-                       "--free-pixels`; slower, the FOV constraint is then active or slack at "
-                       "equal R50).")
+    formulation = (f"Free: F# in {list(BOUNDS[F])} and pitch in {list(BOUNDS[PITCH])} um. "
+                   f"The imager is given by its field, the Exp 25 field of {FOV_MRAD:.2f} mrad "
+                   "(256 x 30 um / 22 cm) on both axes (`imager.fov_h_deg`, "
+                   "`imager.fov_v_deg`), so the field requirement holds by construction; "
+                   "the pixels that cover it, N = 2 Fo tan(FOV/2) / pitch, are limited to "
+                   "N <= N_max (`design.max_array_for_field`). The config, the aperture "
+                   "coupling, the array limit and F lambda/d are those of "
+                   "`ttpjax.design.demo`, with SMAG held at 9.")
     starts = "; ".join(f"{n}: " + ", ".join(
         f"({s['design'][F]:.3f}, {s['design'][PITCH]:.3f}, {s['value']:.6f})"
         for s in r["starts"]) for n, r in res.items() if r["starts"])
@@ -299,7 +291,8 @@ representing a change from detector-limited to optics-limited performance".
 
 ## Set-up
 
-`exp25-mwir` (256 x 256, F/2, 22 cm, 30 um, lambda = {LAMBDA_UM:g} um). Held: aperture
+`exp25-mwir` (F/2, 22 cm, 30 um: 256 pixels across its field; lambda = {LAMBDA_UM:g} um, the
+band's centroid). Held: aperture
 D = {D_CM:g} cm (focal length = F# x D), linear fill 28/30, SMAG 9 and the e-zoom/display
 chain, 60 Hz. {formulation} N_max = {N_MAX}. Objective: maximise R50 (km; 12-target ID,
 V50 = 23.3, chance removed). Solver: `ttpjax.optimize`, L-BFGS-B on the log-scaled

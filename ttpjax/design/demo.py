@@ -46,7 +46,8 @@ from .search import optimize
 
 __all__ = ["APERTURE_MM", "BOUNDS", "DSTAR", "FOV_DEG", "HOLST_BAND", "N_MAX", "OBJECTIVE",
            "SCENARIO", "DemoResult", "GridCheck", "array_limit_f_lambda_d", "brute_force",
-           "demo_config", "demo_constraints", "evaluate", "f_lambda_over_d", "figures",
+           "demo_config", "demo_constraints", "evaluate", "f_lambda_d_of_array", "f_lambda_over_d",
+           "figures",
            "optimum", "prices", "run"]
 
 SCENARIO = "exp25-mwir"
@@ -412,13 +413,22 @@ def _trade_curves(demo: DemoResult) -> dict:
             for j, d in enumerate(g.axes[PITCH])}
 
 
+def f_lambda_d_of_array(n, *, aperture_cm, fov_deg, wavelength_um):
+    """F lambda / d of the design whose ``n`` pixels (a number or an array) just cover the
+    field ``fov_deg`` (degrees) at the aperture ``aperture_cm``: F lambda / d = Fo lambda /
+    (D pitch) = N lambda / (2 D tan(FOV / 2)) (the inverse of
+    :func:`~ttpjax.design.max_array_for_field`'s N = 2 Fo tan(FOV / 2) / pitch)."""
+    half = math.radians(fov_deg) / 2.0
+    return n * wavelength_um * 1e-4 / (2.0 * aperture_cm * math.tan(half))
+
+
 def array_limit_f_lambda_d(demo: DemoResult) -> float:
-    """The largest F lambda / d the array limit allows at the held aperture and field:
-    F lambda / d = Fo lambda / (D pitch) = N lambda / (2 D tan(FOV / 2))."""
+    """The largest F lambda / d the array limit allows at the held aperture and field
+    (:func:`f_lambda_d_of_array` at N = :data:`N_MAX`)."""
     cfg = demo.result.config
-    d_um = float(get_value(cfg, FOCAL)) / float(get_value(cfg, F)) * 1e4
-    half = math.radians(float(get_value(cfg, FOV_H))) / 2.0
-    return N_MAX * demo.f_lambda_d["wavelength_um"] / (2.0 * d_um * math.tan(half))
+    return f_lambda_d_of_array(
+        N_MAX, aperture_cm=float(get_value(cfg, FOCAL)) / float(get_value(cfg, F)),
+        fov_deg=float(get_value(cfg, FOV_H)), wavelength_um=demo.f_lambda_d["wavelength_um"])
 
 
 def figures(demo: DemoResult) -> dict:
