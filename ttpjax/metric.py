@@ -2,8 +2,9 @@
 
 TTP (Eqs 6.1, 6.8, 8.46-8.47): TTP_H = int sqrt(C_TGT / CTFH_sys(xi)) dxi over the band(s)
 where CTFH_sys < C_TGT. On the log grid we work with d = ln(C_TGT / CTF_sys); band edges
-are located *inside* grid intervals where d changes sign (see :func:`band_integral`). The
-integrand is 1 at a band edge, so the metric and its gradient (including the boundary
+are located *inside* grid intervals where d changes sign, or on both sides of the
+interpolant's minimum where a band is narrower than one interval (see :func:`band_eval`).
+The integrand is 1 at a band edge, so the metric and its gradient (including the boundary
 term) are continuous in every parameter, with no staircase; the error is O(ds^4). The
 evaluation works only on the intervals a band edge or the band limit cuts: for the usual
 single band (CTF_sys falls to one minimum below the target contrast, then rises) binary
@@ -28,7 +29,7 @@ from .grids import FrequencyGrid
 #: exp() arguments of the integrand are clipped here: in-band values are far below (f =
 #: sqrt(C/CTF) e^s <= e^15), and a low cap keeps 0 * inf out of masked-out gradients.
 F_LOG_MAX = 50.0
-CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a 4-node stencil is not trusted (clipped)
+CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a node is taken as clipped (it carries no shape)
 EDGE_SAFE_STEPS = 2  # safeguarded Newton/bisection steps for a band edge (no gradient)
 EDGE_NEWTON_STEPS = 3  # plain Newton steps after them: these carry the implicit derivative
 
@@ -39,9 +40,9 @@ class BandPrep(NamedTuple):
     lnctf: ln CTF_sys at the nodes. coef: (4, n-1) monomial coefficients in t in [0, 1] of
     interval k's interpolant of ln CTF_sys: the cubic through nodes k-1..k+2 (ends
     extrapolated linearly), or the chord where that stencil holds clipped values
-    (|ln CTF| > CUBIC_SAFE). whole: Simpson's rule on each whole interval for
-    F = exp(s - lnctf/2), the integrand in s being f = sqrt(C_TGT) F (midpoint from the same
-    interpolant the band edges use).
+    (|ln CTF| > CUBIC_SAFE). whole: Simpson's rule on each whole
+    interval for F = exp(s - lnctf/2), the integrand in s being f = sqrt(C_TGT) F (midpoint
+    from the same interpolant the band edges use).
     """
 
     lnctf: jnp.ndarray
@@ -95,18 +96,20 @@ def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
     return BandPrep(lnctf, jnp.stack(coef), whole)
 
 
-def _edge(coef, level, rising):
-    """t in [0, 1] where each interval's interpolant crosses ``level`` (where it does).
+def _edge(coef, level, rising, lo=0.0, hi=1.0, start=None):
+    """t in [lo, hi] where each interval's interpolant crosses ``level`` (where it does).
 
-    ``rising``: the interpolant goes from below ``level`` at t = 0 to above it at t = 1.
-    Safeguarded Newton from the chord's root keeps a bracket (no gradient: the start only);
-    the final plain Newton steps give the implicit derivative dt = -dg/g' exactly.
+    ``rising``: the interpolant goes from below ``level`` at t = lo to above it at t = hi.
+    Safeguarded Newton from ``start`` (default: the chord's root on [0, 1]) keeps the
+    bracket (no gradient: the start only); the final plain Newton steps give the implicit
+    derivative dt = -dg/g' exactly.
     """
     a0, a1, a2, a3 = coef[0] - level, coef[1], coef[2], coef[3]
-    lo, hi = jnp.zeros_like(a0), jnp.ones_like(a0)
-    chord = a1 + a2 + a3  # p(1) - p(0)
-    t = jax.lax.stop_gradient(jnp.clip(safe_div(-a0, chord, 0.5), 0.0, 1.0))
-    lo, hi, g0 = (jax.lax.stop_gradient(x) for x in (lo, hi, (a0, a1, a2, a3)))
+    lo, hi = jnp.broadcast_to(lo, a0.shape), jnp.broadcast_to(hi, a0.shape)
+    if start is None:
+        start = _chord_root(coef, level)
+    t, lo, hi, g0 = (jax.lax.stop_gradient(x) for x in (start, lo, hi, (a0, a1, a2, a3)))
+    bracket = lo, hi
     for _ in range(EDGE_SAFE_STEPS):
         g = _poly(g0, t)
         slope = g0[1] + t * (2.0 * g0[2] + 3.0 * t * g0[3])
@@ -117,8 +120,42 @@ def _edge(coef, level, rising):
     for _ in range(EDGE_NEWTON_STEPS):
         g = a0 + t * (a1 + t * (a2 + t * a3))
         slope = a1 + t * (2.0 * a2 + 3.0 * t * a3)
-        t = jnp.clip(t - safe_div(g, slope, 0.0), 0.0, 1.0)
+        t = jnp.clip(t - safe_div(g, slope, 0.0), *bracket)
     return t
+
+
+def _chord_root(coef, level):
+    """t in [0, 1] where the chord of each interval's interpolant crosses ``level``."""
+    return jnp.clip(safe_div(level - coef[0], coef[1] + coef[2] + coef[3], 0.5), 0.0, 1.0)
+
+
+def _start_near_min(coef, level, t_min, p_min, rising):
+    """Newton start for the crossing of ``level`` > p_min on the rising (t > t_min) or
+    falling side of an interior minimum (:func:`_dip`): the root of the local parabola
+    p_min + sqrt(D) (t - t_min)^2, exact as the level falls to p_min (no gradient)."""
+    coef, level = jax.lax.stop_gradient((coef, level))
+    half_curv = coef[2] + 3.0 * coef[3] * t_min  # p''(t_min)/2 = sqrt(D) > 0
+    u = jnp.sqrt(jnp.maximum(level - p_min, 0.0) / jnp.maximum(half_curv, 1e-300))
+    return jnp.where(rising, jnp.minimum(t_min + u, 1.0), jnp.maximum(t_min - u, 0.0))
+
+
+def _dip(coef):
+    """(t_min, p_min): each interval's interior minimum of its interpolant, t_min in (0, 1),
+    and the interpolant there; p_min = +inf (t_min = 1/2) where it has none.
+
+    p'(t) = a1 + 2 a2 t + 3 a3 t^2 = 0 with p'' = 2 sqrt(D) > 0, D = a2^2 - 3 a1 a3: the root
+    (sqrt(D) - a2)/(3 a3), written -a1/(a2 + sqrt(D)) where a2 >= 0 (no cancellation, and
+    the parabola's -a1/(2 a2) when a3 = 0). Classification and Newton starts only (no
+    gradient).
+    """
+    a1, a2, a3 = (jax.lax.stop_gradient(c) for c in coef[1:])
+    disc = a2 * a2 - 3.0 * a1 * a3
+    pos = disc > 0.0
+    root = jnp.sqrt(jnp.where(pos, disc, 1.0))
+    t = jnp.where(a2 >= 0.0, safe_div(-a1, a2 + root, -1.0), safe_div(root - a2, 3.0 * a3, -1.0))
+    has = pos & (t > 0.0) & (t < 1.0)
+    t = jnp.where(has, t, 0.5)
+    return t, jnp.where(has, _poly(jax.lax.stop_gradient(coef), t), jnp.inf)
 
 
 def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False):
@@ -131,7 +168,15 @@ def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False)
     computed once, not again in each consumer of the integral and of the top.
     """
     in0, in1 = coef[0] < level, end < level
-    t_x = _edge(coef, level, in0)
+    # the crossing of an interval whose interpolant has an interior minimum below the level
+    # lies on one side of it: bracketed and started as a dip's (continuous where a dip's
+    # lower edge crosses a node and it becomes an edge of this interval)
+    t_min, p_min = _dip(coef)
+    near = p_min < level
+    start = jnp.where(near, _start_near_min(coef, level, t_min, p_min, in0),
+                      _chord_root(coef, level))
+    t_x = _edge(coef, level, in0, jnp.where(near & in0, t_min, 0.0),
+                jnp.where(near & ~in0, t_min, 1.0), start)
     if materialised:
         t_x = materialise(t_x)
     t_a = jnp.where(in0, 0.0, t_x)
@@ -141,6 +186,39 @@ def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False)
     part = jnp.where(length > 0.0, _simpson(coef, s_k, h, t_a, t_a + length), 0.0)
     value = jnp.where(full, whole, part)
     top = jnp.where(full, s_k + h, jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf))
+    return value, top
+
+
+#: A stand-in interpolant (t - 1/2)^2 - 1/16 at level 0, well conditioned, for the intervals
+#: without a dip: their masked-out crossing solve stays finite in value and derivative.
+_DIP_STAND_IN = (0.1875, -1.0, 1.0, 0.0)
+
+
+def _dip_pieces(coef, end, s_k, h, level, t_lim, materialised=False):
+    """Integral of F over a band inside one interval, and its top (see _interval_pieces).
+
+    Such a band ("dip") lies between two nodes above ``level`` where the interpolant's
+    interior minimum p_min (:func:`_dip`) is below it: a band narrower than one interval.
+    Its edges are the crossings on [0, t_min] (falling) and [t_min, 1] (rising), started
+    from the local parabola p_min + sqrt(D) (t - t_min)^2 (exact as the level falls to
+    p_min) and solved as :func:`_edge` does, so their implicit derivative is exact; the
+    piece is integrated by the same Simpson rule. Its width ~ sqrt(level - p_min), so the
+    integral goes continuously to 0 at the minimum; its derivative there is unbounded but
+    finite for every level above it, and 0 at and below it.
+    """
+    t_min, p_min = _dip(coef)
+    dip = (coef[0] >= level) & (end >= level) & (p_min < level)
+    c = tuple(jnp.where(dip, x, y) for x, y in zip(coef, _DIP_STAND_IN))
+    lev = jnp.where(dip, level, 0.0)
+    t_min, p_min = jnp.where(dip, t_min, 0.5), jnp.where(dip, p_min, -0.0625)
+    t_a = _edge(c, lev, False, 0.0, t_min, _start_near_min(c, lev, t_min, p_min, False))
+    t_x = _edge(c, lev, True, t_min, 1.0, _start_near_min(c, lev, t_min, p_min, True))
+    if materialised:
+        t_a, t_x = materialise(t_a), materialise(t_x)
+    t_b = jnp.minimum(t_x, t_lim)
+    length = jnp.where(dip, jnp.maximum(t_b - t_a, 0.0), 0.0)
+    value = jnp.where(length > 0.0, _simpson(c, s_k, h, t_a, t_a + length), 0.0)
+    top = jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf)
     return value, top
 
 
@@ -173,7 +251,9 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
                                   log_contrast, t_lim)
-    return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
+    v_dip, top_dip = _dip_pieces(prep.coef, prep.lnctf[1:], s_k, grid.step, log_contrast, t_lim)
+    return _result(jnp.sum(value) + jnp.sum(v_dip), jnp.maximum(jnp.max(top), jnp.max(top_dip)),
+                   log_contrast, magnification)
 
 
 #: Up to this many pieces per level are summed and compared by unrolled elementwise ops: a
@@ -213,8 +293,11 @@ def _pick(x, best, axis=0):
     return out
 
 
-def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
+def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac, dips=0):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
+
+    The last ``dips`` (static) rows are dip intervals (:func:`_dip_pieces`), the others
+    intervals cut by a band edge or the band limit (:func:`_interval_pieces`).
 
     Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
     top with respect to coef (4, R, n), t_lim (R, n) and the level (R,), assembled from each
@@ -228,9 +311,18 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
+    few = idx.shape[0] <= UNROLLED_PIECES
+    m = idx.shape[0] - dips
+
     def pieces(c, t, level):
-        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t,
-                                  materialised=idx.shape[0] <= UNROLLED_PIECES)
+        parts = []
+        if m:
+            parts.append(_interval_pieces(c[:, :m], e_k[:m], jnp.zeros_like(t[:m]), s_k[:m],
+                                          grid.step, level[:m], t[:m], materialised=few))
+        if dips:
+            parts.append(_dip_pieces(c[:, m:], e_k[m:], s_k[m:], grid.step, level[m:], t[m:],
+                                     materialised=few))
+        v, top = (jnp.concatenate(x) if len(x) > 1 else x[0] for x in zip(*parts))
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
     v, top = pieces(c_k, t_k, lev)
@@ -253,24 +345,43 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     return _sum_pieces(v), top_best, ((gc, gt, _sum_pieces(dv[5])), (hc, ht, at_best[5]))
 
 
-def _one_band(lnctf, levels):
-    """Whether ln CTF_sys has a single dip below every level: with the nodes above all
-    levels flattened, it falls to its minimum and then rises (no other local minimum)."""
-    c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
-    k = jnp.arange(c.size)
-    m = first_argmax(-c)
-    left, right = jnp.where(k <= m, c, c[m]), jnp.where(k >= m, c, c[m])
+def _unimodal(x):
+    """Whether the 1-D x falls to its (first) minimum and then rises."""
+    k = jnp.arange(x.size)
+    m = first_argmax(-x)
+    left, right = jnp.where(k <= m, x, x[m]), jnp.where(k >= m, x, x[m])
     return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limited):
+def _one_band(lnctf, p_min, levels):
+    """Whether ln CTF_sys has a single dip below every level, and whether a level needs
+    the dip interval of the single-band rule.
+
+    Single: with the values above all levels flattened, the nodes interleaved with each
+    interval's lowest value (p_min from :func:`_dip`, or a node) fall to their minimum and
+    then rise, so every level's band is one run of nodes, or, below every node, at most the
+    one interval holding the lowest p_min (a dip). Returns (single, left, right, dip): left
+    and right the flattened node branches, dip whether a level lies in (min p_min, min
+    node], where a band is that dip.
+    """
+    cap = jnp.max(levels) + 1.0
+    lowest = jnp.minimum(p_min, jnp.minimum(lnctf[:-1], lnctf[1:]))
+    both = jnp.concatenate([jnp.stack([lnctf[:-1], lowest], axis=1).reshape(-1), lnctf[-1:]])
+    single = _unimodal(jnp.minimum(both, cap))[0]
+    _, left, right = _unimodal(jnp.minimum(lnctf, cap))
+    dip = jnp.any((levels > jnp.min(p_min)) & (levels <= jnp.min(lnctf)))
+    return single, left, right, dip
+
+
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, jac, limited):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
     [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
     and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
     interval when it lies inside the band (``limited``, static: without a band limit that
-    third piece is never cut and is not evaluated). O(log n) per level.
+    third piece is never cut and is not evaluated). p_min is not used (no level lies in a
+    dip: :func:`_band_batch`). O(log n) per level.
     """
     n = coef.shape[1]
     a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
@@ -300,16 +411,19 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limi
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limited):
-    """The general rule: every cut interval of every level (any number of bands); left and
-    right (the single-band rule's branches) and ``limited`` are not used."""
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, jac, limited):
+    """The general rule: every cut interval and every dip interval of every level (any
+    number of bands); left and right (the single-band rule's branches) and ``limited`` are
+    not used."""
     n = coef.shape[1]
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
     full = in0 & in1 & (t_lim[None] >= 1.0)
     cut = (in0 | in1) & ~full & (t_lim[None] > 0.0)
-    idx = jnp.broadcast_to(jnp.arange(n)[:, None], cut.shape[::-1])
-    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, levels, grid, jac)
+    dips = ~in0 & ~in1 & (p_min[None] < lev) & (t_lim[None] > 0.0)
+    idx = jnp.broadcast_to(jnp.tile(jnp.arange(n), 2)[:, None], (2 * n, levels.size))
+    value, cut_top, deriv = _pieces_at(idx, jnp.concatenate([cut.T, dips.T]), coef, lnctf[1:],
+                                       t_lim, levels, grid, jac, dips=n)
     top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
                                                  -jnp.inf), 1))
     out = (full.astype(float) @ whole + value, top)
@@ -320,14 +434,17 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     """:func:`_band_sums` for a batch of curves (leading axis).
 
     When every curve of the batch has a single band at all its levels (the usual case)
-    the O(log n) rule runs (:func:`_single_band`), otherwise the general one; the choice is
-    one scalar for the whole batch, so no work of the other rule is done.
+    the O(log n) rule runs (:func:`_single_band`), otherwise the general one, which also
+    takes a level in the thin range between the lowest dip and the lowest node (the band
+    inside one interval there: rare, and one rule fewer to compile); the choice is one
+    scalar for the whole batch, so no work of the other rule is done.
     """
-    single, left, right = jax.vmap(_one_band)(lnctf, levels)
+    p_min = jax.vmap(lambda c: _dip(c)[1])(coef)
+    single, left, right, dip = jax.vmap(_one_band)(lnctf, p_min, levels)
     rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
              for rule in (_any_bands, _single_band)]
-    return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
-                        left, right)
+    return jax.lax.cond(jnp.all(single & ~dip), rules[1], rules[0], coef, lnctf, whole, t_lim,
+                        levels, left, right, p_min)
 
 
 @functools.cache
@@ -360,11 +477,12 @@ def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
 def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
     """(integral of F over the band, top s of the band) at each level (1-D ``levels``).
 
-    Equal to summing :func:`_interval_pieces` over every interval (``_band_eval_dense``),
-    but only the cut intervals (a band edge or the band-limit cut inside them) run the edge
-    solve and partial Simpson rule; wholly in-band intervals add their prepared
-    whole-interval integrals. The derivative (custom JVP) is assembled from each cut
-    piece's local derivative, so it equals the dense rule's and works in reverse mode.
+    Equal to summing :func:`_interval_pieces` and :func:`_dip_pieces` over every interval
+    (``_band_eval_dense``), but only the cut intervals (a band edge or the band-limit cut
+    inside them) and dip intervals run the edge solve and partial Simpson rule; wholly
+    in-band intervals add their prepared whole-interval integrals. The derivative (custom
+    JVP) is assembled from each cut piece's local derivative, so it equals the dense rule's
+    and works in reverse mode.
     """
     return _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, False, limited)
 
@@ -390,13 +508,17 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     With d = ln(C_TGT/CTF_sys) and f(s) = exp(d/2 + s) the integrand in s
     (dxi = SMAG e^s ds), ln CTF_sys is interpolated on each grid interval by the cubic
     through the 4 nearest nodes (the chord next to clipped values, |ln CTF| > CUBIC_SAFE).
-    A band edge is the root of that interpolant (safeguarded Newton); every in-band piece
-    of an interval, whole or partial (edge, band-limit cut), is integrated by Simpson's
-    rule on the same interpolant: O(h^4) overall. Because one rule covers whole and partial
-    intervals, TTP stays continuous when an edge crosses a grid node, and the integrand is
-    1 (f = e^s) at an edge, so TTP is smooth in every parameter. A band narrower than one
-    grid interval (both edges inside it) is missed. Only the cut intervals run the edge
-    solve (:func:`_band_sums`): on a single band that is 3 intervals and O(log n) work per
+    A band edge is the root of that interpolant (safeguarded Newton); a band narrower than
+    one grid interval, where the interpolant dips below the level between two nodes above
+    it, is found from the interpolant's interior minimum with a root on each side
+    (:func:`_dip_pieces`). Every in-band piece of an interval, whole or partial (edge,
+    band-limit cut, dip), is integrated by Simpson's rule on the same interpolant: O(h^4)
+    overall. Because one rule covers whole and partial intervals,
+    TTP stays continuous when an edge crosses a grid node, and the integrand is 1
+    (f = e^s) at an edge, so TTP is smooth in every parameter; it rises from 0 at the
+    interpolant's minimum like sqrt(log_contrast - min ln CTF_sys) (finite derivative above
+    the minimum, 0 at and below it). Only the cut and dip intervals run the edge solve
+    (:func:`_band_sums`): on a single band that is 3 intervals and O(log n) work per
     level.
     ``log_contrast``: a scalar or a 1-D array of levels (e.g. one per range).
     Returns (ttp, f_j) in cy/mrad (object space), shaped like ``log_contrast``; f_j = 0

@@ -429,8 +429,10 @@ class ReferenceSystem:
 
         Bracketed by sign changes of ln(C / CTF_sys) on the scan grid (eye-space
         SCAN_EYE_MIN .. SCAN_EYE_MAX cy/mrad, SCAN_POINTS log-spaced points, times SMAG),
-        each edge solved by brentq. Empty if no band. Sub-bands narrower than a grid cell
-        (both edges inside one cell) are not seen."""
+        each edge solved by brentq. Empty if no band. A band between two scan points above C
+        (narrower than the scan cells) is found at a local minimum of the scan with no
+        band next to it: the exact minimum of ln CTF_sys on the two cells around it (bounded
+        Brent in ln xi), and, where C exceeds it, an edge on each side (:meth:`_dip`)."""
         ke = self._kappa_eff(kappa)
         s = float(noise_scale)
         key = (d, float(C), ke, s)
@@ -500,6 +502,18 @@ class ReferenceSystem:
             inband = bool(pos[inside[0]]) if inside.size else phi(math.sqrt(lo * hi)) > 0.0
             if inband:
                 out.append((lo, hi))
+        scan = self._scan_lnctf(d, ke, s)
+        for i in range(1, g.size - 1):
+            if pos[i - 1] or pos[i] or pos[i + 1] or scan[i] > min(scan[i - 1], scan[i + 1]):
+                continue
+            # a parabola through the three scan values dips below the middle one by at most
+            # an eighth of the larger rise next to it: skip minima that cannot reach C
+            rise = max(scan[i - 1], scan[i + 1]) - scan[i]
+            if lnC > scan[i] - rise - 1e-6:
+                band = self._dip(d, g[i - 1], g[i + 1], lnC, ke, s)
+                if band:
+                    out.append(band)
+        out.sort()
         # merge touching intervals
         merged = []
         for lo, hi in out:
@@ -509,6 +523,28 @@ class ReferenceSystem:
                 merged.append((lo, hi))
         self._bands_memo[key] = merged
         return merged
+
+    def _dip(self, d, a, b, lnC, ke, s):
+        """The band (lo, hi) inside [a, b] around the minimum of ln CTF_sys there, or None
+        where CTF_sys >= C on all of it (ln CTF_sys above ln C at a and b)."""
+
+        def lnctf(u):
+            return self._ln_ctf_scalar(d, math.exp(u), ke, s)
+
+        ua, ub = math.log(a), math.log(b)
+        if lnctf(ua) <= lnC or lnctf(ub) <= lnC:
+            return None
+        res = minimize_scalar(lnctf, bounds=(ua, ub), method="bounded",
+                              options={"xatol": 1e-13 * max(1.0, abs(ua))})
+        if not res.fun < lnC:
+            return None
+
+        def phi(u):
+            return lnC - lnctf(u)
+
+        lo = brentq(phi, ua, res.x, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        hi = brentq(phi, res.x, ub, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        return math.exp(lo), math.exp(hi)
 
     def _ttp(self, d, C, band_limit, kappa, noise_scale):
         ke = self._kappa_eff(kappa)
