@@ -250,3 +250,30 @@ def test_a_band_inside_one_interval_matches_the_reference_path():
     np.testing.assert_allclose(float(ttp), ref.ttp_h(math.exp(level)), rtol=1e-3)
     np.testing.assert_allclose(float(fj), bands[0][1], rtol=1e-6)
 
+
+def test_band_edge_next_to_a_clipped_value_follows_the_rise_to_the_cutoff():
+    """ln CTF_sys = q(s) - 1.5 ln(1 - xi/xi_c), the log-singular rise of a diffraction MTF
+    to its cutoff xi_c (half an interval before a node), clipped at 700 beyond it: with the
+    upper edge in the interval whose stencil reaches the clipped node (one-sided cubic), TTP
+    and F_J against scipy quadrature and brentq on the exact curve."""
+    from scipy.optimize import brentq
+
+    j = 150
+    s_c = S[j - 1] + 0.6 * H
+    s0 = S[j] - 3.0
+
+    def exact(s):
+        x = math.exp(s - s_c)
+        return 700.0 if x >= 1.0 else -5.0 + 0.5 * (s - s0) ** 2 - 1.5 * math.log1p(-x)
+
+    lnctf = np.array([exact(s) for s in S])
+    assert lnctf[j] == 700.0 and abs(lnctf[j - 1]) < M.CUBIC_SAFE
+    prep = M.band_prep(jnp.asarray(lnctf), GRID)
+    for level in np.linspace(lnctf[j - 2], lnctf[j - 1], 7)[1:-1]:
+        lo = brentq(lambda s: exact(s) - level, s0 - 10.0, s0)
+        hi = brentq(lambda s: exact(s) - level, s0, s_c - 1e-15)
+        want = quad(lambda s: math.exp(s + 0.5 * (level - exact(s))), lo, hi, epsabs=0.0,
+                    epsrel=1e-12, limit=200)[0]
+        ttp, fj = M.band_eval(prep, float(level), SMAG, GRID)
+        np.testing.assert_allclose(float(ttp), SMAG * want, rtol=1.5e-4)
+        np.testing.assert_allclose(float(fj), SMAG * math.exp(hi), rtol=3e-3)

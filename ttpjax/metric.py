@@ -39,8 +39,8 @@ class BandPrep(NamedTuple):
 
     lnctf: ln CTF_sys at the nodes. coef: (4, n-1) monomial coefficients in t in [0, 1] of
     interval k's interpolant of ln CTF_sys: the cubic through nodes k-1..k+2 (ends
-    extrapolated linearly), or the chord where that stencil holds clipped values
-    (|ln CTF| > CUBIC_SAFE). whole: Simpson's rule on each whole
+    extrapolated linearly), one-sided or the chord next to clipped values
+    (|ln CTF| > CUBIC_SAFE, see :func:`_interpolant`). whole: Simpson's rule on each whole
     interval for F = exp(s - lnctf/2), the integrand in s being f = sqrt(C_TGT) F (midpoint
     from the same interpolant the band edges use).
     """
@@ -53,21 +53,37 @@ class BandPrep(NamedTuple):
 def _interpolant(lnctf):
     """Monomial coefficients of each interval's interpolant (see BandPrep): a tuple of 4
     arrays (n-1,), stacked only by the caller (reading rows of a stacked array back would
-    cost reverse mode a full-size padded cotangent per row)."""
-    pad = jnp.concatenate([2.0 * lnctf[:1] - lnctf[1:2], lnctf, 2.0 * lnctf[-1:] - lnctf[-2:-1]])
-    dm, d0, d1, d2 = pad[:-3], lnctf[:-1], lnctf[1:], pad[3:]
-    # elementwise, not a max over a stacked axis (a small reduction is slow on XLA CPU)
-    trusted = jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d0)),
-                          jnp.maximum(jnp.abs(d1), jnp.abs(d2))) < CUBIC_SAFE
-    # Lagrange cubic through t = -1, 0, 1, 2 in monomial form
-    c1 = -dm / 3.0 - d0 / 2.0 + d1 - d2 / 6.0
-    c2 = dm / 2.0 - d0 + d1 / 2.0
-    c3 = -dm / 6.0 + d0 / 2.0 - d1 / 2.0 + d2 / 6.0
-    zero = jnp.zeros_like(d0)
+    cost reverse mode a full-size padded cotangent per row).
+
+    A clipped value (|ln CTF| > CUBIC_SAFE: beyond an optics cutoff, where CTF_sys is
+    clipped at e^LOG_CTF_MAX) carries no shape. Where only the far node of the stencil on
+    one side is clipped, the cubic shifts to the 4 nodes ending at the interval on the
+    other side (one-sided: it follows the steep rise towards a cutoff, where the chord
+    cuts across it and moved a band edge there by up to ~1 % of the frequency); where a
+    node of the interval itself is clipped, or both outer ones, the chord.
+    """
+    pad = jnp.concatenate([3.0 * lnctf[:1] - 2.0 * lnctf[1:2], 2.0 * lnctf[:1] - lnctf[1:2], lnctf,
+                           2.0 * lnctf[-1:] - lnctf[-2:-1], 3.0 * lnctf[-1:] - 2.0 * lnctf[-2:-1]])
+    dmm, dm, d0, d1, d2, d3 = pad[:-5], pad[1:-4], lnctf[:-1], lnctf[1:], pad[4:-1], pad[5:]
+    ok_mm, ok_m, ok_0, ok_1, ok_2, ok_3 = (jnp.abs(x) < CUBIC_SAFE
+                                            for x in (dmm, dm, d0, d1, d2, d3))
+    inner = ok_0 & ok_1
+    centred = inner & ok_m & ok_2
+    left, right = inner & ok_mm & ok_m & ~ok_2, inner & ~ok_m & ok_2 & ok_3
+    # Lagrange cubics in monomial form: through t = -1, 0, 1, 2 (centred), t = -2 .. 1
+    # (left) and t = 0 .. 3 (right)
+    c1 = jnp.where(centred, -dm / 3.0 - d0 / 2.0 + d1 - d2 / 6.0,
+                   jnp.where(left, (dmm - 6.0 * dm + 3.0 * d0 + 2.0 * d1) / 6.0,
+                             jnp.where(right, (-11.0 * d0 + 18.0 * d1 - 9.0 * d2 + 2.0 * d3) / 6.0,
+                                       d1 - d0)))
+    c2 = jnp.where(centred | left, dm / 2.0 - d0 + d1 / 2.0,
+                   jnp.where(right, d0 - 2.5 * d1 + 2.0 * d2 - 0.5 * d3, 0.0))
+    c3 = jnp.where(centred, -dm / 6.0 + d0 / 2.0 - d1 / 2.0 + d2 / 6.0,
+                   jnp.where(left, (-dmm + 3.0 * dm - 3.0 * d0 + d1) / 6.0,
+                             jnp.where(right, (-d0 + 3.0 * d1 - 3.0 * d2 + d3) / 6.0, 0.0)))
     # not materialised: each consumer (whole-interval rule, the gathered cut intervals)
     # computes the few flops it needs from the (materialised) curve
-    return (d0, jnp.where(trusted, c1, d1 - d0), jnp.where(trusted, c2, zero),
-            jnp.where(trusted, c3, zero))
+    return d0, c1, c2, c3
 
 
 def _poly(coef, t):
@@ -507,13 +523,13 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
 
     With d = ln(C_TGT/CTF_sys) and f(s) = exp(d/2 + s) the integrand in s
     (dxi = SMAG e^s ds), ln CTF_sys is interpolated on each grid interval by the cubic
-    through the 4 nearest nodes (the chord next to clipped values, |ln CTF| > CUBIC_SAFE).
-    A band edge is the root of that interpolant (safeguarded Newton); a band narrower than
-    one grid interval, where the interpolant dips below the level between two nodes above
-    it, is found from the interpolant's interior minimum with a root on each side
-    (:func:`_dip_pieces`). Every in-band piece of an interval, whole or partial (edge,
-    band-limit cut, dip), is integrated by Simpson's rule on the same interpolant: O(h^4)
-    overall. Because one rule covers whole and partial intervals,
+    through the 4 nearest nodes (one-sided or the chord next to clipped values,
+    |ln CTF| > CUBIC_SAFE). A band edge is the root of that interpolant (safeguarded
+    Newton); a band narrower than one grid interval, where the interpolant dips below the
+    level between two nodes above it, is found from the interpolant's interior minimum
+    with a root on each side (:func:`_dip_pieces`). Every in-band piece of an interval,
+    whole or partial (edge, band-limit cut, dip), is integrated by Simpson's rule on the
+    same interpolant: O(h^4) overall. Because one rule covers whole and partial intervals,
     TTP stays continuous when an edge crosses a grid node, and the integrand is 1
     (f = e^s) at an edge, so TTP is smooth in every parameter; it rises from 0 at the
     interpolant's minimum like sqrt(log_contrast - min ln CTF_sys) (finite derivative above
