@@ -504,8 +504,9 @@ class ReferenceSystem:
                 out.append((lo, hi))
         scan = self._scan_lnctf(d, ke, s)
         for i in range(1, g.size - 1):
-            if pos[i - 1] or pos[i] or pos[i + 1] or scan[i] > min(scan[i - 1], scan[i + 1]):
-                continue
+            if (pos[i - 1] or pos[i] or pos[i + 1] or not np.isfinite(scan[i])
+                    or scan[i] > min(scan[i - 1], scan[i + 1])):
+                continue  # no minimum here, or beyond a cutoff (CTF_sys infinite)
             # a parabola through the three scan values dips below the middle one by at most
             # an eighth of the larger rise next to it: skip minima that cannot reach C
             rise = max(scan[i - 1], scan[i + 1]) - scan[i]
