@@ -112,18 +112,17 @@ def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
     return BandPrep(lnctf, jnp.stack(coef), whole)
 
 
-def _edge(coef, level, rising, lo=0.0, hi=1.0, start=None):
+def _edge(coef, level, rising, lo, hi, start):
     """t in [lo, hi] where each interval's interpolant crosses ``level`` (where it does).
 
     ``rising``: the interpolant goes from below ``level`` at t = lo to above it at t = hi.
-    Safeguarded Newton from ``start`` (default: the chord's root on [0, 1]) keeps the
-    bracket (no gradient: the start only); the final plain Newton steps give the implicit
-    derivative dt = -dg/g' exactly.
+    Safeguarded Newton from ``start`` keeps the bracket (no gradient: the start only); the
+    final plain Newton steps give the implicit derivative dt = -dg/g' exactly. The
+    arguments broadcast against each other (several problems solve as one).
     """
     a0, a1, a2, a3 = coef[0] - level, coef[1], coef[2], coef[3]
-    lo, hi = jnp.broadcast_to(lo, a0.shape), jnp.broadcast_to(hi, a0.shape)
-    if start is None:
-        start = _chord_root(coef, level)
+    shape = jnp.broadcast_shapes(jnp.shape(a0), jnp.shape(lo), jnp.shape(hi), jnp.shape(start))
+    lo, hi, start = (jnp.broadcast_to(x, shape) for x in (lo, hi, start))
     t, lo, hi, g0 = (jax.lax.stop_gradient(x) for x in (start, lo, hi, (a0, a1, a2, a3)))
     bracket = lo, hi
     for _ in range(EDGE_SAFE_STEPS):
@@ -179,62 +178,43 @@ def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False)
 
     coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep); end:
     ln CTF_sys at each interval's upper node. In band: ln CTF_sys < level at a node (the
-    node values decide, so that neighbouring intervals agree). Returns (integral in s
-    units, top s or -inf if none). ``materialised``: the edges (shape (m, ...), m <= 16) are
-    computed once, not again in each consumer of the integral and of the top.
+    node values decide, so that neighbouring intervals agree), or, between two nodes above
+    the level, where the interpolant's interior minimum p_min (:func:`_dip`) lies below it:
+    a band narrower than one interval (a "dip"). A piece runs from its entry (t = 0 when
+    the lower node is in band, else the falling crossing) to its exit (t = 1 when the upper
+    node is in band, else the rising crossing), cut at t_lim. Where p_min < level the
+    crossings lie on either side of the minimum: each is bracketed there and started from
+    the local parabola (:func:`_start_near_min`), so a dip's edges and an ordinary edge
+    next to a minimum converge alike, and a piece stays continuous where a dip's edge
+    crosses a node. Each edge is solved as :func:`_edge` does (its implicit derivative is
+    exact) and the piece integrated by the same Simpson rule. A dip's width grows like
+    sqrt(level - p_min), so its integral goes continuously to 0 at the minimum; its
+    derivative there is unbounded but finite for every level above it, and 0 at and below.
+    Returns (integral in s units, top s or -inf if none). ``materialised``: the edges
+    (shape (m, ...), m <= 16) are computed once, not again in each consumer.
     """
     in0, in1 = coef[0] < level, end < level
-    # the crossing of an interval whose interpolant has an interior minimum below the level
-    # lies on one side of it: bracketed and started as a dip's (continuous where a dip's
-    # lower edge crosses a node and it becomes an edge of this interval)
     t_min, p_min = _dip(coef)
     near = p_min < level
-    start = jnp.where(near, _start_near_min(coef, level, t_min, p_min, in0),
-                      _chord_root(coef, level))
-    t_x = _edge(coef, level, in0, jnp.where(near & in0, t_min, 0.0),
-                jnp.where(near & ~in0, t_min, 1.0), start)
+    # both crossings solved as one stacked problem (axis 0: falling entry, rising exit)
+    shape = jnp.broadcast_shapes(jnp.shape(level), jnp.shape(coef[0]))
+    rising = jnp.array([False, True]).reshape((2,) + (1,) * len(shape))
+    nr, tm, pm, lv = (jnp.broadcast_to(x, shape)[None] for x in (near, t_min, p_min, level))
+    c = tuple(jnp.broadcast_to(x, shape)[None] for x in coef)
+    lo = jnp.concatenate([jnp.zeros_like(tm), jnp.where(nr, tm, 0.0)])
+    hi = jnp.concatenate([jnp.where(nr, tm, 1.0), jnp.ones_like(tm)])
+    start = jnp.where(nr, _start_near_min(c, lv, tm, pm, rising), _chord_root(c, lv))
+    t_in, t_out = _edge(c, lv, rising, lo, hi, start)
     if materialised:
-        t_x = materialise(t_x)
-    t_a = jnp.where(in0, 0.0, t_x)
-    t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_x, 0.0)), t_lim)
+        t_in, t_out = materialise(t_in), materialise(t_out)
+    t_a = jnp.where(in0, 0.0, t_in)
+    t_b = jnp.minimum(jnp.where(in1, 1.0, t_out), t_lim)
     full = in0 & in1 & (t_lim >= 1.0)
-    length = jnp.where(~full & (in0 | in1), jnp.maximum(t_b - t_a, 0.0), 0.0)
+    some = in0 | in1 | near
+    length = jnp.where(~full & some, jnp.maximum(t_b - t_a, 0.0), 0.0)
     part = jnp.where(length > 0.0, _simpson(coef, s_k, h, t_a, t_a + length), 0.0)
     value = jnp.where(full, whole, part)
     top = jnp.where(full, s_k + h, jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf))
-    return value, top
-
-
-#: A stand-in interpolant (t - 1/2)^2 - 1/16 at level 0, well conditioned, for the intervals
-#: without a dip: their masked-out crossing solve stays finite in value and derivative.
-_DIP_STAND_IN = (0.1875, -1.0, 1.0, 0.0)
-
-
-def _dip_pieces(coef, end, s_k, h, level, t_lim, materialised=False):
-    """Integral of F over a band inside one interval, and its top (see _interval_pieces).
-
-    Such a band ("dip") lies between two nodes above ``level`` where the interpolant's
-    interior minimum p_min (:func:`_dip`) is below it: a band narrower than one interval.
-    Its edges are the crossings on [0, t_min] (falling) and [t_min, 1] (rising), started
-    from the local parabola p_min + sqrt(D) (t - t_min)^2 (exact as the level falls to
-    p_min) and solved as :func:`_edge` does, so their implicit derivative is exact; the
-    piece is integrated by the same Simpson rule. Its width ~ sqrt(level - p_min), so the
-    integral goes continuously to 0 at the minimum; its derivative there is unbounded but
-    finite for every level above it, and 0 at and below it.
-    """
-    t_min, p_min = _dip(coef)
-    dip = (coef[0] >= level) & (end >= level) & (p_min < level)
-    c = tuple(jnp.where(dip, x, y) for x, y in zip(coef, _DIP_STAND_IN))
-    lev = jnp.where(dip, level, 0.0)
-    t_min, p_min = jnp.where(dip, t_min, 0.5), jnp.where(dip, p_min, -0.0625)
-    t_a = _edge(c, lev, False, 0.0, t_min, _start_near_min(c, lev, t_min, p_min, False))
-    t_x = _edge(c, lev, True, t_min, 1.0, _start_near_min(c, lev, t_min, p_min, True))
-    if materialised:
-        t_a, t_x = materialise(t_a), materialise(t_x)
-    t_b = jnp.minimum(t_x, t_lim)
-    length = jnp.where(dip, jnp.maximum(t_b - t_a, 0.0), 0.0)
-    value = jnp.where(length > 0.0, _simpson(c, s_k, h, t_a, t_a + length), 0.0)
-    top = jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf)
     return value, top
 
 
@@ -267,9 +247,7 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
                                   log_contrast, t_lim)
-    v_dip, top_dip = _dip_pieces(prep.coef, prep.lnctf[1:], s_k, grid.step, log_contrast, t_lim)
-    return _result(jnp.sum(value) + jnp.sum(v_dip), jnp.maximum(jnp.max(top), jnp.max(top_dip)),
-                   log_contrast, magnification)
+    return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
 
 
 #: Up to this many pieces per level are summed and compared by unrolled elementwise ops: a
@@ -309,11 +287,8 @@ def _pick(x, best, axis=0):
     return out
 
 
-def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac, dips=0):
+def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
-
-    The last ``dips`` (static) rows are dip intervals (:func:`_dip_pieces`), the others
-    intervals cut by a band edge or the band limit (:func:`_interval_pieces`).
 
     Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
     top with respect to coef (4, R, n), t_lim (R, n) and the level (R,), assembled from each
@@ -327,18 +302,9 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac, dips=0):
     c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
-    few = idx.shape[0] <= UNROLLED_PIECES
-    m = idx.shape[0] - dips
-
     def pieces(c, t, level):
-        parts = []
-        if m:
-            parts.append(_interval_pieces(c[:, :m], e_k[:m], jnp.zeros_like(t[:m]), s_k[:m],
-                                          grid.step, level[:m], t[:m], materialised=few))
-        if dips:
-            parts.append(_dip_pieces(c[:, m:], e_k[m:], s_k[m:], grid.step, level[m:], t[m:],
-                                     materialised=few))
-        v, top = (jnp.concatenate(x) if len(x) > 1 else x[0] for x in zip(*parts))
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t,
+                                  materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
     v, top = pieces(c_k, t_k, lev)
@@ -435,11 +401,9 @@ def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, jac,
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
     full = in0 & in1 & (t_lim[None] >= 1.0)
-    cut = (in0 | in1) & ~full & (t_lim[None] > 0.0)
-    dips = ~in0 & ~in1 & (p_min[None] < lev) & (t_lim[None] > 0.0)
-    idx = jnp.broadcast_to(jnp.tile(jnp.arange(n), 2)[:, None], (2 * n, levels.size))
-    value, cut_top, deriv = _pieces_at(idx, jnp.concatenate([cut.T, dips.T]), coef, lnctf[1:],
-                                       t_lim, levels, grid, jac, dips=n)
+    cut = (in0 | in1 | (p_min[None] < lev)) & ~full & (t_lim[None] > 0.0)
+    idx = jnp.broadcast_to(jnp.arange(n)[:, None], cut.shape[::-1])
+    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, levels, grid, jac)
     top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
                                                  -jnp.inf), 1))
     out = (full.astype(float) @ whole + value, top)
@@ -493,9 +457,9 @@ def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
 def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
     """(integral of F over the band, top s of the band) at each level (1-D ``levels``).
 
-    Equal to summing :func:`_interval_pieces` and :func:`_dip_pieces` over every interval
-    (``_band_eval_dense``), but only the cut intervals (a band edge or the band-limit cut
-    inside them) and dip intervals run the edge solve and partial Simpson rule; wholly
+    Equal to summing :func:`_interval_pieces` over every interval
+    (``_band_eval_dense``), but only the cut intervals (a band edge, a dip or the band-limit
+    cut inside them) run the edge solves and partial Simpson rule; wholly
     in-band intervals add their prepared whole-interval integrals. The derivative (custom
     JVP) is assembled from each cut piece's local derivative, so it equals the dense rule's
     and works in reverse mode.
@@ -527,7 +491,7 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     |ln CTF| > CUBIC_SAFE). A band edge is the root of that interpolant (safeguarded
     Newton); a band narrower than one grid interval, where the interpolant dips below the
     level between two nodes above it, is found from the interpolant's interior minimum
-    with a root on each side (:func:`_dip_pieces`). Every in-band piece of an interval,
+    with a root on each side (:func:`_interval_pieces`). Every in-band piece of an interval,
     whole or partial (edge, band-limit cut, dip), is integrated by Simpson's rule on the
     same interpolant: O(h^4) overall. Because one rule covers whole and partial intervals,
     TTP stays continuous when an edge crosses a grid node, and the integrand is 1
