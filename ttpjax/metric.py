@@ -173,14 +173,15 @@ def _dip(coef):
     return t, jnp.where(has, _poly(jax.lax.stop_gradient(coef), t), jnp.inf)
 
 
-def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False):
+def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, dip, materialised=False):
     """Integral of F over the in-band part of each interval (t <= t_lim), and its top.
 
     coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep); end:
-    ln CTF_sys at each interval's upper node. In band: ln CTF_sys < level at a node (the
-    node values decide, so that neighbouring intervals agree), or, between two nodes above
-    the level, where the interpolant's interior minimum p_min (:func:`_dip`) lies below it:
-    a band narrower than one interval (a "dip"). A piece runs from its entry (t = 0 when
+    ln CTF_sys at each interval's upper node; dip: (t_min, p_min) of each interval
+    (:func:`_dip`, computed once per curve, not per piece). In band: ln CTF_sys < level at
+    a node (the node values decide, so that neighbouring intervals agree), or, between two
+    nodes above the level, where the interpolant's interior minimum p_min lies below it: a
+    band narrower than one interval (a "dip"). A piece runs from its entry (t = 0 when
     the lower node is in band, else the falling crossing) to its exit (t = 1 when the upper
     node is in band, else the rising crossing), cut at t_lim. Where p_min < level the
     crossings lie on either side of the minimum: each is bracketed there and started from
@@ -194,7 +195,7 @@ def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False)
     (shape (m, ...), m <= 16) are computed once, not again in each consumer.
     """
     in0, in1 = coef[0] < level, end < level
-    t_min, p_min = _dip(coef)
+    t_min, p_min = dip
     near = p_min < level
     # both crossings solved as one stacked problem (axis 0: falling entry, rising exit)
     shape = jnp.broadcast_shapes(jnp.shape(level), jnp.shape(coef[0]))
@@ -246,7 +247,7 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     s_k = jnp.asarray(grid.s)[:-1]
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
-                                  log_contrast, t_lim)
+                                  log_contrast, t_lim, _dip(prep.coef))
     return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
 
 
@@ -287,7 +288,7 @@ def _pick(x, best, axis=0):
     return out
 
 
-def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
+def _pieces_at(idx, valid, coef, end, t_lim, dip, levels, grid, jac):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
 
     Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
@@ -297,13 +298,13 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     """
     n = coef.shape[1]
     # one row gather of a per-interval table (separate element gathers are slow on CPU)
-    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1]])]).T
-    rows = jnp.moveaxis(table[idx], -1, 0)  # (7, m, R)
-    c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
+    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1], *dip])]).T
+    rows = jnp.moveaxis(table[idx], -1, 0)  # (9, m, R)
+    c_k, e_k, t_k, s_k, d_k = rows[:4], rows[4], rows[5], rows[6], (rows[7], rows[8])
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
     def pieces(c, t, level):
-        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t,
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t, d_k,
                                   materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
@@ -336,34 +337,30 @@ def _unimodal(x):
 
 
 def _one_band(lnctf, p_min, levels):
-    """Whether ln CTF_sys has a single dip below every level, and whether a level needs
-    the dip interval of the single-band rule.
+    """Whether ln CTF_sys has a single run of in-band nodes at every level, and whether a
+    level has a band inside one interval (a dip, which the single-band rule leaves out).
 
-    Single: with the values above all levels flattened, the nodes interleaved with each
-    interval's lowest value (p_min from :func:`_dip`, or a node) fall to their minimum and
-    then rise, so every level's band is one run of nodes, or, below every node, at most the
-    one interval holding the lowest p_min (a dip). Returns (single, left, right, dip): left
-    and right the flattened node branches, dip whether a level lies in (min p_min, min
-    node], where a band is that dip.
+    Single: with the nodes above all levels flattened, they fall to their minimum and then
+    rise. Dip: a level lies in (p_min, lower node] of an interval (p_min from :func:`_dip`):
+    its interpolant dips below the level between two nodes above it. A wiggle of the
+    interpolant inside the band, or above every level, changes neither. Returns (single,
+    left, right, dip): left and right the flattened node branches.
     """
-    cap = jnp.max(levels) + 1.0
-    lowest = jnp.minimum(p_min, jnp.minimum(lnctf[:-1], lnctf[1:]))
-    both = jnp.concatenate([jnp.stack([lnctf[:-1], lowest], axis=1).reshape(-1), lnctf[-1:]])
-    single = _unimodal(jnp.minimum(both, cap))[0]
-    _, left, right = _unimodal(jnp.minimum(lnctf, cap))
-    dip = jnp.any((levels > jnp.min(p_min)) & (levels <= jnp.min(lnctf)))
+    single, left, right = _unimodal(jnp.minimum(lnctf, jnp.max(levels) + 1.0))
+    lower = jnp.minimum(lnctf[:-1], lnctf[1:])
+    dip = jnp.any((levels[:, None] > p_min[None, :]) & (levels[:, None] <= lower[None, :]))
     return single, left, right, dip
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, jac, limited):
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, dip, grid, jac, limited):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
     [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
     and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
     interval when it lies inside the band (``limited``, static: without a band limit that
-    third piece is never cut and is not evaluated). p_min is not used (no level lies in a
-    dip: :func:`_band_batch`). O(log n) per level.
+    third piece is never cut and is not evaluated). dip: each interval's (t_min, p_min)
+    (:func:`_dip`); no level lies in a dip here (:func:`_band_batch`). O(log n) per level.
     """
     n = coef.shape[1]
     a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
@@ -380,7 +377,8 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, ja
         valid.append(has_lim & (a <= k_lim) & (k_lim + 1 <= b))
         idx.append(jnp.broadcast_to(k_lim, a.shape))
     valid, idx = jnp.stack(valid), jnp.stack(idx)
-    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, levels, grid, jac)
+    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, dip, levels, grid,
+                                       jac)
     prefix = jnp.concatenate([jnp.zeros(1), jax.lax.associative_scan(jnp.add, whole)])
     has_full = hi > a
     total = jnp.where(has_full, prefix[jnp.clip(hi, 0, n)] - prefix[jnp.clip(a, 0, n)], 0.0)
@@ -393,7 +391,7 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, ja
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, jac, limited):
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, dip, grid, jac, limited):
     """The general rule: every cut interval and every dip interval of every level (any
     number of bands); left and right (the single-band rule's branches) and ``limited`` are
     not used."""
@@ -401,9 +399,10 @@ def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, p_min, grid, jac,
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
     full = in0 & in1 & (t_lim[None] >= 1.0)
-    cut = (in0 | in1 | (p_min[None] < lev)) & ~full & (t_lim[None] > 0.0)
+    cut = (in0 | in1 | (dip[1][None] < lev)) & ~full & (t_lim[None] > 0.0)
     idx = jnp.broadcast_to(jnp.arange(n)[:, None], cut.shape[::-1])
-    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, levels, grid, jac)
+    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, dip, levels, grid,
+                                       jac)
     top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
                                                  -jnp.inf), 1))
     out = (full.astype(float) @ whole + value, top)
@@ -415,16 +414,16 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
 
     When every curve of the batch has a single band at all its levels (the usual case)
     the O(log n) rule runs (:func:`_single_band`), otherwise the general one, which also
-    takes a level in the thin range between the lowest dip and the lowest node (the band
-    inside one interval there: rare, and one rule fewer to compile); the choice is one
+    takes a level with a band inside one interval (a dip, :func:`_one_band`: rare, and one
+    rule fewer to compile); the choice is one
     scalar for the whole batch, so no work of the other rule is done.
     """
-    p_min = jax.vmap(lambda c: _dip(c)[1])(coef)
-    single, left, right, dip = jax.vmap(_one_band)(lnctf, p_min, levels)
+    dip = jax.vmap(_dip)(coef)
+    single, left, right, in_dip = jax.vmap(_one_band)(lnctf, dip[1], levels)
     rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
              for rule in (_any_bands, _single_band)]
-    return jax.lax.cond(jnp.all(single & ~dip), rules[1], rules[0], coef, lnctf, whole, t_lim,
-                        levels, left, right, p_min)
+    return jax.lax.cond(jnp.all(single & ~in_dip), rules[1], rules[0], coef, lnctf, whole, t_lim,
+                        levels, left, right, dip)
 
 
 @functools.cache
