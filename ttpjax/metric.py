@@ -154,9 +154,12 @@ def _start_near_min(coef, level, t_min, p_min, rising):
     return jnp.where(rising, jnp.minimum(t_min + u, 1.0), jnp.maximum(t_min - u, 0.0))
 
 
-def _dip(coef):
+def _dip(coef, lnctf):
     """(t_min, p_min): each interval's interior minimum of its interpolant, t_min in (0, 1),
-    and the interpolant there; p_min = +inf (t_min = 1/2) where it has none.
+    and the interpolant there, for the intervals next to a local minimum of the node values
+    ``lnctf``; p_min = +inf (t_min = 1/2) elsewhere and where there is none. A cubic that
+    wiggles below its nodes on a monotone stretch of the curve makes no band: there the
+    node values decide, as they do everywhere else.
 
     p'(t) = a1 + 2 a2 t + 3 a3 t^2 = 0 with p'' = 2 sqrt(D) > 0, D = a2^2 - 3 a1 a3: the root
     (sqrt(D) - a2)/(3 a3), written -a1/(a2 + sqrt(D)) where a2 >= 0 (no cancellation, and
@@ -168,7 +171,10 @@ def _dip(coef):
     pos = disc > 0.0
     root = jnp.sqrt(jnp.where(pos, disc, 1.0))
     t = jnp.where(a2 >= 0.0, safe_div(-a1, a2 + root, -1.0), safe_div(root - a2, 3.0 * a3, -1.0))
-    has = pos & (t > 0.0) & (t < 1.0)
+    big = jnp.full((1,), jnp.inf)
+    x = jnp.concatenate([big, jax.lax.stop_gradient(lnctf), big])
+    low = (x[1:-1] <= x[:-2]) & (x[1:-1] <= x[2:])  # local minima of the nodes
+    has = pos & (t > 0.0) & (t < 1.0) & (low[:-1] | low[1:])
     t = jnp.where(has, t, 0.5)
     return t, jnp.where(has, _poly(jax.lax.stop_gradient(coef), t), jnp.inf)
 
@@ -247,7 +253,7 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     s_k = jnp.asarray(grid.s)[:-1]
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
-                                  log_contrast, t_lim, _dip(prep.coef))
+                                  log_contrast, t_lim, _dip(prep.coef, prep.lnctf))
     return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
 
 
@@ -328,39 +334,31 @@ def _pieces_at(idx, valid, coef, end, t_lim, dip, levels, grid, jac):
     return _sum_pieces(v), top_best, ((gc, gt, _sum_pieces(dv[5])), (hc, ht, at_best[5]))
 
 
-def _unimodal(x):
-    """Whether the 1-D x falls to its (first) minimum and then rises."""
-    k = jnp.arange(x.size)
-    m = first_argmax(-x)
-    left, right = jnp.where(k <= m, x, x[m]), jnp.where(k >= m, x, x[m])
-    return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
+def _one_band(lnctf, levels):
+    """Whether ln CTF_sys has a single band at every level: with the nodes above all levels
+    flattened, it falls to its minimum and then rises (no other local minimum), so a
+    level's band is one run of nodes, or, below every node, at most a dip (a band inside
+    one interval, :func:`_dip`) next to the lowest node. Returns (single, left, right, m):
+    the flattened falling and rising branches and the index of the lowest node."""
+    c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
+    k = jnp.arange(c.size)
+    m = first_argmax(-c)
+    left, right = jnp.where(k <= m, c, c[m]), jnp.where(k >= m, c, c[m])
+    return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right, m
 
 
-def _one_band(lnctf, p_min, levels):
-    """Whether ln CTF_sys has a single run of in-band nodes at every level, and whether a
-    level has a band inside one interval (a dip, which the single-band rule leaves out).
-
-    Single: with the nodes above all levels flattened, they fall to their minimum and then
-    rise. Dip: a level lies in (p_min, lower node] of an interval (p_min from :func:`_dip`):
-    its interpolant dips below the level between two nodes above it. A wiggle of the
-    interpolant inside the band, or above every level, changes neither. Returns (single,
-    left, right, dip): left and right the flattened node branches.
-    """
-    single, left, right = _unimodal(jnp.minimum(lnctf, jnp.max(levels) + 1.0))
-    lower = jnp.minimum(lnctf[:-1], lnctf[1:])
-    dip = jnp.any((levels[:, None] > p_min[None, :]) & (levels[:, None] <= lower[None, :]))
-    return single, left, right, dip
-
-
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, dip, grid, jac, limited):
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, jac,
+                 limited):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
     [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
     and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
     interval when it lies inside the band (``limited``, static: without a band limit that
-    third piece is never cut and is not evaluated). dip: each interval's (t_min, p_min)
-    (:func:`_dip`); no level lies in a dip here (:func:`_band_batch`). O(log n) per level.
+    third piece is never cut and is not evaluated). A level below every node (a > b) can
+    only have a dip next to the lowest node m: the entry and exit pieces are then the two
+    intervals beside it (m - 1 and m). dip: each interval's (t_min, p_min) (:func:`_dip`).
+    O(log n) per level.
     """
     n = coef.shape[1]
     a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
@@ -370,8 +368,10 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, dip, grid, jac,
     has_lim = (below < n) & (t_lim[k_lim] > 0.0)
     hi = jnp.minimum(b, below)
     some = a <= b
-    entry, leave = jnp.maximum(a - 1, 0), jnp.minimum(b, n - 1)
-    valid = [some & (a >= 1) & (t_lim[entry] > 0.0), some & (b <= n - 1) & (t_lim[leave] > 0.0)]
+    entry = jnp.where(some, jnp.maximum(a - 1, 0), jnp.maximum(m - 1, 0))
+    leave = jnp.where(some, jnp.minimum(b, n - 1), jnp.minimum(m, n - 1))
+    valid = [jnp.where(some, a >= 1, m >= 1) & (t_lim[entry] > 0.0),
+             jnp.where(some, b <= n - 1, m <= n - 1) & (t_lim[leave] > 0.0)]
     idx = [entry, leave]
     if limited:
         valid.append(has_lim & (a <= k_lim) & (k_lim + 1 <= b))
@@ -391,10 +391,10 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, dip, grid, jac,
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, dip, grid, jac, limited):
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, jac, limited):
     """The general rule: every cut interval and every dip interval of every level (any
-    number of bands); left and right (the single-band rule's branches) and ``limited`` are
-    not used."""
+    number of bands); left, right and m (the single-band rule's branches and lowest node)
+    and ``limited`` are not used."""
     n = coef.shape[1]
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
@@ -413,17 +413,16 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     """:func:`_band_sums` for a batch of curves (leading axis).
 
     When every curve of the batch has a single band at all its levels (the usual case)
-    the O(log n) rule runs (:func:`_single_band`), otherwise the general one, which also
-    takes a level with a band inside one interval (a dip, :func:`_one_band`: rare, and one
-    rule fewer to compile); the choice is one
-    scalar for the whole batch, so no work of the other rule is done.
+    the O(log n) rule runs (:func:`_single_band`, which takes the dip next to the lowest
+    node too), otherwise the general one; the choice is one scalar for the whole batch, so
+    no work of the other rule is done.
     """
-    dip = jax.vmap(_dip)(coef)
-    single, left, right, in_dip = jax.vmap(_one_band)(lnctf, dip[1], levels)
+    dip = jax.vmap(_dip)(coef, lnctf)
+    single, left, right, m = jax.vmap(_one_band)(lnctf, levels)
     rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
              for rule in (_any_bands, _single_band)]
-    return jax.lax.cond(jnp.all(single & ~in_dip), rules[1], rules[0], coef, lnctf, whole, t_lim,
-                        levels, left, right, dip)
+    return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
+                        left, right, m, dip)
 
 
 @functools.cache
