@@ -211,9 +211,8 @@ def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, dip, materialised=F
     lo = jnp.concatenate([jnp.zeros_like(tm), jnp.where(nr, tm, 0.0)])
     hi = jnp.concatenate([jnp.where(nr, tm, 1.0), jnp.ones_like(tm)])
     start = jnp.where(nr, _start_near_min(c, lv, tm, pm, rising), _chord_root(c, lv))
-    t_in, t_out = _edge(c, lv, rising, lo, hi, start)
-    if materialised:
-        t_in, t_out = materialise(t_in), materialise(t_out)
+    t_x = _edge(c, lv, rising, lo, hi, start)
+    t_in, t_out = materialise(t_x) if materialised else t_x
     t_a = jnp.where(in0, 0.0, t_in)
     t_b = jnp.minimum(jnp.where(in1, 1.0, t_out), t_lim)
     full = in0 & in1 & (t_lim >= 1.0)
