@@ -87,7 +87,7 @@ def test_band_eval_equals_the_every_interval_rule_single_and_several_bands():
     node_limit = float(smag * np.exp(GRID.s[120]))
     for curve, single in ((lnctf, True), (_wiggly(lnctf), False)):
         prep = M.band_prep(curve, GRID)
-        assert bool(M._one_band(curve, M._dip(prep.coef)[1], LEVELS)[0]) is single
+        assert bool(M._one_band(curve, LEVELS)[0]) is single
         for limit in (None, 0.05, 0.5, node_limit):
             (ttp_d, fj_d), (ttp, fj) = _both(prep, LEVELS, smag, limit)
             assert jnp.all(ttp_d > 0.0) | (limit is not None)

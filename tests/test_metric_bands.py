@@ -95,8 +95,8 @@ def test_contrast_just_above_the_interpolated_minimum_matches_a_numpy_quadrature
     below every node; C = that minimum (1 + 1e-6) gives the small TTP of the quadrature."""
     lnctf, smag, _ = _curve("report-4.5")
     prep = M.band_prep(lnctf, GRID)
-    k = int(np.argmin(np.asarray(M._dip(prep.coef)[1])))
-    cubic_min = float(M._dip(prep.coef)[1][k])
+    k = int(np.argmin(np.asarray(M._interior_min(prep.coef)[1])))
+    cubic_min = float(M._interior_min(prep.coef)[1][k])
     assert cubic_min < float(lnctf.min())
     for rel in (1e-6, 3e-5):  # the dip is 7e-5 deep
         level = cubic_min + math.log1p(rel)
@@ -119,7 +119,7 @@ def test_ttp_rises_continuously_from_the_minimum_into_a_normal_band():
     and without a jump where the level crosses a node value."""
     lnctf, smag, _ = _curve("report-4.5")
     prep = M.band_prep(lnctf, GRID)
-    p_min = float(jnp.min(M._dip(prep.coef)[1]))
+    p_min = float(jnp.min(M._interior_min(prep.coef)[1]))
     eps = np.array([1e-12, 1e-10, 1e-8])
     low = _sweep(prep, np.concatenate([[p_min - 1e-3, p_min], p_min + eps]), smag, M.band_eval)[0]
     assert float(low[0]) == 0.0 and float(low[1]) == 0.0
@@ -147,7 +147,7 @@ def test_gradients_in_the_dip_regime_match_central_differences_and_are_finite():
     """d TTP / d ln C and d TTP / d(curve) against central differences in the dip regime and
     past the first node; exactly at the minimum and below it the gradients are finite (0)."""
     lnctf, smag, _ = _curve("report-4.5")
-    p_min = float(jnp.min(M._dip(M.band_prep(lnctf, GRID).coef)[1]))
+    p_min = float(jnp.min(M._interior_min(M.band_prep(lnctf, GRID).coef)[1]))
     wiggle = jnp.sin(jnp.arange(lnctf.size) / 7.0)
 
     def ttp(level, shift=0.0):
@@ -204,7 +204,7 @@ def test_band_eval_equals_the_every_interval_rule_on_curves_with_several_dips():
     cases = [(_dips(seed), False) for seed in range(3)] + [(parabola, True)]
     for curve, single in cases:
         prep = M.band_prep(curve, GRID)
-        p_min = M._dip(prep.coef)[1]
+        p_min = M._interior_min(prep.coef)[1]
         lower = jnp.minimum(curve[:-1], curve[1:])
         is_dip = np.asarray(p_min < lower)
         # from below every dip to above the nodes of half of them (several at once)
@@ -212,7 +212,7 @@ def test_band_eval_equals_the_every_interval_rule_on_curves_with_several_dips():
         low = float(jnp.min(jnp.minimum(p_min, lower))) - 1e-4
         levels = (low + jnp.geomspace(1e-5, high - low, 40) if single  # several in the dip
                   else jnp.linspace(low, high, 40))
-        assert bool(M._one_band(curve, p_min, levels)[0]) is single
+        assert bool(M._one_band(curve, levels)[0]) is single
         assert is_dip.sum() >= (1 if single else 5)
         (ttp_d, fj_d), (ttp, fj) = (_sweep(prep, levels, SMAG, M._band_eval_dense),
                                     M.band_eval(prep, levels, SMAG, GRID))
@@ -240,7 +240,7 @@ def test_a_band_inside_one_interval_matches_the_reference_path():
     grid = make_grid(768)
     lnctf, smag, system = _curve("report-4.5", grid)
     prep = M.band_prep(lnctf, grid)
-    p_min = float(jnp.min(M._dip(prep.coef)[1]))
+    p_min = float(jnp.min(M._interior_min(prep.coef)[1]))
     level = p_min + 1e-5
     assert level < float(lnctf.min())
     ttp, fj = M.band_eval(prep, level, smag, grid)

@@ -146,78 +146,101 @@ def _chord_root(coef, level):
 
 def _start_near_min(coef, level, t_min, p_min, rising):
     """Newton start for the crossing of ``level`` > p_min on the rising (t > t_min) or
-    falling side of an interior minimum (:func:`_dip`): the root of the local parabola
-    p_min + sqrt(D) (t - t_min)^2, exact as the level falls to p_min (no gradient)."""
+    falling side of an interior minimum (:func:`_interior_min`): the root of the local
+    parabola p_min + sqrt(D) (t - t_min)^2, exact as the level falls to p_min (no
+    gradient)."""
     coef, level = jax.lax.stop_gradient((coef, level))
     half_curv = coef[2] + 3.0 * coef[3] * t_min  # p''(t_min)/2 = sqrt(D) > 0
     u = jnp.sqrt(jnp.maximum(level - p_min, 0.0) / jnp.maximum(half_curv, 1e-300))
     return jnp.where(rising, jnp.minimum(t_min + u, 1.0), jnp.maximum(t_min - u, 0.0))
 
 
-def _dip(coef, lnctf):
+def _interior_min(coef):
     """(t_min, p_min): each interval's interior minimum of its interpolant, t_min in (0, 1),
-    and the interpolant there, for the intervals next to a local minimum of the node values
-    ``lnctf``; p_min = +inf (t_min = 1/2) elsewhere and where there is none. A cubic that
-    wiggles below its nodes on a monotone stretch of the curve makes no band: there the
-    node values decide, as they do everywhere else.
+    and the interpolant there; p_min = +inf (t_min = 1/2) where there is none.
 
     p'(t) = a1 + 2 a2 t + 3 a3 t^2 = 0 with p'' = 2 sqrt(D) > 0, D = a2^2 - 3 a1 a3: the root
     (sqrt(D) - a2)/(3 a3), written -a1/(a2 + sqrt(D)) where a2 >= 0 (no cancellation, and
-    the parabola's -a1/(2 a2) when a3 = 0). Classification and Newton starts only (no
-    gradient).
+    the parabola's -a1/(2 a2) when a3 = 0). Brackets, classification and Newton starts only
+    (no gradient).
     """
-    a1, a2, a3 = (jax.lax.stop_gradient(c) for c in coef[1:])
+    c = jax.lax.stop_gradient(tuple(coef))
+    a1, a2, a3 = c[1:]
     disc = a2 * a2 - 3.0 * a1 * a3
     pos = disc > 0.0
     root = jnp.sqrt(jnp.where(pos, disc, 1.0))
     t = jnp.where(a2 >= 0.0, safe_div(-a1, a2 + root, -1.0), safe_div(root - a2, 3.0 * a3, -1.0))
+    has = pos & (t > 0.0) & (t < 1.0)
+    t = jnp.where(has, t, 0.5)
+    return t, jnp.where(has, _poly(c, t), jnp.inf)
+
+
+def _next_to_node_min(lnctf):
+    """Whether each interval has a local minimum of the node values ``lnctf`` at one of
+    its nodes: only there can a band lie between two nodes above the level (a cubic that
+    wiggles below its nodes on a monotone stretch of the curve makes no band; there the
+    node values decide, as they do everywhere else)."""
     big = jnp.full((1,), jnp.inf)
     x = jnp.concatenate([big, jax.lax.stop_gradient(lnctf), big])
-    low = (x[1:-1] <= x[:-2]) & (x[1:-1] <= x[2:])  # local minima of the nodes
-    has = pos & (t > 0.0) & (t < 1.0) & (low[:-1] | low[1:])
-    t = jnp.where(has, t, 0.5)
-    return t, jnp.where(has, _poly(jax.lax.stop_gradient(coef), t), jnp.inf)
+    low = (x[1:-1] <= x[:-2]) & (x[1:-1] <= x[2:])
+    return low[:-1] | low[1:]
 
 
-def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, dip, materialised=False):
+def _second_root(coef, level, r, lo):
+    """The rising crossing of ``level`` in [lo, 1] of a cubic interpolant that crosses it
+    falling at r (< lo): a root of the quadratic left by dividing p(t) - level by (t - r),
+    in the form without cancellation. Exact in r, so its derivative is exact wherever r's
+    is (:func:`_edge`); it grows like 1/sqrt(level - p_min) as the level falls to the
+    interior minimum p_min."""
+    a1, a2, a3 = coef[1], coef[2], coef[3]
+    b1 = a2 + a3 * r  # p(t) - level = (t - r) (a3 t^2 + b1 t + b0)
+    b0 = a1 + r * b1
+    disc = b1 * b1 - 4.0 * a3 * b0
+    pos = disc > 0.0
+    root = jnp.where(pos, jnp.sqrt(jnp.where(pos, disc, 1.0)), 0.0)
+    t = jnp.where(b1 >= 0.0, safe_div(-2.0 * b0, b1 + root, 1.0),
+                  safe_div(root - b1, 2.0 * a3, 1.0))
+    return jnp.clip(t, lo, 1.0)
+
+
+def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, dips, materialised=False):
     """Integral of F over the in-band part of each interval (t <= t_lim), and its top.
 
     coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep); end:
-    ln CTF_sys at each interval's upper node; dip: (t_min, p_min) of each interval
-    (:func:`_dip`, computed once per curve, not per piece). In band: ln CTF_sys < level at
-    a node (the node values decide, so that neighbouring intervals agree), or, between two
-    nodes above the level, where the interpolant's interior minimum p_min lies below it: a
-    band narrower than one interval (a "dip"). A piece runs from its entry (t = 0 when
-    the lower node is in band, else the falling crossing) to its exit (t = 1 when the upper
-    node is in band, else the rising crossing), cut at t_lim. Where p_min < level the
-    crossings lie on either side of the minimum: each is bracketed there and started from
-    the local parabola (:func:`_start_near_min`), so a dip's edges and an ordinary edge
-    next to a minimum converge alike, and a piece stays continuous where a dip's edge
-    crosses a node. Each edge is solved as :func:`_edge` does (its implicit derivative is
-    exact) and the piece integrated by the same Simpson rule. A dip's width grows like
-    sqrt(level - p_min), so its integral goes continuously to 0 at the minimum; its
-    derivative there is unbounded but finite for every level above it, and 0 at and below.
+    ln CTF_sys at each interval's upper node. In band: ln CTF_sys < level at a node (the
+    node values decide, so that neighbouring intervals agree), or, between two nodes above
+    the level, where the interpolant's interior minimum p_min lies below it: a band
+    narrower than one interval (a "dip"), counted where ``dips`` (a mask that broadcasts,
+    :func:`_next_to_node_min`). A piece runs from its entry (t = 0 when the lower node is
+    in band, else the falling crossing) to its exit (t = 1 when the upper node is in band,
+    else the rising crossing), cut at t_lim. Each interval solves one crossing
+    (:func:`_edge`, exact implicit derivative): where p_min < level it is bracketed on its
+    side of the minimum and started from the local parabola (:func:`_start_near_min`), so
+    a dip's edges and an ordinary edge next to a minimum converge alike and a piece stays
+    continuous where a dip's edge crosses a node; a dip's rising crossing follows from its
+    falling one in closed form (:func:`_second_root`). The piece is integrated by the same
+    Simpson rule. A dip's width grows like sqrt(level - p_min), so its integral goes
+    continuously to 0 at the minimum; its derivative there is unbounded but finite for
+    every level above it, and 0 at and below.
     Returns (integral in s units, top s or -inf if none). ``materialised``: the edges
     (shape (m, ...), m <= 16) are computed once, not again in each consumer.
     """
     in0, in1 = coef[0] < level, end < level
-    t_min, p_min = dip
+    t_min, p_min = _interior_min(coef)
     near = p_min < level
-    # both crossings solved as one stacked problem (axis 0: falling entry, rising exit)
-    shape = jnp.broadcast_shapes(jnp.shape(level), jnp.shape(coef[0]))
-    rising = jnp.array([False, True]).reshape((2,) + (1,) * len(shape))
-    nr, tm, pm, lv = (jnp.broadcast_to(x, shape)[None] for x in (near, t_min, p_min, level))
-    c = tuple(jnp.broadcast_to(x, shape)[None] for x in coef)
-    lo = jnp.concatenate([jnp.zeros_like(tm), jnp.where(nr, tm, 0.0)])
-    hi = jnp.concatenate([jnp.where(nr, tm, 1.0), jnp.ones_like(tm)])
-    start = jnp.where(nr, _start_near_min(c, lv, tm, pm, rising), _chord_root(c, lv))
-    t_x = _edge(c, lv, rising, lo, hi, start)
-    t_in, t_out = materialise(t_x) if materialised else t_x
-    t_a = jnp.where(in0, 0.0, t_in)
-    t_b = jnp.minimum(jnp.where(in1, 1.0, t_out), t_lim)
+    dip = near & ~in0 & ~in1 & dips
+    lo = jnp.where(near & in0, t_min, 0.0)
+    hi = jnp.where(near & ~in0, t_min, 1.0)
+    start = jnp.where(near, _start_near_min(coef, level, t_min, p_min, in0),
+                      _chord_root(jax.lax.stop_gradient(coef), jax.lax.stop_gradient(level)))
+    t_x = _edge(coef, level, in0, lo, hi, start)
+    t_y = _second_root(coef, level, t_x, t_min)
+    if materialised:
+        t_x, t_y = materialise(jnp.stack([t_x, t_y]))
+    t_a = jnp.where(in0, 0.0, t_x)
+    t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_x, jnp.where(dip, t_y, 0.0))), t_lim)
     full = in0 & in1 & (t_lim >= 1.0)
-    some = in0 | in1 | near
-    length = jnp.where(~full & some, jnp.maximum(t_b - t_a, 0.0), 0.0)
+    length = jnp.where(~full & (in0 | in1 | dip), jnp.maximum(t_b - t_a, 0.0), 0.0)
     part = jnp.where(length > 0.0, _simpson(coef, s_k, h, t_a, t_a + length), 0.0)
     value = jnp.where(full, whole, part)
     top = jnp.where(full, s_k + h, jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf))
@@ -252,7 +275,7 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     s_k = jnp.asarray(grid.s)[:-1]
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
-                                  log_contrast, t_lim, _dip(prep.coef, prep.lnctf))
+                                  log_contrast, t_lim, _next_to_node_min(prep.lnctf))
     return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
 
 
@@ -293,7 +316,7 @@ def _pick(x, best, axis=0):
     return out
 
 
-def _pieces_at(idx, valid, coef, end, t_lim, dip, levels, grid, jac):
+def _pieces_at(idx, valid, coef, end, t_lim, dips, levels, grid, jac):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
 
     Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
@@ -301,15 +324,19 @@ def _pieces_at(idx, valid, coef, end, t_lim, dip, levels, grid, jac):
     piece's local derivative (pieces are independent: one JVP per input direction).
     Levels are the minor axis, so that the arithmetic vectorises over them.
     """
-    n = coef.shape[1]
-    # one row gather of a per-interval table (separate element gathers are slow on CPU)
-    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1], *dip])]).T
-    rows = jnp.moveaxis(table[idx], -1, 0)  # (9, m, R)
-    c_k, e_k, t_k, s_k, d_k = rows[:4], rows[4], rows[5], rows[6], (rows[7], rows[8])
+    n, r = coef.shape[1], levels.shape[0]
+    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1]])])
+    if idx is None:  # every interval: broadcast, not gathered (no (7, n, R) copy)
+        rows = jnp.broadcast_to(table[:, :, None], table.shape + (r,))
+        idx = jnp.broadcast_to(jnp.arange(n)[:, None], (n, r))
+        dips = dips[:, None]
+    else:  # one row gather of a per-interval table (separate element gathers are slow on CPU)
+        rows = jnp.moveaxis(table.T[idx], -1, 0)  # (7, m, R)
+    c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
     def pieces(c, t, level):
-        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t, d_k,
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t, dips,
                                   materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
@@ -322,7 +349,6 @@ def _pieces_at(idx, valid, coef, end, t_lim, dip, levels, grid, jac):
     units = (eye[:, :4] * jnp.ones_like(c_k)[None], eye[:, 4] * jnp.ones_like(t_k)[None],
              eye[:, 5] * jnp.ones_like(t_k)[None])
     dv, dtop = jax.vmap(lambda u: jax.jvp(pieces, (c_k, t_k, lev), u)[1])(units)  # (6, m, R)
-    r = levels.shape[0]
     cols = jnp.broadcast_to(jnp.arange(r)[None, :], idx.shape)
     gc = jnp.zeros((4, r, n)).at[:, cols, idx].add(dv[:4])
     gt = jnp.zeros((r, n)).at[cols, idx].add(dv[4])
@@ -337,7 +363,7 @@ def _one_band(lnctf, levels):
     """Whether ln CTF_sys has a single band at every level: with the nodes above all levels
     flattened, it falls to its minimum and then rises (no other local minimum), so a
     level's band is one run of nodes, or, below every node, at most a dip (a band inside
-    one interval, :func:`_dip`) next to the lowest node. Returns (single, left, right, m):
+    one interval, :func:`_interior_min`) next to the lowest node. Returns (single, left, right, m):
     the flattened falling and rising branches and the index of the lowest node."""
     c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
     k = jnp.arange(c.size)
@@ -346,8 +372,7 @@ def _one_band(lnctf, levels):
     return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right, m
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, jac,
-                 limited):
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, grid, jac, limited):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
@@ -356,7 +381,7 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, j
     interval when it lies inside the band (``limited``, static: without a band limit that
     third piece is never cut and is not evaluated). A level below every node (a > b) can
     only have a dip next to the lowest node m: the entry and exit pieces are then the two
-    intervals beside it (m - 1 and m). dip: each interval's (t_min, p_min) (:func:`_dip`).
+    intervals beside it (m - 1 and m).
     O(log n) per level.
     """
     n = coef.shape[1]
@@ -376,7 +401,7 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, j
         valid.append(has_lim & (a <= k_lim) & (k_lim + 1 <= b))
         idx.append(jnp.broadcast_to(k_lim, a.shape))
     valid, idx = jnp.stack(valid), jnp.stack(idx)
-    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, dip, levels, grid,
+    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, True, levels, grid,
                                        jac)
     prefix = jnp.concatenate([jnp.zeros(1), jax.lax.associative_scan(jnp.add, whole)])
     has_full = hi > a
@@ -390,18 +415,16 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, j
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, m, dip, grid, jac, limited):
-    """The general rule: every cut interval and every dip interval of every level (any
-    number of bands); left, right and m (the single-band rule's branches and lowest node)
-    and ``limited`` are not used."""
-    n = coef.shape[1]
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, m, grid, jac, limited):
+    """The general rule: every interval not wholly in band, at every level (any number of
+    bands and dips, :func:`_next_to_node_min`); left, right and m (the single-band rule's
+    branches and lowest node) and ``limited`` are not used."""
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
     full = in0 & in1 & (t_lim[None] >= 1.0)
-    cut = (in0 | in1 | (dip[1][None] < lev)) & ~full & (t_lim[None] > 0.0)
-    idx = jnp.broadcast_to(jnp.arange(n)[:, None], cut.shape[::-1])
-    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, dip, levels, grid,
-                                       jac)
+    cut = ~full & (t_lim[None] > 0.0)  # a piece with no band in it adds 0
+    value, cut_top, deriv = _pieces_at(None, cut.T, coef, lnctf[1:], t_lim,
+                                       _next_to_node_min(lnctf), levels, grid, jac)
     top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
                                                  -jnp.inf), 1))
     out = (full.astype(float) @ whole + value, top)
@@ -416,12 +439,11 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     node too), otherwise the general one; the choice is one scalar for the whole batch, so
     no work of the other rule is done.
     """
-    dip = jax.vmap(_dip)(coef, lnctf)
     single, left, right, m = jax.vmap(_one_band)(lnctf, levels)
     rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
              for rule in (_any_bands, _single_band)]
     return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
-                        left, right, m, dip)
+                        left, right, m)
 
 
 @functools.cache
@@ -456,7 +478,7 @@ def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
 
     Equal to summing :func:`_interval_pieces` over every interval
     (``_band_eval_dense``), but only the cut intervals (a band edge, a dip or the band-limit
-    cut inside them) run the edge solves and partial Simpson rule; wholly
+    cut inside them) run the edge solve and partial Simpson rule; wholly
     in-band intervals add their prepared whole-interval integrals. The derivative (custom
     JVP) is assembled from each cut piece's local derivative, so it equals the dense rule's
     and works in reverse mode.
