@@ -249,6 +249,25 @@ def test_a_band_inside_one_interval_matches_the_reference_path():
     assert len(bands) == 1 and math.log(bands[0][1] / bands[0][0]) < grid.step
     np.testing.assert_allclose(float(ttp), ref.ttp_h(math.exp(level)), rtol=1e-3)
     np.testing.assert_allclose(float(fj), bands[0][1], rtol=1e-6)
+    # C = min CTF_sys (1 + 1e-6), each path at its own minimum (the reference's exact one
+    # by bounded Brent on its CTF_sys; the interpolant's lies a few 1e-9 away, which would
+    # be percents of the 1e-6): a small positive TTP with a finite derivative in ln C that
+    # matches the reference's central difference
+    from scipy.optimize import minimize_scalar
+
+    def ref_lnctf(u):
+        return ref._ln_ctf_scalar("h", math.exp(u), ref._kappa_eff(None), 1.0)
+
+    u_lo, u_hi = math.log(bands[0][0]) - grid.step, math.log(bands[0][1]) + grid.step
+    ref_min = minimize_scalar(ref_lnctf, bounds=(u_lo, u_hi), method="bounded",
+                              options={"xatol": 1e-13 * abs(u_lo)}).fun
+    ttp, d_ttp = jax.value_and_grad(lambda lv: M.band_eval(prep, lv, smag, grid)[0])(
+        p_min + math.log1p(1e-6))
+    level, h = ref_min + math.log1p(1e-6), 1e-8
+    want = (ref.ttp_h(math.exp(level + h)) - ref.ttp_h(math.exp(level - h))) / (2.0 * h)
+    assert 0.0 < float(ttp) < 1e-2 and np.isfinite(float(d_ttp))
+    np.testing.assert_allclose(float(ttp), ref.ttp_h(math.exp(level)), rtol=1e-4)
+    np.testing.assert_allclose(float(d_ttp), want, rtol=1e-4)
 
 
 def test_band_edge_next_to_a_clipped_value_follows_the_rise_to_the_cutoff():
