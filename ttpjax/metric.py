@@ -68,19 +68,19 @@ def _interpolant(lnctf):
     ok_mm, ok_m, ok_0, ok_1, ok_2, ok_3 = (jnp.abs(x) < CUBIC_SAFE
                                             for x in (dmm, dm, d0, d1, d2, d3))
     inner = ok_0 & ok_1
-    centred = inner & ok_m & ok_2
     left, right = inner & ok_mm & ok_m & ~ok_2, inner & ~ok_m & ok_2 & ok_3
-    # Lagrange cubics in monomial form: through t = -1, 0, 1, 2 (centred), t = -2 .. 1
-    # (left) and t = 0 .. 3 (right)
-    c1 = jnp.where(centred, -dm / 3.0 - d0 / 2.0 + d1 - d2 / 6.0,
-                   jnp.where(left, (dmm - 6.0 * dm + 3.0 * d0 + 2.0 * d1) / 6.0,
-                             jnp.where(right, (-11.0 * d0 + 18.0 * d1 - 9.0 * d2 + 2.0 * d3) / 6.0,
-                                       d1 - d0)))
-    c2 = jnp.where(centred | left, dm / 2.0 - d0 + d1 / 2.0,
-                   jnp.where(right, d0 - 2.5 * d1 + 2.0 * d2 - 0.5 * d3, 0.0))
-    c3 = jnp.where(centred, -dm / 6.0 + d0 / 2.0 - d1 / 2.0 + d2 / 6.0,
-                   jnp.where(left, (-dmm + 3.0 * dm - 3.0 * d0 + d1) / 6.0,
-                             jnp.where(right, (-d0 + 3.0 * d1 - 3.0 * d2 + d3) / 6.0, 0.0)))
+    # every case is the cubic through t = -1, 0, 1, 2 on outer values replaced by the
+    # one-sided cubic's (zero 4th difference) or the chord's (zero 2nd difference)
+    # extrapolation: one formula, two selects
+    centred = inner & ok_m & ok_2
+    dm = jnp.where(centred | left, dm, jnp.where(right, 4.0 * (d0 + d2) - 6.0 * d1 - d3,
+                                                  2.0 * d0 - d1))
+    d2 = jnp.where(centred | right, d2, jnp.where(left, 4.0 * (d1 + dm) - 6.0 * d0 - dmm,
+                                                   2.0 * d1 - d0))
+    # Lagrange cubic through t = -1, 0, 1, 2 in monomial form
+    c1 = -dm / 3.0 - d0 / 2.0 + d1 - d2 / 6.0
+    c2 = dm / 2.0 - d0 + d1 / 2.0
+    c3 = -dm / 6.0 + d0 / 2.0 - d1 / 2.0 + d2 / 6.0
     # not materialised: each consumer (whole-interval rule, the gathered cut intervals)
     # computes the few flops it needs from the (materialised) curve
     return d0, c1, c2, c3
