@@ -2,8 +2,9 @@
 
 TTP (Eqs 6.1, 6.8, 8.46-8.47): TTP_H = int sqrt(C_TGT / CTFH_sys(xi)) dxi over the band(s)
 where CTFH_sys < C_TGT. On the log grid we work with d = ln(C_TGT / CTF_sys); band edges
-are located *inside* grid intervals where d changes sign (see :func:`band_integral`). The
-integrand is 1 at a band edge, so the metric and its gradient (including the boundary
+are located *inside* grid intervals where d changes sign, or on both sides of the
+interpolant's minimum where a band is narrower than one interval (see :func:`band_eval`).
+The integrand is 1 at a band edge, so the metric and its gradient (including the boundary
 term) are continuous in every parameter, with no staircase; the error is O(ds^4). The
 evaluation works only on the intervals a band edge or the band limit cuts: for the usual
 single band (CTF_sys falls to one minimum below the target contrast, then rises) binary
@@ -28,7 +29,7 @@ from .grids import FrequencyGrid
 #: exp() arguments of the integrand are clipped here: in-band values are far below (f =
 #: sqrt(C/CTF) e^s <= e^15), and a low cap keeps 0 * inf out of masked-out gradients.
 F_LOG_MAX = 50.0
-CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a 4-node stencil is not trusted (clipped)
+CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a node is taken as clipped (it carries no shape)
 EDGE_SAFE_STEPS = 2  # safeguarded Newton/bisection steps for a band edge (no gradient)
 EDGE_NEWTON_STEPS = 3  # plain Newton steps after them: these carry the implicit derivative
 
@@ -38,10 +39,10 @@ class BandPrep(NamedTuple):
 
     lnctf: ln CTF_sys at the nodes. coef: (4, n-1) monomial coefficients in t in [0, 1] of
     interval k's interpolant of ln CTF_sys: the cubic through nodes k-1..k+2 (ends
-    extrapolated linearly), or the chord where that stencil holds clipped values
-    (|ln CTF| > CUBIC_SAFE). whole: Simpson's rule on each whole interval for
-    F = exp(s - lnctf/2), the integrand in s being f = sqrt(C_TGT) F (midpoint from the same
-    interpolant the band edges use).
+    extrapolated linearly), one-sided or the chord next to clipped values
+    (|ln CTF| > CUBIC_SAFE, see :func:`_interpolant`). whole: Simpson's rule on each whole
+    interval for F = exp(s - lnctf/2), the integrand in s being f = sqrt(C_TGT) F (midpoint
+    from the same interpolant the band edges use).
     """
 
     lnctf: jnp.ndarray
@@ -52,21 +53,37 @@ class BandPrep(NamedTuple):
 def _interpolant(lnctf):
     """Monomial coefficients of each interval's interpolant (see BandPrep): a tuple of 4
     arrays (n-1,), stacked only by the caller (reading rows of a stacked array back would
-    cost reverse mode a full-size padded cotangent per row)."""
-    pad = jnp.concatenate([2.0 * lnctf[:1] - lnctf[1:2], lnctf, 2.0 * lnctf[-1:] - lnctf[-2:-1]])
-    dm, d0, d1, d2 = pad[:-3], lnctf[:-1], lnctf[1:], pad[3:]
-    # elementwise, not a max over a stacked axis (a small reduction is slow on XLA CPU)
-    trusted = jnp.maximum(jnp.maximum(jnp.abs(dm), jnp.abs(d0)),
-                          jnp.maximum(jnp.abs(d1), jnp.abs(d2))) < CUBIC_SAFE
+    cost reverse mode a full-size padded cotangent per row).
+
+    A clipped value (|ln CTF| > CUBIC_SAFE: beyond an optics cutoff, where CTF_sys is
+    clipped at e^LOG_CTF_MAX) carries no shape. Where only the far node of the stencil on
+    one side is clipped, the cubic shifts to the 4 nodes ending at the interval on the
+    other side (one-sided: it follows the steep rise towards a cutoff, where the chord
+    cuts across it and moved a band edge there by up to ~1 % of the frequency); where a
+    node of the interval itself is clipped, or both outer ones, the chord.
+    """
+    pad = jnp.concatenate([3.0 * lnctf[:1] - 2.0 * lnctf[1:2], 2.0 * lnctf[:1] - lnctf[1:2], lnctf,
+                           2.0 * lnctf[-1:] - lnctf[-2:-1], 3.0 * lnctf[-1:] - 2.0 * lnctf[-2:-1]])
+    dmm, dm, d0, d1, d2, d3 = pad[:-5], pad[1:-4], lnctf[:-1], lnctf[1:], pad[4:-1], pad[5:]
+    ok_mm, ok_m, ok_0, ok_1, ok_2, ok_3 = (jnp.abs(x) < CUBIC_SAFE
+                                            for x in (dmm, dm, d0, d1, d2, d3))
+    inner = ok_0 & ok_1
+    left, right = inner & ok_mm & ok_m & ~ok_2, inner & ~ok_m & ok_2 & ok_3
+    # every case is the cubic through t = -1, 0, 1, 2 on outer values replaced by the
+    # one-sided cubic's (zero 4th difference) or the chord's (zero 2nd difference)
+    # extrapolation: one formula, two selects
+    centred = inner & ok_m & ok_2
+    dm = jnp.where(centred | left, dm, jnp.where(right, 4.0 * (d0 + d2) - 6.0 * d1 - d3,
+                                                  2.0 * d0 - d1))
+    d2 = jnp.where(centred | right, d2, jnp.where(left, 4.0 * (d1 + dm) - 6.0 * d0 - dmm,
+                                                   2.0 * d1 - d0))
     # Lagrange cubic through t = -1, 0, 1, 2 in monomial form
     c1 = -dm / 3.0 - d0 / 2.0 + d1 - d2 / 6.0
     c2 = dm / 2.0 - d0 + d1 / 2.0
     c3 = -dm / 6.0 + d0 / 2.0 - d1 / 2.0 + d2 / 6.0
-    zero = jnp.zeros_like(d0)
     # not materialised: each consumer (whole-interval rule, the gathered cut intervals)
     # computes the few flops it needs from the (materialised) curve
-    return (d0, jnp.where(trusted, c1, d1 - d0), jnp.where(trusted, c2, zero),
-            jnp.where(trusted, c3, zero))
+    return d0, c1, c2, c3
 
 
 def _poly(coef, t):
@@ -95,18 +112,19 @@ def band_prep(lnctf, grid: FrequencyGrid) -> BandPrep:
     return BandPrep(lnctf, jnp.stack(coef), whole)
 
 
-def _edge(coef, level, rising):
-    """t in [0, 1] where each interval's interpolant crosses ``level`` (where it does).
+def _edge(coef, level, rising, lo, hi, start):
+    """t in [lo, hi] where each interval's interpolant crosses ``level`` (where it does).
 
-    ``rising``: the interpolant goes from below ``level`` at t = 0 to above it at t = 1.
-    Safeguarded Newton from the chord's root keeps a bracket (no gradient: the start only);
-    the final plain Newton steps give the implicit derivative dt = -dg/g' exactly.
+    ``rising``: the interpolant goes from below ``level`` at t = lo to above it at t = hi.
+    Safeguarded Newton from ``start`` keeps the bracket (no gradient: the start only); the
+    final plain Newton steps give the implicit derivative dt = -dg/g' exactly. The
+    arguments broadcast against each other (several problems solve as one).
     """
     a0, a1, a2, a3 = coef[0] - level, coef[1], coef[2], coef[3]
-    lo, hi = jnp.zeros_like(a0), jnp.ones_like(a0)
-    chord = a1 + a2 + a3  # p(1) - p(0)
-    t = jax.lax.stop_gradient(jnp.clip(safe_div(-a0, chord, 0.5), 0.0, 1.0))
-    lo, hi, g0 = (jax.lax.stop_gradient(x) for x in (lo, hi, (a0, a1, a2, a3)))
+    shape = jnp.broadcast_shapes(jnp.shape(a0), jnp.shape(lo), jnp.shape(hi), jnp.shape(start))
+    lo, hi, start = (jnp.broadcast_to(x, shape) for x in (lo, hi, start))
+    t, lo, hi, g0 = (jax.lax.stop_gradient(x) for x in (start, lo, hi, (a0, a1, a2, a3)))
+    bracket = lo, hi
     for _ in range(EDGE_SAFE_STEPS):
         g = _poly(g0, t)
         slope = g0[1] + t * (2.0 * g0[2] + 3.0 * t * g0[3])
@@ -117,27 +135,112 @@ def _edge(coef, level, rising):
     for _ in range(EDGE_NEWTON_STEPS):
         g = a0 + t * (a1 + t * (a2 + t * a3))
         slope = a1 + t * (2.0 * a2 + 3.0 * t * a3)
-        t = jnp.clip(t - safe_div(g, slope, 0.0), 0.0, 1.0)
+        t = jnp.clip(t - safe_div(g, slope, 0.0), *bracket)
     return t
 
 
-def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, materialised=False):
+def _chord_root(coef, level):
+    """t in [0, 1] where the chord of each interval's interpolant crosses ``level``."""
+    return jnp.clip(safe_div(level - coef[0], coef[1] + coef[2] + coef[3], 0.5), 0.0, 1.0)
+
+
+def _start_near_min(coef, level, t_min, p_min, rising):
+    """Newton start for the crossing of ``level`` > p_min on the rising (t > t_min) or
+    falling side of an interior minimum (:func:`_interior_min`): the root of the local
+    parabola p_min + sqrt(D) (t - t_min)^2, exact as the level falls to p_min (no
+    gradient)."""
+    coef, level = jax.lax.stop_gradient((coef, level))
+    half_curv = coef[2] + 3.0 * coef[3] * t_min  # p''(t_min)/2 = sqrt(D) > 0
+    u = jnp.sqrt(jnp.maximum(level - p_min, 0.0) / jnp.maximum(half_curv, 1e-300))
+    return jnp.where(rising, jnp.minimum(t_min + u, 1.0), jnp.maximum(t_min - u, 0.0))
+
+
+def _interior_min(coef):
+    """(t_min, p_min): each interval's interior minimum of its interpolant, t_min in (0, 1),
+    and the interpolant there; p_min = +inf (t_min = 1/2) where there is none.
+
+    p'(t) = a1 + 2 a2 t + 3 a3 t^2 = 0 with p'' = 2 sqrt(D) > 0, D = a2^2 - 3 a1 a3: the root
+    (sqrt(D) - a2)/(3 a3), written -a1/(a2 + sqrt(D)) where a2 >= 0 (no cancellation, and
+    the parabola's -a1/(2 a2) when a3 = 0). Brackets, classification and Newton starts only
+    (no gradient).
+    """
+    c = jax.lax.stop_gradient(tuple(coef))
+    a1, a2, a3 = c[1:]
+    disc = a2 * a2 - 3.0 * a1 * a3
+    pos = disc > 0.0
+    root = jnp.sqrt(jnp.where(pos, disc, 1.0))
+    t = jnp.where(a2 >= 0.0, safe_div(-a1, a2 + root, -1.0), safe_div(root - a2, 3.0 * a3, -1.0))
+    has = pos & (t > 0.0) & (t < 1.0)
+    t = jnp.where(has, t, 0.5)
+    return t, jnp.where(has, _poly(c, t), jnp.inf)
+
+
+def _next_to_node_min(lnctf):
+    """Whether each interval has a local minimum of the node values ``lnctf`` at one of
+    its nodes: only there can a band lie between two nodes above the level (a cubic that
+    wiggles below its nodes on a monotone stretch of the curve makes no band; there the
+    node values decide, as they do everywhere else)."""
+    big = jnp.full((1,), jnp.inf)
+    x = jnp.concatenate([big, jax.lax.stop_gradient(lnctf), big])
+    low = (x[1:-1] <= x[:-2]) & (x[1:-1] <= x[2:])
+    return low[:-1] | low[1:]
+
+
+def _second_root(coef, level, r, lo):
+    """The rising crossing of ``level`` in [lo, 1] of a cubic interpolant that crosses it
+    falling at r (< lo): a root of the quadratic left by dividing p(t) - level by (t - r),
+    in the form without cancellation. Exact in r, so its derivative is exact wherever r's
+    is (:func:`_edge`); it grows like 1/sqrt(level - p_min) as the level falls to the
+    interior minimum p_min."""
+    a1, a2, a3 = coef[1], coef[2], coef[3]
+    b1 = a2 + a3 * r  # p(t) - level = (t - r) (a3 t^2 + b1 t + b0)
+    b0 = a1 + r * b1
+    disc = b1 * b1 - 4.0 * a3 * b0
+    pos = disc > 0.0
+    root = jnp.where(pos, jnp.sqrt(jnp.where(pos, disc, 1.0)), 0.0)
+    t = jnp.where(b1 >= 0.0, safe_div(-2.0 * b0, b1 + root, 1.0),
+                  safe_div(root - b1, 2.0 * a3, 1.0))
+    return jnp.clip(t, lo, 1.0)
+
+
+def _interval_pieces(coef, end, whole, s_k, h, level, t_lim, dips, materialised=False):
     """Integral of F over the in-band part of each interval (t <= t_lim), and its top.
 
     coef, whole: the intervals' interpolants and whole-interval integrals (BandPrep); end:
     ln CTF_sys at each interval's upper node. In band: ln CTF_sys < level at a node (the
-    node values decide, so that neighbouring intervals agree). Returns (integral in s
-    units, top s or -inf if none). ``materialised``: the edges (shape (m, ...), m <= 16) are
-    computed once, not again in each consumer of the integral and of the top.
+    node values decide, so that neighbouring intervals agree), or, between two nodes above
+    the level, where the interpolant's interior minimum p_min lies below it: a band
+    narrower than one interval (a "dip"), counted where ``dips`` (a mask that broadcasts,
+    :func:`_next_to_node_min`). A piece runs from its entry (t = 0 when the lower node is
+    in band, else the falling crossing) to its exit (t = 1 when the upper node is in band,
+    else the rising crossing), cut at t_lim. Each interval solves one crossing
+    (:func:`_edge`, exact implicit derivative): where p_min < level it is bracketed on its
+    side of the minimum and started from the local parabola (:func:`_start_near_min`), so
+    a dip's edges and an ordinary edge next to a minimum converge alike and a piece stays
+    continuous where a dip's edge crosses a node; a dip's rising crossing follows from its
+    falling one in closed form (:func:`_second_root`). The piece is integrated by the same
+    Simpson rule. A dip's width grows like sqrt(level - p_min), so its integral goes
+    continuously to 0 at the minimum; its derivative there is unbounded but finite for
+    every level above it, and 0 at and below.
+    Returns (integral in s units, top s or -inf if none). ``materialised``: the edges
+    (shape (m, ...), m <= 16) are computed once, not again in each consumer.
     """
     in0, in1 = coef[0] < level, end < level
-    t_x = _edge(coef, level, in0)
+    t_min, p_min = _interior_min(coef)
+    near = p_min < level
+    dip = near & ~in0 & ~in1 & dips
+    lo = jnp.where(near & in0, t_min, 0.0)
+    hi = jnp.where(near & ~in0, t_min, 1.0)
+    start = jnp.where(near, _start_near_min(coef, level, t_min, p_min, in0),
+                      _chord_root(jax.lax.stop_gradient(coef), jax.lax.stop_gradient(level)))
+    t_x = _edge(coef, level, in0, lo, hi, start)
+    t_y = _second_root(coef, level, t_x, t_min)
     if materialised:
-        t_x = materialise(t_x)
+        t_x, t_y = materialise(jnp.stack([t_x, t_y]))
     t_a = jnp.where(in0, 0.0, t_x)
-    t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_x, 0.0)), t_lim)
+    t_b = jnp.minimum(jnp.where(in1, 1.0, jnp.where(in0, t_x, jnp.where(dip, t_y, 0.0))), t_lim)
     full = in0 & in1 & (t_lim >= 1.0)
-    length = jnp.where(~full & (in0 | in1), jnp.maximum(t_b - t_a, 0.0), 0.0)
+    length = jnp.where(~full & (in0 | in1 | dip), jnp.maximum(t_b - t_a, 0.0), 0.0)
     part = jnp.where(length > 0.0, _simpson(coef, s_k, h, t_a, t_a + length), 0.0)
     value = jnp.where(full, whole, part)
     top = jnp.where(full, s_k + h, jnp.where(length > 0.0, s_k + h * t_b, -jnp.inf))
@@ -172,7 +275,7 @@ def _band_eval_dense(prep: BandPrep, log_contrast, magnification, grid: Frequenc
     s_k = jnp.asarray(grid.s)[:-1]
     _, t_lim = _band_limit(grid, magnification, band_limit)
     value, top = _interval_pieces(prep.coef, prep.lnctf[1:], prep.whole, s_k, grid.step,
-                                  log_contrast, t_lim)
+                                  log_contrast, t_lim, _next_to_node_min(prep.lnctf))
     return _result(jnp.sum(value), jnp.max(top), log_contrast, magnification)
 
 
@@ -213,7 +316,7 @@ def _pick(x, best, axis=0):
     return out
 
 
-def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
+def _pieces_at(idx, valid, coef, end, t_lim, dips, levels, grid, jac):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
 
     Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
@@ -221,15 +324,19 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     piece's local derivative (pieces are independent: one JVP per input direction).
     Levels are the minor axis, so that the arithmetic vectorises over them.
     """
-    n = coef.shape[1]
-    # one row gather of a per-interval table (separate element gathers are slow on CPU)
-    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1]])]).T
-    rows = jnp.moveaxis(table[idx], -1, 0)  # (7, m, R)
+    n, r = coef.shape[1], levels.shape[0]
+    table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1]])])
+    if idx is None:  # every interval: broadcast, not gathered (no (7, n, R) copy)
+        rows = jnp.broadcast_to(table[:, :, None], table.shape + (r,))
+        idx = jnp.broadcast_to(jnp.arange(n)[:, None], (n, r))
+        dips = dips[:, None]
+    else:  # one row gather of a per-interval table (separate element gathers are slow on CPU)
+        rows = jnp.moveaxis(table.T[idx], -1, 0)  # (7, m, R)
     c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
     def pieces(c, t, level):
-        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t,
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t, dips,
                                   materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
@@ -242,7 +349,6 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     units = (eye[:, :4] * jnp.ones_like(c_k)[None], eye[:, 4] * jnp.ones_like(t_k)[None],
              eye[:, 5] * jnp.ones_like(t_k)[None])
     dv, dtop = jax.vmap(lambda u: jax.jvp(pieces, (c_k, t_k, lev), u)[1])(units)  # (6, m, R)
-    r = levels.shape[0]
     cols = jnp.broadcast_to(jnp.arange(r)[None, :], idx.shape)
     gc = jnp.zeros((4, r, n)).at[:, cols, idx].add(dv[:4])
     gt = jnp.zeros((r, n)).at[cols, idx].add(dv[4])
@@ -254,23 +360,29 @@ def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
 
 
 def _one_band(lnctf, levels):
-    """Whether ln CTF_sys has a single dip below every level: with the nodes above all
-    levels flattened, it falls to its minimum and then rises (no other local minimum)."""
+    """Whether ln CTF_sys has a single band at every level: with the nodes above all levels
+    flattened, it falls to its minimum and then rises (no other local minimum), so a
+    level's band is one run of nodes, or, below every node, at most a dip (a band inside
+    one interval, :func:`_interior_min`) next to the lowest node. Returns (single, left, right, m):
+    the flattened falling and rising branches and the index of the lowest node."""
     c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
     k = jnp.arange(c.size)
     m = first_argmax(-c)
     left, right = jnp.where(k <= m, c, c[m]), jnp.where(k >= m, c, c[m])
-    return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right
+    return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right, m
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limited):
+def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, grid, jac, limited):
     """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
 
     Binary searches on the falling and rising branches find a and b; the full intervals
     [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
     and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
     interval when it lies inside the band (``limited``, static: without a band limit that
-    third piece is never cut and is not evaluated). O(log n) per level.
+    third piece is never cut and is not evaluated). A level below every node (a > b) can
+    only have a dip next to the lowest node m: the entry and exit pieces are then the two
+    intervals beside it (m - 1 and m).
+    O(log n) per level.
     """
     n = coef.shape[1]
     a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
@@ -280,14 +392,17 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limi
     has_lim = (below < n) & (t_lim[k_lim] > 0.0)
     hi = jnp.minimum(b, below)
     some = a <= b
-    entry, leave = jnp.maximum(a - 1, 0), jnp.minimum(b, n - 1)
-    valid = [some & (a >= 1) & (t_lim[entry] > 0.0), some & (b <= n - 1) & (t_lim[leave] > 0.0)]
+    entry = jnp.where(some, jnp.maximum(a - 1, 0), jnp.maximum(m - 1, 0))
+    leave = jnp.where(some, jnp.minimum(b, n - 1), jnp.minimum(m, n - 1))
+    valid = [jnp.where(some, a >= 1, m >= 1) & (t_lim[entry] > 0.0),
+             jnp.where(some, b <= n - 1, m <= n - 1) & (t_lim[leave] > 0.0)]
     idx = [entry, leave]
     if limited:
         valid.append(has_lim & (a <= k_lim) & (k_lim + 1 <= b))
         idx.append(jnp.broadcast_to(k_lim, a.shape))
     valid, idx = jnp.stack(valid), jnp.stack(idx)
-    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, levels, grid, jac)
+    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, True, levels, grid,
+                                       jac)
     prefix = jnp.concatenate([jnp.zeros(1), jax.lax.associative_scan(jnp.add, whole)])
     has_full = hi > a
     total = jnp.where(has_full, prefix[jnp.clip(hi, 0, n)] - prefix[jnp.clip(a, 0, n)], 0.0)
@@ -300,16 +415,16 @@ def _single_band(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limi
     return (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, grid, jac, limited):
-    """The general rule: every cut interval of every level (any number of bands); left and
-    right (the single-band rule's branches) and ``limited`` are not used."""
-    n = coef.shape[1]
+def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, m, grid, jac, limited):
+    """The general rule: every interval not wholly in band, at every level (any number of
+    bands and dips, :func:`_next_to_node_min`); left, right and m (the single-band rule's
+    branches and lowest node) and ``limited`` are not used."""
     lev = levels[:, None]
     in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
     full = in0 & in1 & (t_lim[None] >= 1.0)
-    cut = (in0 | in1) & ~full & (t_lim[None] > 0.0)
-    idx = jnp.broadcast_to(jnp.arange(n)[:, None], cut.shape[::-1])
-    value, cut_top, deriv = _pieces_at(idx, cut.T, coef, lnctf[1:], t_lim, levels, grid, jac)
+    cut = ~full & (t_lim[None] > 0.0)  # a piece with no band in it adds 0
+    value, cut_top, deriv = _pieces_at(None, cut.T, coef, lnctf[1:], t_lim,
+                                       _next_to_node_min(lnctf), levels, grid, jac)
     top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
                                                  -jnp.inf), 1))
     out = (full.astype(float) @ whole + value, top)
@@ -320,14 +435,15 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     """:func:`_band_sums` for a batch of curves (leading axis).
 
     When every curve of the batch has a single band at all its levels (the usual case)
-    the O(log n) rule runs (:func:`_single_band`), otherwise the general one; the choice is
-    one scalar for the whole batch, so no work of the other rule is done.
+    the O(log n) rule runs (:func:`_single_band`, which takes the dip next to the lowest
+    node too), otherwise the general one; the choice is one scalar for the whole batch, so
+    no work of the other rule is done.
     """
-    single, left, right = jax.vmap(_one_band)(lnctf, levels)
+    single, left, right, m = jax.vmap(_one_band)(lnctf, levels)
     rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
              for rule in (_any_bands, _single_band)]
     return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
-                        left, right)
+                        left, right, m)
 
 
 @functools.cache
@@ -360,11 +476,12 @@ def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
 def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
     """(integral of F over the band, top s of the band) at each level (1-D ``levels``).
 
-    Equal to summing :func:`_interval_pieces` over every interval (``_band_eval_dense``),
-    but only the cut intervals (a band edge or the band-limit cut inside them) run the edge
-    solve and partial Simpson rule; wholly in-band intervals add their prepared
-    whole-interval integrals. The derivative (custom JVP) is assembled from each cut
-    piece's local derivative, so it equals the dense rule's and works in reverse mode.
+    Equal to summing :func:`_interval_pieces` over every interval
+    (``_band_eval_dense``), but only the cut intervals (a band edge, a dip or the band-limit
+    cut inside them) run the edge solve and partial Simpson rule; wholly
+    in-band intervals add their prepared whole-interval integrals. The derivative (custom
+    JVP) is assembled from each cut piece's local derivative, so it equals the dense rule's
+    and works in reverse mode.
     """
     return _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, False, limited)
 
@@ -389,14 +506,18 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
 
     With d = ln(C_TGT/CTF_sys) and f(s) = exp(d/2 + s) the integrand in s
     (dxi = SMAG e^s ds), ln CTF_sys is interpolated on each grid interval by the cubic
-    through the 4 nearest nodes (the chord next to clipped values, |ln CTF| > CUBIC_SAFE).
-    A band edge is the root of that interpolant (safeguarded Newton); every in-band piece
-    of an interval, whole or partial (edge, band-limit cut), is integrated by Simpson's
-    rule on the same interpolant: O(h^4) overall. Because one rule covers whole and partial
-    intervals, TTP stays continuous when an edge crosses a grid node, and the integrand is
-    1 (f = e^s) at an edge, so TTP is smooth in every parameter. A band narrower than one
-    grid interval (both edges inside it) is missed. Only the cut intervals run the edge
-    solve (:func:`_band_sums`): on a single band that is 3 intervals and O(log n) work per
+    through the 4 nearest nodes (one-sided or the chord next to clipped values,
+    |ln CTF| > CUBIC_SAFE). A band edge is the root of that interpolant (safeguarded
+    Newton); a band narrower than one grid interval, where the interpolant dips below the
+    level between two nodes above it, is found from the interpolant's interior minimum
+    with a root on each side (:func:`_interval_pieces`). Every in-band piece of an interval,
+    whole or partial (edge, band-limit cut, dip), is integrated by Simpson's rule on the
+    same interpolant: O(h^4) overall. Because one rule covers whole and partial intervals,
+    TTP stays continuous when an edge crosses a grid node, and the integrand is 1
+    (f = e^s) at an edge, so TTP is smooth in every parameter; it rises from 0 at the
+    interpolant's minimum like sqrt(log_contrast - min ln CTF_sys) (finite derivative above
+    the minimum, 0 at and below it). Only the cut and dip intervals run the edge solve
+    (:func:`_band_sums`): on a single band that is 3 intervals and O(log n) work per
     level.
     ``log_contrast``: a scalar or a 1-D array of levels (e.g. one per range).
     Returns (ttp, f_j) in cy/mrad (object space), shaped like ``log_contrast``; f_j = 0
