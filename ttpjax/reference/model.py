@@ -59,6 +59,7 @@ _T_POINTS = (-2.0, -0.7, 0.7, 2.0)  # break points in t: B^2 has its bulk in |t|
 _EPSREL = 1e-9  # relative tolerance of noise-bandwidth integrals
 _EPSABS_T = 1e-14  # absolute tolerance of the normalised (t-variable) noise integrals
 _EPSREL_METRIC = 1e-7  # TTP and SRR integrals
+_LN_CTF_BEYOND_CUTOFF = 1e3  # ln CTF_sys stand-in past an optics cutoff (C <= 1: ln C <= 0)
 
 # Set to a callable spec -> MTF callable to override ``ttpjax.reference.mtf.from_spec``
 # (tests use it for a Gaussian-only fallback).
@@ -530,7 +531,10 @@ class ReferenceSystem:
         where CTF_sys >= C on all of it (ln CTF_sys above ln C at a and b)."""
 
         def lnctf(u):
-            return self._ln_ctf_scalar(d, math.exp(u), ke, s)
+            # beyond an optics cutoff ln CTF_sys is +inf: a finite stand-in far out of band
+            # keeps the bounded minimiser's parabolic steps finite
+            v = self._ln_ctf_scalar(d, math.exp(u), ke, s)
+            return v if math.isfinite(v) else _LN_CTF_BEYOND_CUTOFF
 
         ua, ub = math.log(a), math.log(b)
         if lnctf(ua) <= lnC or lnctf(ub) <= lnC:
