@@ -493,11 +493,11 @@ def test_registry_covers_every_freeable_key():
 
 @QUAD
 def test_default_subset(tight_reference):
-    """The generic front end's display luminance and noise density, at the scenario's own
-    design and P(2 km): the model that tests/design/test_sensitivity.py's
-    test_gradient_api_and_elasticity differentiates, so the default run compiles it once."""
-    check_front_end("generic", ["imager.display.luminance_fL",
-                                "imager.noise_psd_fL2_s_mrad2"], "probability@2.0",
+    """The generic front end's display luminance (it moves the eye's CTF and the noise
+    term), at the scenario's own design and P(2 km): the model that
+    tests/design/test_sensitivity.py's test_gradient_api_and_elasticity differentiates, so
+    the default run compiles it once. Every other registry row runs with make test-slow."""
+    check_front_end("generic", ["imager.display.luminance_fL"], "probability@2.0",
                     cfg=FRONT_ENDS["generic"].config())
 
 
