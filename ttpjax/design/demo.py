@@ -17,7 +17,7 @@ sampling (F lambda / d up) against noise (~ F#). Boost trades sharpness against 
 (:class:`ttpjax.mtf.Boost`); the fill factor signal (eta_stare ~ linear fill, Eq 9.17)
 against detector blur.
 
-:func:`run` searches (:func:`~ttpjax.design.optimize`), prices every limit (:func:`prices`:
+:func:`run` searches (:func:`~ttpjax.design.search.optimize`), prices every limit (:func:`prices`:
 the shadow price d R50* / d limit of the aperture, the field, the array limit and each
 search bound the optimum sits on), places F lambda / d against Holst's 0.41-1.0 band
 (Opt. Eng. 46(10) 103204, 2007), takes the elasticities and checks the optimum by a
@@ -99,9 +99,10 @@ def demo_constraints(aperture_mm=APERTURE_MM, n_max=N_MAX) -> list:
 
 def optimum(*, aperture_mm=APERTURE_MM, fov_deg=FOV_DEG, n_max=N_MAX, bounds=None,
             dstar=DSTAR):
-    """The demo's search (:func:`~ttpjax.design.optimize`, L-BFGS-B) at these limits: an
-    :class:`~ttpjax.design.OptimizeResult`. Searches at other limits of the same kind share
-    one compiled model (the limits are traced numbers), other search bounds do not."""
+    """The demo's search (:func:`~ttpjax.design.search.optimize`, L-BFGS-B) at these
+    limits: an :class:`~ttpjax.design.search.result.OptimizeResult`. Searches at other
+    limits of the same kind share one compiled model (the limits are traced numbers), other
+    search bounds do not."""
     return optimize(demo_config(dstar, fov_deg), OBJECTIVE, list(BOUNDS), solver="lbfgsb",
                     bounds={**BOUNDS, **(bounds or {})},
                     constraints=demo_constraints(aperture_mm, n_max))
@@ -194,7 +195,7 @@ def _log_derivative(r0, values, key):
 def evaluate(result, points=None):
     """The one batch of R50 evaluations after a search: the brute-force grid over the free
     parameters and the difference rows at the optimum (one compiled, vmapped model:
-    :meth:`~ttpjax.design.Problem.value_batch`). Returns (:class:`GridCheck`, prices,
+    :meth:`~ttpjax.design.problem.Problem.value_batch`). Returns (:class:`GridCheck`, prices,
     elasticities), as :func:`brute_force` and :func:`prices` describe."""
     start = result.config_initial
     constraints = demo_constraints()
@@ -290,7 +291,7 @@ def _prices(result, center, r0, dlog) -> list:
 
 def prices(result) -> list:
     """Shadow prices d R50* / d limit at a demo optimum (``result``, an
-    :class:`~ttpjax.design.OptimizeResult`), rows ``{"name", "limit", "unit", "value",
+    :class:`~ttpjax.design.search.result.OptimizeResult`), rows ``{"name", "limit", "unit", "value",
     "price", "price_unit", "active"}`` (:func:`evaluate`).
 
     By the envelope theorem the derivative of the optimal R50 with respect to a limit is
