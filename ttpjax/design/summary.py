@@ -4,9 +4,11 @@ What :meth:`ttpjax.design.search.result.OptimizeResult.summarize` reports of the
 designs, computed from validated configs: the range (km) at P = 0.5, 0.8, 0.9 by
 :func:`ttpjax.performance.range_at_probability` (the same root finder as the ``range@p``
 objectives, so the initial R50 equals a ``range@0.5`` objective's initial value), and P
-(model probability, chance removed) on a list of ranges, evaluated in compiled chunks of
-:data:`RANGE_CHUNK` ranges (one executable per scenario structure). The tables and figures
-are made from these numbers by :mod:`ttpjax.report` and :mod:`ttpjax.plots`.
+(model probability, chance removed) on a list of ranges, evaluated by the eager
+:func:`ttpjax.evaluate` in chunks of :data:`RANGE_CHUNK` ranges, the width of the range
+search's scan, so that the curve reuses the executable the range search has compiled for
+the same design structure. The tables and figures are made from these numbers by
+:mod:`ttpjax.report` and :mod:`ttpjax.plots`.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import equinox as eqx
 import numpy as np
 
 from .._batching import map_chunks
-from ..performance import arrayify, range_at_probability
+from ..performance import RANGE_SCAN, arrayify, range_at_probability
 from ..scenarios import build, evaluate
 from .arrays import plain_config
 from .objectives import parse_objective
@@ -25,12 +27,13 @@ __all__ = ["CURVE_POINTS", "PROBABILITIES", "RANGE_CHUNK", "performance_summary"
 
 PROBABILITIES = (0.5, 0.8, 0.9)  # the task ranges reported by OptimizeResult.summarize
 CURVE_POINTS = 64  # default P-vs-range ranges
-RANGE_CHUNK = 128  # ranges per call of the one compiled P(ranges) (longer lists are chunked)
+RANGE_CHUNK = RANGE_SCAN  # ranges per eager evaluate (the range search's scan width)
 
 
-@eqx.filter_jit
 def _probability_at(sc, ranges):
-    """P (model probability, chance removed) of a built, arrayified scenario at ``ranges``."""
+    """P (model probability, chance removed) of a built, arrayified scenario at ``ranges``
+    (eager: one executable per design structure and number of ranges, shared with the
+    range search's scan)."""
     return evaluate(eqx.tree_at(lambda s: s.range_km, sc, ranges)).probability
 
 
