@@ -1,5 +1,5 @@
-"""Command-line wall times: ``ttpjax --help``, ``evaluate``, ``gradient`` and ``sweep``, cold
-and with the compile cache warm.
+"""Command-line wall times: ``ttpjax --help``, ``evaluate``, ``gradient``, ``sweep`` and
+``demo``, cold and with the compile cache warm.
 
 Each command runs as a new process, as a user runs it. "cold" is the first run with an
 empty compile cache (``TTPJAX_COMPILE_CACHE`` pointed at a fresh folder), "warm" the same
@@ -25,6 +25,7 @@ COMMANDS = {
                  "imager.f_number"],
     "sweep": ["sweep", "exp25-mwir", "--grid", "imager.f_number=1.4:3:100", "--grid",
               "imager.pitch_um=28.5:45:100", "--no-progress"],
+    "demo": ["demo", "--out", "{out}"],  # what `make demo` runs after installing
 }
 
 
@@ -33,10 +34,12 @@ def run(tree, args, cache):
     if tree:
         env["PYTHONPATH"] = tree + os.pathsep + env.get("PYTHONPATH", "")
     code = "import sys; from ttpjax.cli import main; sys.exit(main())"
-    t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-c", code, *args], env=env, capture_output=True,
-                         text=True, cwd=tempfile.gettempdir())
-    elapsed = time.perf_counter() - t0
+    with tempfile.TemporaryDirectory() as out:
+        t0 = time.perf_counter()
+        res = subprocess.run([sys.executable, "-c", code, *(a.format(out=out) for a in args)],
+                             env=env, capture_output=True, text=True,
+                             cwd=tempfile.gettempdir())
+        elapsed = time.perf_counter() - t0
     if res.returncode != 0:
         raise RuntimeError(f"{args}: exit {res.returncode}: {res.stderr[-2000:]}")
     return elapsed

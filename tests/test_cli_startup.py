@@ -105,3 +105,21 @@ def test_cache_keeps_small_cpu_programs(tmp_path):
         "print(jax.jit(lambda x: jnp.sin(x) * 2.0)(jnp.arange(3.0)))\n")
     assert out.returncode == 0, out.stderr
     assert any(tmp_path.iterdir()), "nothing written to the compile cache"
+
+
+@pytest.mark.slow
+def test_second_run_reads_its_programs_and_prints_the_same(tmp_path):
+    """The program's second ``evaluate`` reads the programs the first stored (none is
+    traced: JAX logs no trace of the model) and prints the same table."""
+    code = ("import sys\n"
+            "from ttpjax.cli import main\n"
+            "sys.argv = ['ttpjax', 'evaluate', 'report-4.5']\n"
+            "sys.exit(main())\n")
+    env = {COMPILE_CACHE_ENV: str(tmp_path / "c"), "JAX_LOG_COMPILES": "1"}
+    first, second = _python(code, **env), _python(code, **env)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert first.stdout == second.stdout
+    assert list((tmp_path / "c" / "ttpjax-programs").glob("*.ttpjax-program"))
+    assert "Finished tracing _range_independent_terms" in first.stderr
+    assert "_range_independent_terms" not in second.stderr
+    assert "_evaluate_compiled" not in second.stderr

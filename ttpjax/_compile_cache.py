@@ -46,3 +46,10 @@ def compile_cache_settings(path: Path) -> dict:
         "jax_persistent_cache_min_compile_time_secs": 0.0,
         "jax_persistent_cache_min_entry_size_bytes": -1,  # no size minimum
     }
+
+
+def program_store_dir(path: Path) -> Path:
+    """Where the command line keeps its exported programs (:mod:`ttpjax._program_store`):
+    a folder inside the compile cache's directory ``path``, so that one setting (and one
+    ``rm -r``) covers both."""
+    return Path(path) / "ttpjax-programs"

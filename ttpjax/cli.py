@@ -23,7 +23,12 @@ import time
 from pathlib import Path
 
 from . import __version__
-from ._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir, compile_cache_settings
+from ._compile_cache import (
+    COMPILE_CACHE_ENV,
+    compile_cache_dir,
+    compile_cache_settings,
+    program_store_dir,
+)
 from ._files import ChunkStore, WriteError, atomic_write, check_dir, check_file, make_dir
 from .config_paths import get_value, set_value
 from .params import ParameterError
@@ -1033,8 +1038,11 @@ def main(argv=None) -> int:
     if cache is not None:  # before any JAX work; only the program, not a call from Python
         import jax
 
+        from . import _program_store
+
         for key, value in compile_cache_settings(cache).items():
             jax.config.update(key, value)
+        _program_store.enable(program_store_dir(cache))
     try:
         return int(args.func(args) or 0)
     except (ParameterError, ValueError) as err:

@@ -13,6 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from ._dispatch import flat_jit
 from .atmosphere import Atmosphere, ContrastEnhancement
 from .ctf import Curves, log_ctf_sys, system_curves
 from .eye import observer_mtf
@@ -79,7 +80,7 @@ def ctf_at_range(imager, target: Target, range_km, *, atmosphere: Atmosphere | N
                          grid if grid is not None else default_grid())
 
 
-@eqx.filter_jit
+@flat_jit
 def _ctf_at_range(imager, target, range_km, atmosphere, enhancement, grid):
     curves = system_curves(_system_at(atmosphere.turbulent(imager), range_km), grid)
     c, kappa, scale = enhancement.apply(target.contrast, atmosphere, range_km,

@@ -31,6 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._batching import equal_width, map_chunks, map_in_passes
+from .._dispatch import flat_jit
 from ..config_paths import get_value, set_value
 from ..grids import FrequencyGrid
 from ..params import ParameterError
@@ -131,17 +132,17 @@ def penalty_value(theta, config, spec: Spec):
     return sum(jnp.asarray(p.value(cfg), float) for p in spec.penalties)
 
 
-@eqx.filter_jit
+@flat_jit
 def _value_and_grad(theta, config, spec):
     return jax.value_and_grad(physical_objective)(theta, config, spec)
 
 
-@eqx.filter_jit
+@flat_jit
 def _value(theta, config, spec):
     return physical_objective(theta, config, spec)
 
 
-@eqx.filter_jit
+@flat_jit
 def _batch_values(thetas, config, spec):
     return jax.vmap(lambda theta: physical_objective(theta, config, spec))(thetas)
 
@@ -169,7 +170,7 @@ def in_gradient_passes(fn):
     return lambda xs: map_in_passes(fn, xs, GRADIENT_VMAP_WIDTH)
 
 
-@eqx.filter_jit
+@flat_jit
 def _batch_values_and_grads(thetas, config, spec):
     return in_gradient_passes(lambda theta: _value_and_grad(theta, config, spec))(thetas)
 

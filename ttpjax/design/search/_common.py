@@ -15,6 +15,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
+from ..._dispatch import flat_jit
 from ..objectives import objective_value
 from ..problem import constraint_values, design_config, design_scenario
 from . import _lagrangian
@@ -57,13 +58,13 @@ def unit_objective(w, args, static):
     return f, obj
 
 
-@eqx.filter_jit
+@flat_jit
 def unit_value_and_grad(w, args, static):
     """The one compiled model evaluation of a problem: ((f, objective), df/dw)."""
     return jax.value_and_grad(unit_objective, has_aux=True)(w, args, static)
 
 
-@eqx.filter_jit
+@flat_jit
 def feasibility(w, dyn, static):
     """g_k (>= 0 feasible) of every constraint at the unit-box point ``w``."""
     config, spec = eqx.combine(dyn, static)

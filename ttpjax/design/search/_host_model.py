@@ -75,9 +75,9 @@ class Signature:
 @functools.lru_cache(maxsize=MAX_EXECUTABLES)
 def executable(signature: Signature):
     """The AOT-compiled :func:`~ttpjax.design.search._common.unit_value_and_grad` for a
-    signature (compiled on the first call, then cached)."""
+    signature (compiled on the first call, then cached): a function of (w, args, static)."""
     s = signature
-    return unit_value_and_grad.lower(s.w, s.args, s.static).compile()
+    return unit_value_and_grad.compile(s.w, s.args, s.static)
 
 
 def prepare(static, w, args):

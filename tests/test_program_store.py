@@ -1,0 +1,144 @@
+"""The program store: a stored program gives the jit's values, and is found again without a
+trace only under the same static key and array types."""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from ttpjax import _program_store
+from ttpjax._dispatch import flat_jit
+
+TRACES = []
+
+
+@flat_jit
+def model(x, scale, mode):
+    TRACES.append((scale, mode))
+    y = jnp.sin(x) * scale
+    return {"y": y if mode == "plain" else jnp.cumsum(y), "total": jnp.sum(y)}
+
+
+@pytest.fixture
+def store(tmp_path, monkeypatch):
+    """The store on in a fresh folder, taking this file's functions as it takes ttpjax's;
+    this process's programs and the trace log cleared before and after."""
+    monkeypatch.setattr(_program_store, "_CODE_IN_DIGEST", ("ttpjax.", __name__))
+    _program_store._PROGRAMS.clear()
+    TRACES.clear()
+    _program_store.enable(tmp_path)
+    yield tmp_path
+    _program_store.enable(None)
+    _program_store._PROGRAMS.clear()
+
+
+def _files(path):
+    return sorted(p.name for p in path.glob("*.ttpjax-program"))
+
+
+def test_a_stored_program_is_read_back_without_a_trace_and_gives_the_same_values(store):
+    x = jnp.linspace(0.0, 2.0, 7)
+    first = model(x, 1.5, "plain")
+    assert TRACES == [(1.5, "plain")] and len(_files(store)) == 1
+    _program_store._PROGRAMS.clear()  # as a new process: only the file is left
+    again = model(x + 1.0, 1.5, "plain")
+    assert TRACES == [(1.5, "plain")]  # read, not traced
+    expected = np.sin(np.asarray(x) + 1.0) * 1.5
+    np.testing.assert_allclose(np.asarray(again["y"]), expected, rtol=1e-15, atol=1e-15)
+    np.testing.assert_allclose(float(again["total"]), expected.sum(), rtol=1e-14)
+    np.testing.assert_allclose(np.asarray(first["y"]), np.sin(np.asarray(x)) * 1.5,
+                               rtol=1e-15, atol=1e-15)
+
+
+def test_a_new_static_value_or_array_shape_is_a_new_program(store):
+    x = jnp.linspace(0.0, 2.0, 7)
+    model(x, 1.5, "plain")
+    model(x, 2.5, "plain")
+    model(x, 1.5, "cumulative")
+    out = model(jnp.linspace(0.0, 2.0, 9), 1.5, "plain")
+    assert len(TRACES) == 4 and len(_files(store)) == 4
+    assert out["y"].shape == (9,)
+    cum = model(x, 1.5, "cumulative")["y"]
+    np.testing.assert_allclose(np.asarray(cum), np.cumsum(np.sin(np.asarray(x)) * 1.5),
+                               rtol=1e-14)
+
+
+@flat_jit
+def apply(x, fn):
+    return fn(x)
+
+
+def test_a_static_value_without_a_faithful_text_is_not_stored(store, monkeypatch):
+    monkeypatch.setattr(_program_store, "_CODE_IN_DIGEST", ("ttpjax.",))  # a user's code
+    x = jnp.arange(3.0)
+    np.testing.assert_array_equal(np.asarray(apply(x, lambda v: v * 2.0)), [0.0, 2.0, 4.0])
+    np.testing.assert_array_equal(np.asarray(apply(x, lambda v: v * 3.0)), [0.0, 3.0, 6.0])
+    assert _files(store) == []  # a function from outside the digested code: never on disk
+
+
+def test_an_unreadable_file_is_replaced(store):
+    x = jnp.linspace(0.0, 2.0, 7)
+    model(x, 1.5, "plain")
+    (path,) = store.glob("*.ttpjax-program")
+    path.write_bytes(b"not a program")
+    _program_store._PROGRAMS.clear()
+    out = model(x, 1.5, "plain")
+    assert len(TRACES) == 2
+    np.testing.assert_allclose(np.asarray(out["y"]), np.sin(np.asarray(x)) * 1.5, rtol=1e-15)
+    _program_store._PROGRAMS.clear()
+    model(x, 1.5, "plain")
+    assert len(TRACES) == 2  # the replacement is read
+
+
+def test_a_call_inside_a_transformation_is_traced_in_line(store):
+    import jax
+
+    g = jax.grad(lambda s: model(jnp.ones(3), s, "plain")["total"])(jnp.asarray(2.0))
+    np.testing.assert_allclose(float(g), 3 * np.sin(1.0), rtol=1e-15)
+    assert _files(store) == []
+
+
+def test_functions_of_ttpjax_are_written_by_name_code_and_closure():
+    from ttpjax.design.constraints import _array_fn, _focal_fns
+
+    text = _program_store._text
+    assert text(_array_fn("imager.pixels_h")) == text(_array_fn("imager.pixels_h"))
+    assert text(_array_fn("imager.pixels_h")) != text(_array_fn("imager.pixels_v"))
+    assert "0x" not in text(_array_fn("imager.pixels_h"))
+    # two lambdas of one line: one qualified name, two codes
+    given, derived = (_focal_fns("imager.focal_length_cm", "imager.f_number", None, g)
+                      for g in (True, False))
+    assert given.__qualname__ == derived.__qualname__ and text(given) != text(derived)
+    with pytest.raises(_program_store._Unfaithful):
+        text(lambda: 0)
+    with pytest.raises(_program_store._Unfaithful):
+        text(np.zeros(10_000)[None].view(_Elided))
+
+
+class _Elided(np.ndarray):
+    def __repr__(self):
+        return "array([0., 0., ..., 0.])"
+
+
+
+class Tagged(eqx.Module):
+    value: jax.Array
+    label: str = eqx.field(static=True)
+    extra: jax.Array | None = None
+
+
+@flat_jit
+def doubled(tagged):
+    TRACES.append(tagged.label)
+    return Tagged(tagged.value * 2.0, tagged.label + "!")
+
+
+def test_an_equinox_module_comes_back_with_its_static_fields(store):
+    first = doubled(Tagged(jnp.arange(3.0), "a"))
+    _program_store._PROGRAMS.clear()
+    again = doubled(Tagged(jnp.ones(3), "a"))
+    assert TRACES == ["a"] and len(_files(store)) == 1
+    assert type(again) is Tagged and again.label == "a!" and again.extra is None
+    np.testing.assert_array_equal(np.asarray(again.value), [2.0, 2.0, 2.0])
+    np.testing.assert_array_equal(np.asarray(first.value), [0.0, 2.0, 4.0])

@@ -1,0 +1,245 @@
+"""Exported programs on disk, for the command line: a second run neither traces nor compiles.
+
+Why: JAX's persistent compilation cache (:mod:`ttpjax._compile_cache`) skips XLA's
+compile, but a command still traces and lowers its model, and for the gradient of a range
+that takes longer than running it. This store keeps the program of each entry point that
+goes through :func:`ttpjax._dispatch.flat_jit` (:func:`jax.export`, serialised StableHLO)
+and the executable it compiles to comes from the compilation cache.
+
+A program is stored under a digest of everything its trace depends on: the function (a
+function of ttpjax, by its module, name and the values it closes over), the static part of
+its arguments (their tree structure and non-array leaves, by ``repr`` with numpy printing
+every element to round-trip precision), the shape, dtype and weak type of every array
+leaf, the source of the ``ttpjax`` package, the jax and jaxlib versions, the platform and
+the float64 setting. Calls whose static part has no faithful text (a function from outside
+ttpjax, an object shown by its address, an elided array) are not stored: they compile as
+usual. A stored file that cannot be read (another version, a truncated write) is compiled
+again and replaced.
+
+The store is off unless :func:`enable` names a directory; the command line enables it
+beside the compilation cache. Python callers are left alone.
+"""
+
+from __future__ import annotations
+
+import copyreg
+import hashlib
+import io
+import os
+import pickle
+import re
+import sys
+import tempfile
+import types
+from pathlib import Path
+
+import jax
+import jaxlib
+import numpy as np
+
+try:  # a private name: without it no tree with a Module is stored (the round trip fails)
+    from equinox._module._flatten import MISSING as _EQX_MISSING
+except ImportError:
+    _EQX_MISSING = None
+
+from . import _jax  # noqa: F401  (float64 on)
+
+#: Bumped when the stored file's layout changes.
+FORMAT = 1
+
+_STATE = {"dir": None}
+#: (function, static key, array types) -> (compiled program, output tree): this process's
+#: programs, read or exported once.
+_PROGRAMS: dict = {}
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+#: The modules whose functions may be part of a key (their code is in the source digest).
+_CODE_IN_DIGEST = ("ttpjax.",)
+
+
+def enable(path) -> None:
+    """Keep programs in ``path`` (created when needed); None turns the store off."""
+    _STATE["dir"] = None if path is None else Path(path)
+
+
+def directory() -> Path | None:
+    """The store's directory, or None when it is off."""
+    return _STATE["dir"]
+
+
+def active(arrays) -> bool:
+    """Whether a call with these array leaves goes through the store: it is on and no
+    leaf is a tracer (a call inside a transformation is traced in line by its caller)."""
+    return _STATE["dir"] is not None and not any(isinstance(a, jax.core.Tracer)
+                                                 for a in arrays)
+
+
+def _types(arrays):
+    return tuple((tuple(np.shape(a)), str(a.dtype), bool(getattr(a, "weak_type", False)))
+                 for a in arrays)
+
+
+_SOURCE = {}
+
+
+def _source_digest() -> str:
+    """A digest of the ttpjax package's source files (its code and embedded scenarios)."""
+    if "digest" not in _SOURCE:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for path in sorted(root.rglob("*")):
+            if path.suffix in (".py", ".toml") and path.is_file():
+                h.update(str(path.relative_to(root)).encode())
+                h.update(path.read_bytes())
+        _SOURCE["digest"] = h.hexdigest()
+    return _SOURCE["digest"]
+
+
+class _Unfaithful(Exception):
+    """A static value without a text that determines it."""
+
+
+def _text(x) -> str:
+    """A text of a static value that two values share only if they trace alike, or
+    _Unfaithful.
+
+    Containers are written element by element; a function of ttpjax by its qualified name,
+    its code and the values it closes over and defaults to (the code's module globals are
+    in the source digest);
+    anything else by ``repr``, refused where that shows an address or elides elements.
+    """
+    if isinstance(x, (tuple, list)):
+        return f"{type(x).__name__}({', '.join(_text(v) for v in x)})"
+    if isinstance(x, dict):
+        return f"dict({', '.join(f'{_text(k)}: {_text(v)}' for k, v in x.items())})"
+    if isinstance(x, jax.tree_util.PyTreeDef):
+        return _tree_text(x)
+    if isinstance(x, types.FunctionType):
+        if not x.__module__.startswith(_CODE_IN_DIGEST):
+            raise _Unfaithful(x)  # a user's function: its code is not in the digest
+        cells = tuple(c.cell_contents for c in x.__closure__ or ())
+        return (f"function {x.__module__}.{x.__qualname__} {_code_text(x.__code__)}"
+                f"{_text(cells)}{_text(x.__defaults__ or ())}{_text(x.__kwdefaults__ or {})}")
+    if isinstance(x, type):
+        return f"type {x.__module__}.{x.__qualname__}"
+    with np.printoptions(threshold=sys.maxsize, floatmode="unique"):
+        text = repr(x)
+    if _ADDRESS.search(text) or "..." in text:
+        raise _Unfaithful(x)
+    return text
+
+
+def _code_text(code) -> str:
+    """A text of a code object: its bytecode, names and constants (two lambdas of one
+    function share a qualified name, not their code)."""
+    consts = ", ".join(_code_text(c) if isinstance(c, types.CodeType) else _text(c)
+                       for c in code.co_consts)
+    return f"code({code.co_code.hex()}; {' '.join(code.co_names)}; {consts})"
+
+
+def _tree_text(treedef) -> str:
+    """A text of a tree structure: each node's type, its static data and its children."""
+    if treedef.num_nodes == 1 and treedef.num_leaves == 1:
+        return "*"
+    kind, data = treedef.node_data()
+    children = ", ".join(_tree_text(c) for c in treedef.children())
+    return f"{kind.__module__}.{kind.__qualname__}[{_text(data)}]({children})"
+
+
+def _static_text(fn, key, avals) -> str | None:
+    """The text the digest is taken of, or None when the static part has no faithful
+    text."""
+    try:
+        static = _text((fn, key))
+    except _Unfaithful:
+        return None
+    return "\n".join([
+        f"format {FORMAT}", static, repr(avals),
+        _source_digest(), f"jax {jax.__version__} jaxlib {jaxlib.__version__}",
+        f"platform {jax.default_backend()} x64 {jax.config.jax_enable_x64}"])
+
+
+def _read(path: Path, text: str):
+    """(exported program, output tree) stored at ``path`` for ``text``, or None."""
+    try:
+        with open(path, "rb") as f:
+            stored_text, tree, blob = pickle.load(f)
+        if stored_text != text:
+            return None
+        return jax.export.deserialize(bytearray(blob)), pickle.loads(tree)
+    except Exception:  # missing, unreadable or from another version: export again
+        return None
+
+
+def _equinox_missing():
+    """equinox's marker of a field without a value, as its Modules flatten it: a pickled
+    tree structure of a Module must unpickle to that very object."""
+    return _EQX_MISSING
+
+
+def _dumps(obj) -> bytes:
+    """``pickle.dumps`` that writes equinox's marker as a reference to it."""
+    buffer = io.BytesIO()
+    pickler = pickle.Pickler(buffer)
+    pickler.dispatch_table = dict(copyreg.dispatch_table)
+    if _EQX_MISSING is not None:
+        pickler.dispatch_table[type(_EQX_MISSING)] = lambda _: (_equinox_missing, ())
+    pickler.dump(obj)
+    return buffer.getvalue()
+
+
+def _write(path: Path, text: str, exported, out_tree) -> None:
+    try:
+        tree = _dumps(out_tree)
+        if pickle.loads(tree) != out_tree:  # a node whose data does not survive pickling
+            return
+        data = pickle.dumps((text, tree, bytes(exported.serialize())))
+    except Exception:  # an output tree that does not pickle: this process keeps it
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except OSError:  # a read-only or full disk: the store is an optimisation
+        return
+
+
+def _export(flat, key, arrays):
+    """(exported program, output tree) of ``flat(key, arrays)`` traced now."""
+    out_trees = []
+
+    def leaves(*arrays):
+        out, tree = jax.tree.flatten(flat(key, list(arrays)))
+        out_trees.append(tree)
+        return out
+
+    leaves.__name__ = leaves.__qualname__ = flat.__name__  # the name compile logs show
+
+    exported = jax.export.export(jax.jit(leaves))(*arrays)
+    return exported, out_trees[0]
+
+
+def program(fn, flat, key, arrays):
+    """The compiled program of ``flat(key, arrays)`` (:func:`ttpjax._dispatch.flat_jit`'s
+    call of ``fn``), read from the store or exported and stored on the first call: a
+    function of array leaves of the same types that returns ``flat``'s output tree."""
+    avals = _types(arrays)
+    memo = (fn, key, avals)
+    found = _PROGRAMS.get(memo)
+    if found is None:
+        text = _static_text(fn, key, avals)
+        path = stored = None
+        if text is not None:
+            digest = hashlib.sha256(text.encode()).hexdigest()
+            path = _STATE["dir"] / f"{digest}.ttpjax-program"
+            stored = _read(path, text)
+        if stored is None:
+            stored = _export(flat, key, arrays)
+            if path is not None:
+                _write(path, text, *stored)
+        exported, out_tree = stored
+        found = (jax.jit(exported.call).lower(*arrays).compile(), out_tree)
+        _PROGRAMS[memo] = found
+    compiled, out_tree = found
+    return lambda arrays: jax.tree.unflatten(out_tree, compiled(*arrays))
