@@ -32,6 +32,8 @@ F_LOG_MAX = 50.0
 CUBIC_SAFE = 60.0  # |ln CTF_sys| above which a node is taken as clipped (it carries no shape)
 EDGE_SAFE_STEPS = 2  # safeguarded Newton/bisection steps for a band edge (no gradient)
 EDGE_NEWTON_STEPS = 3  # plain Newton steps after them: these carry the implicit derivative
+#: A safeguarded Newton step on t in [0, 1] this small is taken without the bracket test.
+EDGE_STEP_AT_ROOT = 1e-9
 
 
 class BandPrep(NamedTuple):
@@ -128,10 +130,13 @@ def _edge(coef, level, rising, lo, hi, start):
     for _ in range(EDGE_SAFE_STEPS):
         g = _poly(g0, t)
         slope = g0[1] + t * (2.0 * g0[2] + 3.0 * t * g0[3])
-        up = (g < 0.0) == rising  # the root lies above t
-        lo, hi = jnp.where(up, t, lo), jnp.where(up, hi, t)
         newton = t - safe_div(g, slope, 0.0)
-        t = jnp.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
+        # at the root to rounding, g's sign is noise: a bracket moved by it could exclude
+        # the root and send the step to the midpoint, so a step this small is taken as is
+        small = jnp.abs(newton - t) <= EDGE_STEP_AT_ROOT
+        up = (g < 0.0) == rising  # the root lies above t
+        lo, hi = jnp.where(up & ~small, t, lo), jnp.where(up | small, hi, t)
+        t = jnp.where(small | ((newton > lo) & (newton < hi)), newton, 0.5 * (lo + hi))
     for _ in range(EDGE_NEWTON_STEPS):
         g = a0 + t * (a1 + t * (a2 + t * a3))
         slope = a1 + t * (2.0 * a2 + 3.0 * t * a3)
