@@ -311,8 +311,8 @@ def test_smear_zeros_sign_and_identity():
 def test_vibration_zeros_and_identity():
     a = 0.1
     m = J(M.Vibration(a))
-    for z in J0_FIRST_ZEROS:
-        assert float(m(z / (2 * np.pi * a))) == pytest.approx(0.0, abs=1e-14)
+    for z in J0_FIRST_ZEROS:  # to J0's absolute accuracy, a few ulp of the terms it sums
+        assert float(m(z / (2 * np.pi * a))) == pytest.approx(0.0, abs=3e-14)
     # first minimum J0(3.8317) = -0.40276 (A&S Table 9.5: J1's first zero, J0 there)
     assert float(m(3.831705970207512 / (2 * np.pi * a))) == pytest.approx(
         -0.4027593957025531, rel=1e-12)

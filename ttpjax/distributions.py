@@ -57,6 +57,15 @@ def _z_phi(z: float) -> float:
     return 0.0 if math.isinf(z) else z * _std_pdf(z)
 
 
+def _inside(end: float, toward: float) -> float:
+    """The float next to an open domain end ``end``, toward ``toward``, and not subnormal
+    (a compiled program may flush subnormals to 0, which is the end itself): next to 0 it
+    is the smallest normal float."""
+    tiny = np.finfo(float).tiny
+    step = np.nextafter(end, toward)
+    return float(max(step, end + tiny) if toward > end else min(step, end - tiny))
+
+
 @dataclass(frozen=True)
 class Distribution:
     """One input's law: ``kind`` with ``loc``, ``scale`` (see the module docstring),
@@ -148,8 +157,8 @@ class Distribution:
             x = self.loc * jnp.exp(self.scale * ndtri(w))
         else:
             x = self.loc + w * (self.scale - self.loc)
-        lo = np.nextafter(self.lower, np.inf) if self.lower_open else self.lower
-        hi = np.nextafter(self.upper, -np.inf) if self.upper_open else self.upper
+        lo = _inside(self.lower, np.inf) if self.lower_open else self.lower
+        hi = _inside(self.upper, -np.inf) if self.upper_open else self.upper
         return jnp.clip(x, lo, hi)
 
     def quantile(self, q: float) -> float:
