@@ -18,8 +18,13 @@ venv: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/ttpjax demo
 
+# The default suite's time is mostly XLA compiling small programs: it compiles them with
+# the CPU backend's (LLVM's) optimisation off, which cuts that time by a third; values
+# agree with the default compilation to rounding. test-slow compiles as users do.
+FAST_COMPILE := --xla_backend_optimization_level=0
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n 2 tests
+	XLA_FLAGS="$(FAST_COMPILE) $$XLA_FLAGS" $(BIN)/python -m pytest -q -n 2 tests
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m slow tests
