@@ -18,7 +18,7 @@ from .atmosphere import Atmosphere, ContrastEnhancement
 from .ctf import Curves, log_ctf_sys, system_curves
 from .eye import observer_mtf
 from .grids import FrequencyGrid, default_grid
-from .performance import Target, arrayify, as_system
+from .performance import Target, arrayify, as_system, range_independent_curves
 from .system import System
 
 
@@ -74,15 +74,26 @@ def ctf_at_range(imager, target: Target, range_km, *, atmosphere: Atmosphere | N
     r = float(range_km)
     if not (np.isfinite(r) and r > 0.0):
         raise ValueError(f"range_km={range_km!r}: out of range; allowed: 0 < value (in km)")
-    return _ctf_at_range(arrayify(imager), arrayify(target), jnp.asarray(r, float),
-                         atmosphere if atmosphere is not None else Atmosphere(),
-                         enhancement if enhancement is not None else ContrastEnhancement(),
-                         grid if grid is not None else default_grid())
+    atmosphere = atmosphere if atmosphere is not None else Atmosphere()
+    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
+    grid = grid if grid is not None else default_grid()
+    target, r = arrayify(target), jnp.asarray(r, float)
+    if getattr(imager, "range_dependent", False) or atmosphere.turbulence is not None:
+        return _ctf_at_range(arrayify(imager), target, r, atmosphere, enhancement, grid)
+    # the curves of evaluate's compiled terms: no second compile of the System's curves
+    return _range_curves(range_independent_curves(imager, grid, enhancement), target, r,
+                         atmosphere, enhancement)
 
 
 @flat_jit
 def _ctf_at_range(imager, target, range_km, atmosphere, enhancement, grid):
     curves = system_curves(_system_at(atmosphere.turbulent(imager), range_km), grid)
+    return _range_curves(curves, target, range_km, atmosphere, enhancement)
+
+
+@flat_jit
+def _range_curves(curves, target, range_km, atmosphere, enhancement):
+    """CTF_sys H and V and the apparent contrast at ``range_km`` from a design's curves."""
     c, kappa, scale = enhancement.apply(target.contrast, atmosphere, range_km,
                                         curves.contrast_gain)
     ctf_h = jnp.exp(log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, kappa, scale))

@@ -354,6 +354,23 @@ def _range_independent_terms(imager, grid, enhancement):
     return _design_terms(imager, None, grid, enhancement)
 
 
+def range_independent_curves(imager, grid: FrequencyGrid | None = None,
+                             enhancement: ContrastEnhancement | None = None):
+    """The :class:`~ttpjax.ctf.Curves` of a range-independent imager (no turbulence), as an
+    eager :func:`evaluate` computes them: from its specialised System, by the executable
+    that evaluate and range_at_probability share.
+
+    Args:
+        imager: a System or a range-independent front end.
+        grid: the frequency grid (default :func:`ttpjax.default_grid`).
+        enhancement: default none (no contrast enhancement).
+    """
+    grid = grid if grid is not None else default_grid()
+    enhancement = enhancement if enhancement is not None else ContrastEnhancement()
+    system = _eager_imager(arrayify(imager), False)
+    return _range_independent_terms(system, grid, enhancement)[0]
+
+
 #: A front end's System, built in one compiled call (op by op it is ~5x slower).
 _system_of = flat_jit(as_system)
 
