@@ -142,3 +142,21 @@ def test_an_equinox_module_comes_back_with_its_static_fields(store):
     assert type(again) is Tagged and again.label == "a!" and again.extra is None
     np.testing.assert_array_equal(np.asarray(again.value), [2.0, 2.0, 2.0])
     np.testing.assert_array_equal(np.asarray(first.value), [0.0, 2.0, 4.0])
+
+
+@flat_jit
+def halved(x):
+    TRACES.append("halved")
+    return x * 0.5
+
+
+def test_a_stored_programs_output_keys_the_next_call_alike_in_every_run(store):
+    """The first run calls the next model on what a later run reads back (no weak types),
+    so the later run finds the program the first one stored."""
+    first = doubled(Tagged(halved(1.0), "w"))
+    assert len(_files(store)) == 2
+    _program_store._PROGRAMS.clear()
+    TRACES.clear()
+    again = doubled(Tagged(halved(1.0), "w"))
+    assert TRACES == [] and len(_files(store)) == 2
+    assert float(again.value) == float(first.value) == 1.0

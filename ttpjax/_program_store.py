@@ -187,12 +187,12 @@ def _dumps(obj) -> bytes:
     return buffer.getvalue()
 
 
-def _write(path: Path, text: str, exported, out_tree) -> None:
+def _write(path: Path, text: str, blob, out_tree) -> None:
     try:
         tree = _dumps(out_tree)
         if pickle.loads(tree) != out_tree:  # a node whose data does not survive pickling
             return
-        data = pickle.dumps((text, tree, bytes(exported.serialize())))
+        data = pickle.dumps((text, tree, bytes(blob)))
     except Exception:  # an output tree that does not pickle: this process keeps it
         return
     try:
@@ -235,9 +235,13 @@ def program(fn, flat, key, arrays):
             path = _STATE["dir"] / f"{digest}.ttpjax-program"
             stored = _read(path, text)
         if stored is None:
-            stored = _export(flat, key, arrays)
+            exported, out_tree = _export(flat, key, arrays)
+            blob = exported.serialize()
             if path is not None:
-                _write(path, text, *stored)
+                _write(path, text, blob, out_tree)
+            # run what a later process reads: a deserialised program's outputs carry no
+            # weak types, and a model called on them must see the same types in every run
+            stored = jax.export.deserialize(blob), out_tree
         exported, out_tree = stored
         found = (jax.jit(exported.call).lower(*arrays).compile(), out_tree)
         _PROGRAMS[memo] = found
