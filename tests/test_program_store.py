@@ -110,15 +110,18 @@ def test_functions_of_ttpjax_are_written_by_name_code_and_closure():
     given, derived = (_focal_fns("imager.focal_length_cm", "imager.f_number", None, g)
                       for g in (True, False))
     assert given.__qualname__ == derived.__qualname__ and text(given) != text(derived)
+    # a Module's repr shows an array field by its shape only: the text has every element
+    a, b = Tagged(jnp.zeros(3), "x"), Tagged(jnp.asarray([0.0, 0.0, 1e-300]), "x")
+    assert repr(a) == repr(b) and text(a) != text(b)
     with pytest.raises(_program_store._Unfaithful):
         text(lambda: 0)
     with pytest.raises(_program_store._Unfaithful):
-        text(np.zeros(10_000)[None].view(_Elided))
+        text(_Elided())
 
 
-class _Elided(np.ndarray):
+class _Elided:
     def __repr__(self):
-        return "array([0., 0., ..., 0.])"
+        return "Table(0.0, 0.1, ..., 9.9)"
 
 
 

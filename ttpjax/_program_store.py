@@ -23,6 +23,7 @@ beside the compilation cache. Python callers are left alone.
 from __future__ import annotations
 
 import copyreg
+import dataclasses
 import hashlib
 import io
 import os
@@ -102,9 +103,9 @@ def _text(x) -> str:
     """A text of a static value that two values share only if they trace alike, or
     _Unfaithful.
 
-    Containers are written element by element; a function of ttpjax by its qualified name,
-    its code and the values it closes over and defaults to (the code's module globals are
-    in the source digest);
+    Containers, arrays and dataclasses (equinox Modules too) are written element by element
+    and field by field; a function of ttpjax by its qualified name, its code and the values
+    it closes over and defaults to (the code's module globals are in the source digest);
     anything else by ``repr``, refused where that shows an address or elides elements.
     """
     if isinstance(x, (tuple, list)):
@@ -121,6 +122,13 @@ def _text(x) -> str:
                 f"{_text(cells)}{_text(x.__defaults__ or ())}{_text(x.__kwdefaults__ or {})}")
     if isinstance(x, type):
         return f"type {x.__module__}.{x.__qualname__}"
+    if isinstance(x, (np.ndarray, jax.Array)):  # every element (a Module's repr elides them)
+        x = np.asarray(x)
+        return f"array({_text(x.tolist())}, {x.dtype}, {x.shape})"
+    if dataclasses.is_dataclass(x):  # Modules too: every field, shown in its repr or not
+        fields = ", ".join(f"{f.name}={_text(getattr(x, f.name, None))}"
+                           for f in dataclasses.fields(x))
+        return f"{type(x).__module__}.{type(x).__qualname__}({fields})"
     with np.printoptions(threshold=sys.maxsize, floatmode="unique"):
         text = repr(x)
     if _ADDRESS.search(text) or "..." in text:
