@@ -163,3 +163,24 @@ def test_a_stored_programs_output_keys_the_next_call_alike_in_every_run(store):
     again = doubled(Tagged(halved(1.0), "w"))
     assert TRACES == [] and len(_files(store)) == 2
     assert float(again.value) == float(first.value) == 1.0
+
+
+@pytest.mark.slow
+def test_a_sweep_reads_its_stored_program_and_gives_the_jit_values(store):
+    from ttpjax.scenarios import load_config
+    from ttpjax.sweep import compile_sweep
+
+    config = load_config("report-4.5")
+    theta = np.array([[2.0], [10.0]])
+    kw = dict(ranges_km=[1.0, 3.0], chunk_size=2, probabilities=(0.5,))
+    stored = compile_sweep(config, ["imager.display.luminance_fL"], **kw)
+    assert stored.traces == 1 and len(_files(store)) == 1
+    _program_store._PROGRAMS.clear()
+    again = compile_sweep(config, ["imager.display.luminance_fL"], **kw)
+    assert again.traces == 0  # read from the store
+    _program_store.enable(None)
+    plain = compile_sweep(config, ["imager.display.luminance_fL"], **kw)
+    want, got = plain.run(theta), again.run(theta)
+    assert set(got) == set(want)
+    for k in want:
+        np.testing.assert_array_equal(got[k], want[k])

@@ -213,7 +213,7 @@ def _write(path: Path, text: str, blob, out_tree) -> None:
         return
 
 
-def _export(flat, key, arrays):
+def _export(flat, key, arrays, sharding=None):
     """(exported program, output tree) of ``flat(key, arrays)`` traced now."""
     out_trees = []
 
@@ -224,26 +224,39 @@ def _export(flat, key, arrays):
 
     leaves.__name__ = leaves.__qualname__ = flat.__name__  # the name compile logs show
 
-    exported = jax.export.export(jax.jit(leaves))(*arrays)
+    exported = jax.export.export(_jit(leaves, sharding))(*arrays)
     return exported, out_trees[0]
 
 
-def program(fn, flat, key, arrays):
+def _jit(f, sharding):
+    return jax.jit(f) if sharding is None else jax.jit(f, in_shardings=sharding,
+                                                       out_shardings=sharding)
+
+
+def program(fn, flat, key, arrays, sharding=None):
     """The compiled program of ``flat(key, arrays)`` (:func:`ttpjax._dispatch.flat_jit`'s
     call of ``fn``), read from the store or exported and stored on the first call: a
-    function of array leaves of the same types that returns ``flat``'s output tree."""
-    avals = _types(arrays)
-    memo = (fn, key, avals)
-    found = _PROGRAMS.get(memo)
-    if found is None:
+    function of array leaves of the same types that returns ``flat``'s output tree.
+
+    ``arrays`` may be shapes (``jax.ShapeDtypeStruct``); ``sharding``: the one sharding of
+    every input and output (a sweep's chunks over its devices), or None."""
+    avals = _types(arrays) + (() if sharding is None else (repr(sharding),))
+    memo, text = (fn, key, avals), None
+    try:
+        hash(memo)
+    except TypeError:  # a key of dicts (a sweep's config): known by its text
         text = _static_text(fn, key, avals)
+        memo = None if text is None else text
+    found = None if memo is None else _PROGRAMS.get(memo)
+    if found is None:
+        text = text or _static_text(fn, key, avals)
         path = stored = None
         if text is not None:
             digest = hashlib.sha256(text.encode()).hexdigest()
             path = _STATE["dir"] / f"{digest}.ttpjax-program"
             stored = _read(path, text)
         if stored is None:
-            exported, out_tree = _export(flat, key, arrays)
+            exported, out_tree = _export(flat, key, arrays, sharding)
             blob = exported.serialize()
             if path is not None:
                 _write(path, text, blob, out_tree)
@@ -251,7 +264,8 @@ def program(fn, flat, key, arrays):
             # weak types, and a model called on them must see the same types in every run
             stored = jax.export.deserialize(blob), out_tree
         exported, out_tree = stored
-        found = (jax.jit(exported.call).lower(*arrays).compile(), out_tree)
-        _PROGRAMS[memo] = found
+        found = (_jit(exported.call, sharding).lower(*arrays).compile(), out_tree)
+        if memo is not None:
+            _PROGRAMS[memo] = found
     compiled, out_tree = found
     return lambda arrays: jax.tree.unflatten(out_tree, compiled(*arrays))

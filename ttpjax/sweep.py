@@ -49,6 +49,7 @@ import numpy as np
 from jax.experimental import multihost_utils
 from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
+from . import _program_store
 from .config_paths import get_value, set_value
 from .grids import FrequencyGrid, default_grid
 from .params import ParameterError
@@ -173,7 +174,16 @@ class CompiledSweep:
         t0 = time.perf_counter()
         spec = jax.ShapeDtypeStruct((self.chunk_size, len(self.paths)), jnp.float64,
                                     sharding=self.sharding)
-        self.compiled = self._fn.lower(spec).compile()
+        if _program_store.active([]):  # the command line: read the program a run stored
+            key = (config, self.paths, self.range_km, self.chunk_size, grid, self.outputs,
+                   band_limit_h, band_limit_v, self.probabilities)
+            def chunk(_, arrays):
+                return local(arrays[0])
+
+            exe = _program_store.program(_sweep_program, chunk, key, [spec], self.sharding)
+            self.compiled = lambda params: exe([params])
+        else:
+            self.compiled = self._fn.lower(spec).compile()
         self.compile_seconds = time.perf_counter() - t0
 
     def put(self, params: np.ndarray):
@@ -248,6 +258,11 @@ class CompiledSweep:
                 on_chunk(i, outputs)
             bar.update(stop - start)
         return result
+
+
+def _sweep_program():
+    """The identity of a :class:`CompiledSweep`'s program in the program store
+    (:mod:`ttpjax._program_store`): the sweep's settings are its key."""
 
 
 def compile_sweep(config, paths: Sequence[str], *, ranges_km=None, chunk_size=None,
