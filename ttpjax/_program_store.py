@@ -2,9 +2,11 @@
 
 Why: JAX's persistent compilation cache (:mod:`ttpjax._compile_cache`) skips XLA's
 compile, but a command still traces and lowers its model, and for the gradient of a range
-that takes longer than running it. This store keeps the program of each entry point that
-goes through :func:`ttpjax._dispatch.flat_jit` (:func:`jax.export`, serialised StableHLO)
-and the executable it compiles to comes from the compilation cache.
+that takes longer than running it. This store keeps the program (:func:`jax.export`,
+serialised StableHLO) of each entry point that goes through
+:func:`ttpjax._dispatch.flat_jit` and of each compiled sweep
+(:class:`ttpjax.sweep.CompiledSweep`); the executable it compiles to comes from the
+compilation cache.
 
 A program is stored under a digest of everything its trace depends on: the function (a
 function of ttpjax, by its module, name and the values it closes over), the static part of
