@@ -9,14 +9,15 @@ serialised StableHLO) of each entry point that goes through
 compilation cache.
 
 A program is stored under a digest of everything its trace depends on: the function (a
-function of ttpjax, by its module, name and the values it closes over), the static part of
-its arguments (their tree structure and non-array leaves, by ``repr`` with numpy printing
-every element to round-trip precision), the shape, dtype and weak type of every array
-leaf, the source of the ``ttpjax`` package, the jax and jaxlib versions, the platform and
-the float64 setting. Calls whose static part has no faithful text (a function from outside
-ttpjax, an object shown by its address, an elided array) are not stored: they compile as
-usual. A stored file that cannot be read (another version, a truncated write) is compiled
-again and replaced.
+function of ttpjax, by its module, name, code and the values it closes over), the static
+part of its arguments (their tree structure and non-array leaves, written out by
+:func:`_text`: containers, arrays and dataclasses element by element, other values by a
+``repr`` that round-trips), the shape, dtype and weak type of every array leaf, the source
+of the ``ttpjax`` package, the jax and jaxlib versions, the platform and the float64
+setting. Calls whose static part has no faithful text (a function from outside ttpjax, an
+object shown by its address, an elided repr) are not stored: they compile as usual. A
+stored file that cannot be read (another version, a truncated write) is compiled again and
+replaced.
 
 The store is off unless :func:`enable` names a directory; the command line enables it
 beside the compilation cache. Python callers are left alone.
@@ -64,16 +65,15 @@ def enable(path) -> None:
     _STATE["dir"] = None if path is None else Path(path)
 
 
-def directory() -> Path | None:
-    """The store's directory, or None when it is off."""
-    return _STATE["dir"]
+def enabled() -> bool:
+    """Whether the store is on (:func:`enable` named a directory)."""
+    return _STATE["dir"] is not None
 
 
 def active(arrays) -> bool:
     """Whether a call with these array leaves goes through the store: it is on and no
     leaf is a tracer (a call inside a transformation is traced in line by its caller)."""
-    return _STATE["dir"] is not None and not any(isinstance(a, jax.core.Tracer)
-                                                 for a in arrays)
+    return enabled() and not any(isinstance(a, jax.core.Tracer) for a in arrays)
 
 
 def _types(arrays):

@@ -174,9 +174,10 @@ class CompiledSweep:
         t0 = time.perf_counter()
         spec = jax.ShapeDtypeStruct((self.chunk_size, len(self.paths)), jnp.float64,
                                     sharding=self.sharding)
-        if _program_store.active([]):  # the command line: read the program a run stored
+        if _program_store.enabled():  # the command line: read the program a run stored
             key = (config, self.paths, self.range_km, self.chunk_size, grid, self.outputs,
                    band_limit_h, band_limit_v, self.probabilities)
+
             def chunk(_, arrays):
                 return local(arrays[0])
 
