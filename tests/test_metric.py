@@ -25,6 +25,17 @@ def _curve(name):
     return lnctf, curves.magnification
 
 
+def weighted_bands(prep, levels, magnification, limit, weights, dense):
+    """sum w TTP + sum sqrt(w) F_J at ``levels``, by band_eval or (``dense``) the
+    every-interval rule level by level: one scalar whose gradient tests both outputs."""
+    if dense:
+        ttp, fj = jax.vmap(lambda lv: M._band_eval_dense(prep, lv, magnification, GRID,
+                                                         limit))(levels)
+    else:
+        ttp, fj = M.band_eval(prep, levels, magnification, GRID, limit)
+    return jnp.sum(weights * ttp) + jnp.sum(jnp.sqrt(weights) * fj)
+
+
 def test_no_band_is_exactly_zero_and_ttp_is_continuous_across_nodes():
     lnctf, smag = _curve("report-4.5")
     prep = M.band_prep(lnctf, GRID)
@@ -121,13 +132,7 @@ def test_band_eval_gradient_equals_the_every_interval_rule():
 
     def objective(x, curve, dense):
         prep = M.band_prep(curve * x[0] + x[1], GRID)
-        mag, limit = smag * x[3], 0.5 * x[4]
-        if dense:
-            ttp, fj = jax.vmap(lambda lv: M._band_eval_dense(prep, lv + x[2], mag, GRID,
-                                                             limit))(LEVELS)
-        else:
-            ttp, fj = M.band_eval(prep, LEVELS + x[2], mag, GRID, limit)
-        return jnp.sum(weights * ttp) + jnp.sum(jnp.sqrt(weights) * fj)
+        return weighted_bands(prep, LEVELS + x[2], smag * x[3], 0.5 * x[4], weights, dense)
 
     x0 = jnp.asarray([1.0, 0.01, 0.02, 1.0, 1.0])
     want, got = (jax.jit(jax.grad(objective), static_argnums=2) for _ in range(2))

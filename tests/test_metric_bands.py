@@ -19,6 +19,7 @@ from scipy.integrate import quad
 from scipy.special import erf
 
 import ttpjax
+from tests.test_metric import weighted_bands
 from ttpjax import metric as M
 from ttpjax.ctf import log_ctf_sys, system_curves
 from ttpjax.grids import make_grid
@@ -191,12 +192,7 @@ def test_band_eval_equals_the_every_interval_rule_on_curves_with_several_dips():
     def objective(x, curve, levels, dense):
         prep = M.band_prep(curve * x[0] + x[1], GRID)
         limit = SMAG * math.exp(S[140]) * x[3]
-        if dense:
-            ttp, fj = jax.vmap(lambda lv: M._band_eval_dense(prep, lv + x[2], SMAG, GRID,
-                                                             limit))(levels)
-        else:
-            ttp, fj = M.band_eval(prep, levels + x[2], SMAG, GRID, limit)
-        return jnp.sum(weights * ttp) + jnp.sum(jnp.sqrt(weights) * fj)
+        return weighted_bands(prep, levels + x[2], SMAG, limit, weights, dense)
 
     grad = jax.jit(jax.grad(objective), static_argnums=3)
     x0 = jnp.asarray([1.0, 0.0, 0.0, 1.0])
