@@ -603,14 +603,25 @@ def _log_range_root(model, p, *, grid, bounds, measured):
 @_log_range_root.def_jvp
 def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
     """Implicit function theorem: dx = -(dF/dtheta . dtheta) / (dF/dx) at each root; 0 where
-    p is not bracketed (the end is returned, whatever the design)."""
+    p is not bracketed (the end is returned, whatever the design).
+
+    Both derivatives come from one linearisation of the residual at the root, so its
+    derivative pieces (the TTP bands' cut intervals) are built once, not once per JVP."""
     model, p = primals
     x = _log_range_root(model, p, grid=grid, bounds=bounds, measured=measured)
     inside = (x >= bounds[0]) & (x <= bounds[1])
     xc = jnp.clip(x, *bounds)
-    kw = dict(grid=grid, measured=measured)
-    _, d_f = eqx.filter_jvp(lambda m, q: _residual(m, q, xc, **kw), primals, tangents)
-    _, f_x = jax.jvp(lambda y: _residual(model, p, y, **kw), (xc,), (jnp.ones_like(xc),))
+    dyn, static = eqx.partition(primals, eqx.is_inexact_array)
+
+    def residual(d, y):
+        return _residual(*eqx.combine(d, static), y, grid=grid, measured=measured)
+
+    _, linear = jax.linearize(residual, dyn, xc)
+    none = lambda v: v is None  # noqa: E731
+    d_dyn = jax.tree.map(lambda d, t: None if d is None else jnp.zeros_like(d) if t is None
+                         else t, dyn, tangents, is_leaf=none)
+    d_f = linear(d_dyn, jnp.zeros_like(xc))
+    f_x = linear(jax.tree.map(jnp.zeros_like, dyn), jnp.ones_like(xc))
     ok = inside & (f_x != 0.0)
     return x, jnp.where(ok, -d_f / jnp.where(ok, f_x, 1.0), 0.0)
 
