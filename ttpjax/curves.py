@@ -140,21 +140,35 @@ def mtf_budget(imager, range_km, frequency, direction="h") -> dict[str, np.ndarr
     if direction not in ("h", "v"):
         raise ValueError(f"mtf_budget(direction={direction!r}): use 'h' or 'v'")
     system = system_at(imager, range_km)
-    f = jnp.asarray(frequency, float)
-    out, total = {}, np.ones(f.shape)
-    chains = ((system.h_pre, system.h_post) if direction == "h"
-              else (system.v_pre, system.v_post))
-    for where, chain in zip(("pre", "post"), chains):
-        for comp in chain:
-            label = f"{where}: {component_name(comp)}"
-            while label in out:
-                label += "'"
-            val = np.asarray(comp(f), float)
-            out[label] = val
-            total = total * val
-    smag = jnp.asarray(system.magnification, float)
-    eye = np.asarray(observer_mtf(system.observer, f / smag,
-                                  jnp.asarray(system.luminance_fL, float)), float)
+    components, eye = (np.asarray(v, float) for v in
+                       _budget_values(system, jnp.asarray(frequency, float), direction))
+    out, total = {}, np.ones(eye.shape)
+    labels = [f"{where}: {component_name(comp)}"
+              for where, chain in zip(("pre", "post"), _chains(system, direction))
+              for comp in chain]
+    for label, val in zip(labels, components):
+        while label in out:
+            label += "'"
+        out[label] = val
+        total = total * val
     out["eye (at f / SMAG)"] = eye
     out["system x eye"] = total * eye
     return out
+
+
+@flat_jit
+def _budget_values(system: System, f, direction):
+    """(each component's MTF stacked in chain order (pre, then post), the eye's MTF at
+    f / SMAG) in one direction of ``system``: one compiled call, not an op-by-op one per
+    component."""
+    comps = [jnp.broadcast_to(comp(f), f.shape)
+             for chain in _chains(system, direction) for comp in chain]
+    smag = jnp.asarray(system.magnification, float)
+    eye = observer_mtf(system.observer, f / smag, jnp.asarray(system.luminance_fL, float))
+    return (jnp.stack(comps) if comps else jnp.zeros((0,) + f.shape)), eye
+
+
+def _chains(system: System, direction):
+    """(pre-sampling chain, post-sampling chain) of ``system`` in ``direction`` (h or v)."""
+    return ((system.h_pre, system.h_post) if direction == "h"
+            else (system.v_pre, system.v_post))
