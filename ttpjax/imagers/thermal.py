@@ -67,6 +67,7 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._dispatch import flat_jit
 from .._numerics import as_float
 from .._numerics import concrete as _concrete
 from ..display import Display, check_glare, display_from_config
@@ -781,7 +782,11 @@ def netd_mK(imager):
     or None for a front end that is not thermal."""
     if not isinstance(imager, ThermalImager):
         return None
-    return 1e3 * float(imager.netd_K())
+    return 1e3 * float(_netd_K(imager))
+
+
+#: :meth:`ThermalImager.netd_K` in one compiled call (op by op it is some twenty).
+_netd_K = flat_jit(ThermalImager.netd_K)
 
 
 def staring_imager(*, f_number, focal_length_cm, pitch_um, display,
