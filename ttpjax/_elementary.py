@@ -68,27 +68,27 @@ def _sincos_pi(x):
 
 
 @jax.custom_jvp
+def _sincos(x):
+    """(sin(pi x), cos(pi x)) with the derivative (pi cos(pi x), -pi sin(pi x)) dx from
+    one evaluation: the JVP of either costs one pair of polynomials, not two."""
+    return _sincos_pi(x)
+
+
+@_sincos.defjvp
+def _sincos_jvp(primals, tangents):
+    (x,), (dx,) = primals, tangents
+    s, c = _sincos(x)
+    return (s, c), (math.pi * c * dx, -math.pi * s * dx)
+
+
 def sin_pi(x):
     """sin(pi x), float64, with exact argument reduction (see the module docstring)."""
-    return _sincos_pi(x)[0]
+    return _sincos(jnp.asarray(x, float))[0]
 
 
-@jax.custom_jvp
 def cos_pi(x):
     """cos(pi x), float64, with exact argument reduction (see the module docstring)."""
-    return _sincos_pi(x)[1]
-
-
-@sin_pi.defjvp
-def _sin_pi_jvp(primals, tangents):
-    (x,), (dx,) = primals, tangents
-    return sin_pi(x), math.pi * cos_pi(x) * dx
-
-
-@cos_pi.defjvp
-def _cos_pi_jvp(primals, tangents):
-    (x,), (dx,) = primals, tangents
-    return cos_pi(x), -math.pi * sin_pi(x) * dx
+    return _sincos(jnp.asarray(x, float))[1]
 
 
 def _asin_small(x):
