@@ -345,15 +345,17 @@ def _pieces_at(idx, valid, coef, end, t_lim, dips, levels, grid, jac):
                                   materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
-    v, top = pieces(c_k, t_k, lev)
-    best, top_best = _first_max(top)
     if not jac:
-        return _sum_pieces(v), top_best, ()
-    # one JVP, vmapped over the 6 unit directions (4 coefficients, t_lim, level)
+        v, top = pieces(c_k, t_k, lev)
+        return _sum_pieces(v), _first_max(top)[1], ()
+    # one linearisation, its linear map vmapped over the 6 unit directions (4 coefficients,
+    # t_lim, level)
+    (v, top), linear = jax.linearize(pieces, c_k, t_k, lev)
+    best, top_best = _first_max(top)
     eye = jnp.eye(6)[:, :, None, None]
     units = (eye[:, :4] * jnp.ones_like(c_k)[None], eye[:, 4] * jnp.ones_like(t_k)[None],
              eye[:, 5] * jnp.ones_like(t_k)[None])
-    dv, dtop = jax.vmap(lambda u: jax.jvp(pieces, (c_k, t_k, lev), u)[1])(units)  # (6, m, R)
+    dv, dtop = jax.vmap(lambda u: linear(*u))(units)  # (6, m, R)
     cols = jnp.broadcast_to(jnp.arange(r)[None, :], idx.shape)
     gc = jnp.zeros((4, r, n)).at[:, cols, idx].add(dv[:4])
     gt = jnp.zeros((r, n)).at[cols, idx].add(dv[4])
