@@ -141,7 +141,7 @@ def mtf_budget(imager, range_km, frequency, direction="h") -> dict[str, np.ndarr
         raise ValueError(f"mtf_budget(direction={direction!r}): use 'h' or 'v'")
     system = system_at(imager, range_km)
     components, eye = (np.asarray(v, float) for v in
-                       _budget_values(system, jnp.asarray(frequency, float), direction))
+                       _budget_values(system, jnp.asarray(frequency, float))[direction])
     out, total = {}, np.ones(eye.shape)
     labels = [f"{where}: {component_name(comp)}"
               for where, chain in zip(("pre", "post"), _chains(system, direction))
@@ -157,15 +157,18 @@ def mtf_budget(imager, range_km, frequency, direction="h") -> dict[str, np.ndarr
 
 
 @flat_jit
-def _budget_values(system: System, f, direction):
-    """(each component's MTF stacked in chain order (pre, then post), the eye's MTF at
-    f / SMAG) in one direction of ``system``: one compiled call, not an op-by-op one per
-    component."""
-    comps = [jnp.broadcast_to(comp(f), f.shape)
-             for chain in _chains(system, direction) for comp in chain]
+def _budget_values(system: System, f):
+    """{direction: (each component's MTF stacked in chain order (pre, then post), the
+    eye's MTF at f / SMAG)} for h and v: one compiled call for both directions, not an
+    op-by-op one per component."""
     smag = jnp.asarray(system.magnification, float)
     eye = observer_mtf(system.observer, f / smag, jnp.asarray(system.luminance_fL, float))
-    return (jnp.stack(comps) if comps else jnp.zeros((0,) + f.shape)), eye
+    out = {}
+    for direction in ("h", "v"):
+        comps = [jnp.broadcast_to(comp(f), f.shape)
+                 for chain in _chains(system, direction) for comp in chain]
+        out[direction] = (jnp.stack(comps) if comps else jnp.zeros((0,) + f.shape)), eye
+    return out
 
 
 def _chains(system: System, direction):
