@@ -19,12 +19,18 @@ demo: $(STAMP)
 	$(BIN)/ttpjax demo
 
 # The default suite's time is mostly XLA compiling small programs: it compiles them with
-# the CPU backend's (LLVM's) optimisation off, which cuts that time by a third; values
-# agree with the default compilation to rounding. test-slow compiles as users do.
+# the CPU backend's (LLVM's) optimisation off and, where this jaxlib has them (an unknown
+# XLA flag aborts the process, so it is tried first), the older CPU fusion emitters,
+# quicker to compile; values agree with the default compilation to rounding. test-slow
+# compiles as users do.
 FAST_COMPILE := --xla_backend_optimization_level=0
+LEGACY_EMITTERS := --xla_cpu_use_fusion_emitters=false
 
 test: $(STAMP)
-	XLA_FLAGS="$(FAST_COMPILE) $$XLA_FLAGS" $(BIN)/python -m pytest -q -n 2 tests
+	flags="$(FAST_COMPILE)"; \
+	if XLA_FLAGS="$(LEGACY_EMITTERS)" $(BIN)/python -c "import jax.numpy as n; n.ones(1) + 1" \
+	    >/dev/null 2>&1; then flags="$$flags $(LEGACY_EMITTERS)"; fi; \
+	XLA_FLAGS="$$flags $$XLA_FLAGS" $(BIN)/python -m pytest -q -n 2 tests
 
 test-slow: $(STAMP)
 	$(BIN)/python -m pytest -q -n 2 -m slow tests
