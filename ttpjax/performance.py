@@ -617,9 +617,9 @@ def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
         return _residual(*eqx.combine(d, static), y, grid=grid, measured=measured)
 
     _, linear = jax.linearize(residual, dyn, xc)
-    none = lambda v: v is None  # noqa: E731
+    # the tangents with their symbolic zeros (None) made explicit, in dyn's structure
     d_dyn = jax.tree.map(lambda d, t: None if d is None else jnp.zeros_like(d) if t is None
-                         else t, dyn, tangents, is_leaf=none)
+                         else t, dyn, tangents, is_leaf=lambda v: v is None)
     d_f = linear(d_dyn, jnp.zeros_like(xc))
     f_x = linear(jax.tree.map(jnp.zeros_like, dyn), jnp.ones_like(xc))
     ok = inside & (f_x != 0.0)
