@@ -144,7 +144,7 @@ def mtf_budget(imager, range_km, frequency, direction="h") -> dict[str, np.ndarr
                        _budget_values(system, jnp.asarray(frequency, float))[direction])
     out, total = {}, np.ones(eye.shape)
     labels = [f"{where}: {component_name(comp)}"
-              for where, chain in zip(("pre", "post"), _chains(system, direction))
+              for where, chain in zip(("pre", "post"), system.chains(direction))
               for comp in chain]
     for label, val in zip(labels, components):
         while label in out:
@@ -166,12 +166,7 @@ def _budget_values(system: System, f):
     out = {}
     for direction in ("h", "v"):
         comps = [jnp.broadcast_to(comp(f), f.shape)
-                 for chain in _chains(system, direction) for comp in chain]
+                 for chain in system.chains(direction) for comp in chain]
         out[direction] = (jnp.stack(comps) if comps else jnp.zeros((0,) + f.shape)), eye
     return out
 
-
-def _chains(system: System, direction):
-    """(pre-sampling chain, post-sampling chain) of ``system`` in ``direction`` (h or v)."""
-    return ((system.h_pre, system.h_post) if direction == "h"
-            else (system.v_pre, system.v_post))

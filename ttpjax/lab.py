@@ -56,7 +56,7 @@ from .ctf import display_modulation, system_curves
 from .eye import observer_mtf
 from .grids import FrequencyGrid, default_grid
 from .performance import arrayify, as_system
-from .system import System, chain_mtf
+from .system import chain_mtf
 
 LAB_NODES = 8193  # odd, for Simpson's rule
 MTF_FLOOR = 1e-7
@@ -76,14 +76,6 @@ def _simpson(n=LAB_NODES):
 def _search_grid():
     """Object-space frequencies (cy/mrad) scanned for the end of the MTF: 1e-3 .. 1e5."""
     return np.geomspace(1e-3, 1e5, 801)
-
-
-def _chains(system: System, direction: str):
-    if direction == "h":
-        return (system.h_pre, system.h_post), (system.v_pre, system.v_post)
-    if direction == "v":
-        return (system.v_pre, system.v_post), (system.h_pre, system.h_post)
-    raise ValueError(f"direction={direction!r}: use 'h' or 'v'")
 
 
 def _top_frequency(values, freq):
@@ -123,7 +115,8 @@ def _freq(frequency):
 def _bar_modulation(system, xi, bars, direction):
     width = 0.5 / xi  # W, mrad
     length = (5.0 if bars == 3 else 7.0) * width
-    (pre, post), (pre_o, post_o) = _chains(system, direction)
+    (pre, post), (pre_o, post_o) = (system.chains(direction),
+                                    system.chains("v" if direction == "h" else "h"))
     smag = jnp.asarray(system.magnification, float)
     lum = jnp.asarray(system.luminance_fL, float)
 

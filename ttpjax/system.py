@@ -113,6 +113,14 @@ class System(eqx.Module):
     sample_pitch_v_mrad: jnp.ndarray | None = None
     peak_search: tuple[bool, bool] | None = eqx.field(static=True, default=None)
 
+    def chains(self, direction: str) -> tuple[tuple, tuple]:
+        """(pre-sampling, post-sampling) MTF chain of ``direction``, ``"h"`` or ``"v"``."""
+        if direction == "h":
+            return self.h_pre, self.h_post
+        if direction == "v":
+            return self.v_pre, self.v_post
+        raise ValueError(f"direction={direction!r}: use 'h' or 'v'")
+
 
 def may_exceed_one(pre: tuple[MTF, ...], post: tuple[MTF, ...]) -> bool:
     """Whether the signal chain pre + post can peak above 1 (Section 4.4): only when one of
