@@ -1,8 +1,10 @@
-"""JAX's persistent compilation cache for the command line: where it lives, turning it on.
+"""How the command line compiles: JAX's persistent compilation cache and XLA's options.
 
 The ``ttpjax`` program keeps what JAX compiles in a user cache directory, so the second
-run of a command reads its programs instead of compiling them again. Python callers are
-left alone: ``jax.config.update("jax_compilation_cache_dir", ...)`` is theirs to set.
+run of a command reads its programs instead of compiling them again, and compiles its
+programs with :data:`FAST_COMPILE_OPTIONS` where this jaxlib knows them. Python callers
+are left alone: ``jax.config.update("jax_compilation_cache_dir", ...)`` and their
+compiler options are theirs to set.
 """
 
 from __future__ import annotations
@@ -12,6 +14,10 @@ from pathlib import Path
 
 #: Environment variable: the compile cache's directory, or ``0``/``off`` for no cache.
 COMPILE_CACHE_ENV = "TTPJAX_COMPILE_CACHE"
+#: XLA options of the command line's programs: XLA's older CPU fusion emitters, which
+#: compile a ttpjax model in markedly less time and run it as fast (the command line's
+#: programs run for milliseconds after compiling for seconds; see benchmarks/RESULTS.md).
+FAST_COMPILE_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
 
 
 def compile_cache_dir(environ=None) -> Path | None:
@@ -46,6 +52,22 @@ def compile_cache_settings(path: Path) -> dict:
         "jax_persistent_cache_min_compile_time_secs": 0.0,
         "jax_persistent_cache_min_entry_size_bytes": -1,  # no size minimum
     }
+
+
+def compiler_options(options=None) -> dict:
+    """The subset of ``options`` (default :data:`FAST_COMPILE_OPTIONS`) that this jaxlib
+    accepts, each tried on a one-operation program (an unknown option raises; a jaxlib
+    that dropped one compiles as it does by default)."""
+    import jax
+
+    accepted = {}
+    for key, value in (FAST_COMPILE_OPTIONS if options is None else options).items():
+        try:
+            jax.jit(lambda x: x + 1.0).lower(1.0).compile(compiler_options={key: value})
+        except Exception:  # noqa: BLE001  (jaxlib's error type for an unknown option varies)
+            continue
+        accepted[key] = value
+    return accepted
 
 
 def program_store_dir(path: Path) -> Path:

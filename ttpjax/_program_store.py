@@ -20,7 +20,9 @@ stored file that cannot be read (another version, a truncated write) is compiled
 replaced.
 
 The store is off unless :func:`enable` names a directory; the command line enables it
-beside the compilation cache. Python callers are left alone.
+beside the compilation cache, with its XLA compiler options
+(:func:`ttpjax._compile_cache.compiler_options`), which every program the store runs is
+compiled with. Python callers are left alone.
 """
 
 from __future__ import annotations
@@ -51,7 +53,7 @@ from . import _jax  # noqa: F401  (float64 on)
 #: Bumped when the stored file's layout changes.
 FORMAT = 1
 
-_STATE = {"dir": None}
+_STATE = {"dir": None, "options": None}
 #: (function, static key, array types) -> (compiled program, output tree): this process's
 #: programs, read or exported once.
 _PROGRAMS: dict = {}
@@ -60,9 +62,12 @@ _ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
 _CODE_IN_DIGEST = ("ttpjax.",)
 
 
-def enable(path) -> None:
-    """Keep programs in ``path`` (created when needed); None turns the store off."""
+def enable(path, compiler_options=None) -> None:
+    """Keep programs in ``path`` (created when needed) and compile them with XLA's
+    ``compiler_options`` (a dict, or None for XLA's defaults); ``path`` None turns the store
+    off."""
     _STATE["dir"] = None if path is None else Path(path)
+    _STATE["options"] = dict(compiler_options) if compiler_options else None
 
 
 def enabled() -> bool:
@@ -266,7 +271,8 @@ def program(fn, flat, key, arrays, sharding=None):
             # weak types, and a model called on them must see the same types in every run
             stored = jax.export.deserialize(blob), out_tree
         exported, out_tree = stored
-        found = (_jit(exported.call, sharding).lower(*arrays).compile(), out_tree)
+        lowered = _jit(exported.call, sharding).lower(*arrays)
+        found = (lowered.compile(compiler_options=_STATE["options"]), out_tree)
         if memo is not None:
             _PROGRAMS[memo] = found
     compiled, out_tree = found
