@@ -104,3 +104,37 @@ def test_specialise_prunes_identities_and_decides_the_peak_search(gain_h):
                                    np.asarray(getattr(want, name)), rtol=1e-13, atol=0.0)
 
 
+
+
+def test_a_common_structure_keeps_what_any_design_keeps_and_changes_no_curve():
+    """One structure for a boost of gain 1 and one of 2.5: the union of what each keeps,
+    with the peak search; the gain-1 design computes its own curves with it, and an eager
+    call keeps the structure it was given."""
+    import ttpjax
+    from ttpjax.ctf import system_curves
+    from ttpjax.system import common_structure, specialise, structure, with_structure
+
+    plain, boosted = _small_system(1.0), _small_system(2.5)
+    common = common_structure([structure(plain), structure(boosted)])
+    assert common == structure(boosted)
+    assert structure(plain) != common
+    shared = with_structure(plain, common)
+    assert [type(c).__name__ for c in shared.h_post] == ["Boost", "Detector"]
+    assert shared.peak_search == (True, False)
+    assert specialise(shared) is shared  # a fixed structure is kept
+    grid = ttpjax.default_grid()
+    curves = jax.jit(system_curves, static_argnums=1)
+    got, want = curves(shared, grid), curves(plain, grid)
+    for name in ("gain", "mtf_h", "mtf_v", "noise_h", "noise_v", "log_eye_h", "log_eye_v"):
+        np.testing.assert_allclose(np.asarray(getattr(got, name)),
+                                   np.asarray(getattr(want, name)), rtol=1e-13, atol=0.0)
+
+
+def test_common_structure_refuses_systems_of_different_layouts():
+    from ttpjax.system import common_structure, structure
+
+    short = structure(_small_system(1.0))
+    masks, noise, peak = short
+    longer = ((masks[0] + (True,),) + masks[1:], noise, peak)
+    with pytest.raises(ValueError, match="different layouts"):
+        common_structure([short, longer])

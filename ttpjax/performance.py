@@ -39,7 +39,7 @@ from .metric import (
 )
 from .params import REASON_PROBABILITY, Param, check_fields, params_by_name
 from .sampling import sampling_factor, system_srr
-from .system import System, specialise
+from .system import System, common_structure, specialise, structure, with_structure
 
 #: How a task combines the two directions' metrics into N_resolved and N_J: "geometric",
 #: sqrt(H V) (Eq 6.10, every chapter of the report), or "horizontal", the horizontal metric
@@ -388,6 +388,24 @@ def _eager_imager(imager, inline):
     if inline or getattr(imager, "range_dependent", False):
         return imager
     return specialise(imager if isinstance(imager, System) else _system_of(imager))
+
+
+def with_common_structure(imagers) -> list:
+    """Range-independent front ends (or Systems) as their Systems, all with one structure
+    (:func:`ttpjax.system.common_structure` of their own): eager :func:`evaluate` and
+    :func:`range_at_probability` then compile one model for all of them, where each
+    design's own structure would need one each (a start design with a boost of gain 1 and
+    its optimum with a boost of 3). The curves are those of each design. Returned as given
+    when one is range dependent or their layouts differ. Values must be concrete."""
+    imagers = list(imagers)
+    if any(getattr(i, "range_dependent", False) for i in imagers):
+        return imagers
+    systems = [i if isinstance(i, System) else _system_of(arrayify(i)) for i in imagers]
+    try:
+        common = common_structure([structure(s) for s in systems])
+    except ValueError:
+        return imagers
+    return [with_structure(s, common) for s in systems]
 
 
 def _model(imager, target, task, x, atmosphere, enhancement, grid, limits):

@@ -171,11 +171,41 @@ def with_structure(system: System, struct: tuple) -> System:
         peak_search=peak)
 
 
+def common_structure(structs) -> tuple:
+    """The smallest :func:`structure` that keeps every component any of ``structs`` keeps,
+    with the peak search of each chain wherever one needs it: applied to each of their
+    Systems (:func:`with_structure`) it gives one compiled model for designs whose own
+    structures differ (a boost of gain 1 and one of gain 3), with the same curves.
+    ValueError when the structures are of different layouts."""
+    structs = list(structs)
+    first = structs[0]
+
+    def layout(s):
+        masks, noise, _ = s
+        return tuple(map(len, masks)), tuple((len(a), len(b)) for a, b in noise)
+
+    if any(layout(s) != layout(first) for s in structs):
+        raise ValueError("common_structure: Systems of different layouts (chain lengths or "
+                         "noise sources) have no common structure")
+
+    def union(*flags):
+        return tuple(any(f) for f in zip(*flags, strict=True))
+
+    masks = tuple(union(*(s[0][k] for s in structs)) for k in range(len(CHAINS)))
+    noise = tuple((union(*(s[1][i][0] for s in structs)), union(*(s[1][i][1] for s in structs)))
+                  for i in range(len(first[1])))
+    return masks, noise, union(*(s[2] for s in structs))
+
+
 def specialise(system: System) -> System:
     """``system`` with the structure of its own concrete values (:func:`structure`), for a
     compiled call that traces every leaf: components that are identically 1 are removed
     and the peak search (:attr:`System.peak_search`) is decided, as the in-line trace
-    decides them. The values must be concrete."""
+    decides them. The values must be concrete. A System whose structure is already fixed
+    (its peak search set, as :func:`with_structure` sets it) is returned as it is: its
+    structure was chosen for it (e.g. one for several designs, :func:`common_structure`)."""
+    if system.peak_search is not None:
+        return system
     return with_structure(system, structure(system))
 
 

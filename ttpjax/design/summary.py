@@ -7,7 +7,9 @@ objectives, so the initial R50 equals a ``range@0.5`` objective's initial value)
 (model probability, chance removed) on a list of ranges, evaluated by the eager
 :func:`ttpjax.evaluate` in chunks of :data:`RANGE_CHUNK` ranges, the width of the range
 search's scan, so that the curve reuses the executable the range search has compiled for
-the same design structure. The tables and figures are made from these numbers by
+the same design structure; the designs of one report (initial and optimal) are given one
+structure (:func:`ttpjax.performance.with_common_structure`), so that they share their
+executables. The tables and figures are made from these numbers by
 :mod:`ttpjax.report` and :mod:`ttpjax.plots`.
 """
 
@@ -17,7 +19,7 @@ import equinox as eqx
 import numpy as np
 
 from .._batching import map_chunks
-from ..performance import RANGE_SCAN, arrayify, range_at_probability
+from ..performance import RANGE_SCAN, arrayify, range_at_probability, with_common_structure
 from ..scenarios import build, evaluate
 from .arrays import plain_config
 from .objectives import parse_objective
@@ -37,31 +39,44 @@ def _probability_at(sc, ranges):
     return evaluate(eqx.tree_at(lambda s: s.range_km, sc, ranges)).probability
 
 
-def _scenario(config, task=None):
-    sc = build(plain_config(config))
-    return sc if task is None else eqx.tree_at(lambda s: s.task, sc, task)
+def _scenarios(configs, task=None) -> list:
+    """The scenarios of configs, built and arrayified, for ``task`` (a :class:`ttpjax.Task`)
+    or their own, their imagers given one structure
+    (:func:`ttpjax.performance.with_common_structure`): the eager models of all of them
+    compile once."""
+    scs = [build(plain_config(c)) for c in configs]
+    if task is not None:
+        scs = [eqx.tree_at(lambda s: s.task, sc, task) for sc in scs]
+    imagers = with_common_structure([sc.imager for sc in scs])
+    return [arrayify(eqx.tree_at(lambda s: s.imager, sc, im)) for sc, im in zip(scs, imagers)]
 
 
-def probability_at(config, ranges_km, task=None) -> np.ndarray:
-    """P (chance removed) of a config's design at ``ranges_km`` (km), for its task or
-    ``task`` (a :class:`ttpjax.Task`); a float array like ``ranges_km`` (1-D)."""
+def _probabilities(sc, ranges_km) -> np.ndarray:
     ranges = np.atleast_1d(np.asarray(ranges_km, float))
     if ranges.size == 0:
         return np.zeros(0)
-    sc = arrayify(_scenario(config, task))
     return map_chunks(lambda r: _probability_at(sc, r), [ranges], RANGE_CHUNK)
 
 
-def ranges_at(config, probabilities=PROBABILITIES) -> dict:
-    """{"0.5": range km at P = 0.5 or None, ...}: None where P does not fall to p within
-    0.01-100 km (:func:`ttpjax.performance.range_at_probability`, chance removed)."""
-    sc = _scenario(config)
+def _ranges(sc, probabilities) -> dict:
     kw = dict(atmosphere=sc.atmosphere, enhancement=sc.enhancement)
     out = {}
     for p in probabilities:
         r, ok = range_at_probability(sc.imager, sc.target, sc.task, p, **kw)
         out[f"{p:g}"] = float(r) if bool(ok) else None
     return out
+
+
+def probability_at(config, ranges_km, task=None) -> np.ndarray:
+    """P (chance removed) of a config's design at ``ranges_km`` (km), for its task or
+    ``task`` (a :class:`ttpjax.Task`); a float array like ``ranges_km`` (1-D)."""
+    return _probabilities(_scenarios([config], task)[0], ranges_km)
+
+
+def ranges_at(config, probabilities=PROBABILITIES) -> dict:
+    """{"0.5": range km at P = 0.5 or None, ...}: None where P does not fall to p within
+    0.01-100 km (:func:`ttpjax.performance.range_at_probability`, chance removed)."""
+    return _ranges(_scenarios([config])[0], probabilities)
 
 
 def task_label(config) -> str:
@@ -80,13 +95,15 @@ def probability_curves(configs: dict, ranges_km=None, task=None) -> dict:
     if ranges_km is None:
         ranges_km = build(plain_config(first)).range_km
     r = np.asarray(ranges_km, float)
-    return {label: (r, probability_at(cfg, r, task)) for label, cfg in configs.items()}
+    scs = _scenarios(configs.values(), task)
+    return {label: (r, _probabilities(sc, r)) for label, sc in zip(configs, scs)}
 
 
 def performance_summary(config0, config1, objective, ranges_km=None) -> dict:
     """Task performance of an initial and an optimal design (see
     :meth:`ttpjax.design.search.result.OptimizeResult.summarize` for the keys)."""
-    r0, r1 = ranges_at(config0), ranges_at(config1)
+    sc0, sc1 = _scenarios([config0, config1])
+    r0, r1 = _ranges(sc0, PROBABILITIES), _ranges(sc1, PROBABILITIES)
     terms = parse_objective(objective).terms if objective else ()
     if len(terms) == 1 and terms[0].kind == "probability" and terms[0].task is None:
         r_star, what = terms[0].a, "the objective's range"
@@ -100,8 +117,8 @@ def performance_summary(config0, config1, objective, ranges_km=None) -> dict:
         ranges_km = np.linspace(top / CURVE_POINTS, top, CURVE_POINTS)
     ranges_km = np.asarray(ranges_km, float)
     extra = [] if r_star is None else [r_star]
-    p0 = probability_at(config0, np.concatenate([extra, ranges_km]))
-    p1 = probability_at(config1, np.concatenate([extra, ranges_km]))
+    p0 = _probabilities(sc0, np.concatenate([extra, ranges_km]))
+    p1 = _probabilities(sc1, np.concatenate([extra, ranges_km]))
     k = len(extra)
     return {"task": task_label(config0), "probabilities": list(PROBABILITIES),
             "range_km_initial": r0, "range_km_optimal": r1,
