@@ -129,3 +129,11 @@ def test_demo_grid_does_not_beat_the_optimum(demo_optimum):
     # every grid design it evaluated meets the constraints (NaN marks the others)
     assert np.all(np.isfinite(grid.values[grid.feasible]))
     assert np.all(np.isnan(grid.values[~grid.feasible]))
+
+
+@pytest.mark.slow
+def test_demo_grid_is_taken_at_the_searchs_start(demo_optimum):
+    """run() computes the grid from start_config() while the search runs: the same design
+    as the search's own start."""
+    res = demo_optimum[0]
+    assert demo.start_config() == res.config_initial

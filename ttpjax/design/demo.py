@@ -21,12 +21,13 @@ against detector blur.
 the shadow price d R50* / d limit of the aperture, the field, the array limit and each
 search bound the optimum sits on), places F lambda / d against Holst's 0.41-1.0 band
 (Opt. Eng. 46(10) 103204, 2007), takes the elasticities and checks the optimum by a
-coarse brute-force grid of feasible designs (:func:`brute_force`); :func:`figures` draws
-it. The command ``ttpjax demo`` prints what :func:`run` returns.
+coarse brute-force grid of feasible designs (:func:`brute_force`, computed while the search
+runs); :func:`figures` draws it. The command ``ttpjax demo`` prints what :func:`run` returns.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import math
 from dataclasses import dataclass
 
@@ -47,8 +48,7 @@ from .search import optimize
 __all__ = ["APERTURE_MM", "BOUNDS", "DSTAR", "FOV_DEG", "HOLST_BAND", "N_MAX", "OBJECTIVE",
            "SCENARIO", "DemoResult", "GridCheck", "array_limit_f_lambda_d", "brute_force",
            "demo_config", "demo_constraints", "evaluate", "f_lambda_d_of_array", "f_lambda_over_d",
-           "figures",
-           "optimum", "prices", "run"]
+           "figures", "grid_values", "optimum", "prices", "run", "start_config"]
 
 SCENARIO = "exp25-mwir"
 OBJECTIVE = "range@0.5"
@@ -192,29 +192,45 @@ def _log_derivative(r0, values, key):
     return (3.0 * r0 - 4.0 * values[(key, -1)] + values[(key, -2)]) / (2.0 * STEP)
 
 
-def evaluate(result, points=None):
-    """The one batch of R50 evaluations after a search: the brute-force grid over the free
-    parameters and the difference rows at the optimum (one compiled, vmapped model:
-    :meth:`~ttpjax.design.problem.Problem.value_batch`). Returns (:class:`GridCheck`, prices,
-    elasticities), as :func:`brute_force` and :func:`prices` describe."""
-    start = result.config_initial
-    constraints = demo_constraints()
+def _value_problem(start) -> Problem:
+    """The problem whose batch of R50 values the grid and the difference rows take: every
+    column of :data:`COLUMNS` free and unbounded at the start design ``start``."""
+    return Problem(start, OBJECTIVE, COLUMNS, check=False,
+                   bounds={p: (-math.inf, math.inf) for p in COLUMNS})
+
+
+def grid_values(start, points=None):
+    """(axes, R50 of every grid design (NaN where infeasible), feasible mask) of the
+    brute-force grid at the start design ``start`` (a validated config): geometric,
+    :data:`GRID_POINTS` per axis inside :data:`BOUNDS`, the designs checked against the
+    demo's own constraint objects (:func:`~ttpjax.design.feasibility`: the couplings set
+    the focal length, the array limit excludes designs), evaluated by one compiled,
+    vmapped model (:meth:`~ttpjax.design.problem.Problem.value_batch`). The grid does not
+    depend on a search's result."""
     points = {**GRID_POINTS, **(points or {})}
-    axes, mesh, feas, focal = _grid(start, constraints, points)
+    axes, mesh, feas, focal = _grid(start, demo_constraints(), points)
     fixed = {p: float(get_value(start, p)) for p in COLUMNS if p not in BOUNDS}
     grid = np.column_stack([mesh, focal] + [np.full(len(mesh), fixed[p])
                                             for p in COLUMNS[len(BOUNDS) + 1:]])
+    values = np.full(len(mesh), np.nan)
+    values[feas] = _value_problem(start).value_batch(grid[feas])
+    return axes, values, feas
+
+
+def evaluate(result, points=None, grid=None):
+    """The R50 evaluations after a search: the brute-force grid over the free parameters
+    (:func:`grid_values` at the search's start, or ``grid``, what it returned) and the
+    difference rows at the optimum (the same compiled, vmapped model). Returns
+    (:class:`GridCheck`, prices, elasticities), as :func:`brute_force` and :func:`prices`
+    describe."""
+    start = result.config_initial
+    axes, values, feas = grid if grid is not None else grid_values(start, points)
     center = {p: float(get_value(result.config, p)) for p in COLUMNS}
     rows, keys = _difference_rows(center)
     diff = np.array([[r[p] for p in COLUMNS] for r in [center] + rows])
-    problem = Problem(start, OBJECTIVE, COLUMNS, check=False,
-                      bounds={p: (-math.inf, math.inf) for p in COLUMNS})
-    vals = problem.value_batch(np.concatenate([grid[feas], diff]))
-    n = int(feas.sum())
-    values = np.full(len(mesh), np.nan)
-    values[feas] = vals[:n]
-    r0 = float(vals[n])
-    fd = dict(zip(keys, vals[n + 1:].tolist()))
+    vals = _value_problem(start).value_batch(diff)
+    r0 = float(vals[0])
+    fd = dict(zip(keys, vals[1:].tolist()))
     dlog = {key: _log_derivative(r0, fd, key) for key in dict.fromkeys(k for k, _ in keys)}
     return (_grid_check(axes, values, feas), _prices(result, center, r0, dlog),
             {k: v / r0 for k, v in dlog.items()})
@@ -391,12 +407,27 @@ class DemoResult:
         ])
 
 
+def start_config() -> dict:
+    """The validated config of the demo's starting design, its couplings applied (the
+    ``config_initial`` of :func:`optimum`'s result)."""
+    problem = Problem(demo_config(), OBJECTIVE, list(BOUNDS), bounds=BOUNDS,
+                      constraints=demo_constraints())
+    return problem.config_at(problem.start)
+
+
 def run(log=None) -> DemoResult:
-    """Search the demo design, price its limits, check it on a grid (see the module)."""
+    """Search the demo design, price its limits, check it on a grid (see the module).
+
+    The grid (:func:`grid_values`) does not depend on the search: it runs in a second
+    thread while the search runs, so that on a machine with more than one core its
+    compile overlaps the search's."""
     log = log or (lambda msg: None)
-    res = optimum()
-    log(f"  optimised: {res.iterations} iterations, {res.evaluations} model evaluations")
-    grid, rows, ela = evaluate(res)
+    with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
+        grid = pool.submit(grid_values, start_config())
+        res = optimum()
+        log(f"  optimised: {res.iterations} iterations, {res.evaluations} model evaluations")
+        grid = grid.result()
+    grid, rows, ela = evaluate(res, grid=grid)
     log(f"  brute-force grid ({grid.values.size} designs) and the prices at the optimum")
     return DemoResult(result=res, prices=rows, elasticity=ela,
                       f_lambda_d=f_lambda_over_d(res.config),
