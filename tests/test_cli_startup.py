@@ -7,12 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from ttpjax._compile_cache import (
-    COMPILE_CACHE_ENV,
-    FAST_COMPILE_OPTIONS,
-    compile_cache_dir,
-    compiler_options,
-)
+from ttpjax._compile_cache import COMPILE_CACHE_ENV, compile_cache_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -98,12 +93,6 @@ def test_program_sets_the_cache_and_off_leaves_it_unset(tmp_path):
     off = _python(code, **{COMPILE_CACHE_ENV: "off"})
     assert off.returncode == 0, off.stderr
     assert "CACHE None" in off.stdout
-
-
-def test_compiler_options_keep_only_the_options_this_jaxlib_accepts():
-    assert compiler_options({"xla_cpu_no_such_option": True}) == {}
-    fast = compiler_options()
-    assert fast.items() <= FAST_COMPILE_OPTIONS.items()
 
 
 def test_cache_keeps_small_cpu_programs(tmp_path):

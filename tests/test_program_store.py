@@ -188,13 +188,21 @@ def test_a_sweep_reads_its_stored_program_and_gives_the_jit_values(store):
 
 def test_programs_compiled_with_compiler_options_give_the_same_values(store):
     """The command line's XLA options change how a program is compiled, not its values."""
-    from ttpjax._compile_cache import compiler_options
+    from ttpjax._compile_cache import FAST_COMPILE_OPTIONS
 
     x = jnp.linspace(0.0, 2.0, 7)
     plain = model(x, 1.5, "cumulative")
     _program_store._PROGRAMS.clear()
-    _program_store.enable(store, compiler_options())
+    _program_store.enable(store, _program_store.accepted_options(FAST_COMPILE_OPTIONS))
     fast = model(x, 1.5, "cumulative")
     np.testing.assert_array_equal(np.asarray(fast["y"]), np.asarray(plain["y"]))
     np.testing.assert_allclose(np.asarray(fast["y"]), np.cumsum(np.sin(np.asarray(x)) * 1.5),
                                rtol=1e-14)
+
+
+def test_only_the_compiler_options_this_jaxlib_accepts_are_kept():
+    from ttpjax._compile_cache import FAST_COMPILE_OPTIONS
+
+    assert _program_store.accepted_options({"xla_cpu_no_such_option": True}) == {}
+    fast = _program_store.accepted_options(FAST_COMPILE_OPTIONS)
+    assert fast.items() <= FAST_COMPILE_OPTIONS.items()

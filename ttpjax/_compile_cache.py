@@ -2,7 +2,8 @@
 
 The ``ttpjax`` program keeps what JAX compiles in a user cache directory, so the second
 run of a command reads its programs instead of compiling them again, and compiles its
-programs with :data:`FAST_COMPILE_OPTIONS` where this jaxlib knows them. Python callers
+programs with :data:`FAST_COMPILE_OPTIONS` where this jaxlib knows them
+(:func:`ttpjax._program_store.accepted_options`). Python callers
 are left alone: ``jax.config.update("jax_compilation_cache_dir", ...)`` and their
 compiler options are theirs to set.
 """
@@ -52,22 +53,6 @@ def compile_cache_settings(path: Path) -> dict:
         "jax_persistent_cache_min_compile_time_secs": 0.0,
         "jax_persistent_cache_min_entry_size_bytes": -1,  # no size minimum
     }
-
-
-def compiler_options(options=None) -> dict:
-    """The subset of ``options`` (default :data:`FAST_COMPILE_OPTIONS`) that this jaxlib
-    accepts, each tried on a one-operation program (an unknown option raises; a jaxlib
-    that dropped one compiles as it does by default)."""
-    import jax
-
-    accepted = {}
-    for key, value in (FAST_COMPILE_OPTIONS if options is None else options).items():
-        try:
-            jax.jit(lambda x: x + 1.0).lower(1.0).compile(compiler_options={key: value})
-        except Exception:  # noqa: BLE001  (jaxlib's error type for an unknown option varies)
-            continue
-        accepted[key] = value
-    return accepted
 
 
 def program_store_dir(path: Path) -> Path:

@@ -21,7 +21,8 @@ replaced.
 
 The store is off unless :func:`enable` names a directory; the command line enables it
 beside the compilation cache, with its XLA compiler options
-(:func:`ttpjax._compile_cache.compiler_options`), which every program the store runs is
+(:data:`ttpjax._compile_cache.FAST_COMPILE_OPTIONS`, those :func:`accepted_options`
+keeps), which every program the store runs is
 compiled with. Python callers are left alone.
 """
 
@@ -68,6 +69,20 @@ def enable(path, compiler_options=None) -> None:
     off."""
     _STATE["dir"] = None if path is None else Path(path)
     _STATE["options"] = dict(compiler_options) if compiler_options else None
+
+
+def accepted_options(options: dict) -> dict:
+    """The subset of the XLA compiler ``options`` that this jaxlib accepts, each tried on a
+    one-operation program (an unknown option raises; a jaxlib that dropped one compiles as
+    it does by default)."""
+    accepted = {}
+    for key, value in options.items():
+        try:
+            jax.jit(lambda x: x + 1.0).lower(1.0).compile(compiler_options={key: value})
+        except Exception:  # noqa: BLE001  (jaxlib's error type for an unknown option varies)
+            continue
+        accepted[key] = value
+    return accepted
 
 
 def enabled() -> bool:

@@ -25,9 +25,9 @@ from pathlib import Path
 from . import __version__
 from ._compile_cache import (
     COMPILE_CACHE_ENV,
+    FAST_COMPILE_OPTIONS,
     compile_cache_dir,
     compile_cache_settings,
-    compiler_options,
     program_store_dir,
 )
 from ._files import ChunkStore, WriteError, atomic_write, check_dir, check_file, make_dir
@@ -1043,7 +1043,8 @@ def main(argv=None) -> int:
 
         for key, value in compile_cache_settings(cache).items():
             jax.config.update(key, value)
-        _program_store.enable(program_store_dir(cache), compiler_options())
+        _program_store.enable(program_store_dir(cache),
+                              _program_store.accepted_options(FAST_COMPILE_OPTIONS))
     try:
         return int(args.func(args) or 0)
     except (ParameterError, ValueError) as err:
