@@ -39,7 +39,8 @@ from .metric import (
 )
 from .params import REASON_PROBABILITY, Param, check_fields, params_by_name
 from .sampling import sampling_factor, system_srr
-from .system import System, common_structure, specialise, structure, with_structure
+from .system import System, common_structure, specialise, with_structure
+from .system import structure as system_structure
 
 #: How a task combines the two directions' metrics into N_resolved and N_J: "geometric",
 #: sqrt(H V) (Eq 6.10, every chapter of the report), or "horizontal", the horizontal metric
@@ -390,21 +391,35 @@ def _eager_imager(imager, inline):
     return specialise(imager if isinstance(imager, System) else _system_of(imager))
 
 
-def with_common_structure(imagers) -> list:
-    """Range-independent front ends (or Systems) as their Systems, all with one structure
-    (:func:`ttpjax.system.common_structure` of their own): eager :func:`evaluate` and
-    :func:`range_at_probability` then compile one model for all of them, where each
-    design's own structure would need one each (a start design with a boost of gain 1 and
-    its optimum with a boost of 3). The curves are those of each design. Returned as given
-    when one is range dependent or their layouts differ. Values must be concrete."""
+def with_common_structure(imagers, structure=None) -> list:
+    """Range-independent front ends (or Systems) as their Systems, all with one structure:
+    eager :func:`evaluate` and :func:`range_at_probability` then compile one model for all
+    of them, where each design's own structure would need one each (a start design with a
+    boost of gain 1 and its optimum with a boost of 3). The curves are those of each design.
+
+    Args:
+        imagers: front ends or Systems of one layout, with concrete values.
+        structure: the structure to give them (:func:`ttpjax.system.structure`), one that
+            keeps at least what each of theirs keeps, e.g. their design problem's
+            (:func:`ttpjax.design.design_structure`), so that designs not yet known share
+            the model; default (and where it does not fit their layout) the common
+            structure of their own (:func:`ttpjax.system.common_structure`).
+
+    Returns:
+        The Systems; the imagers as given when one is range dependent or their layouts
+        differ.
+    """
     imagers = list(imagers)
     if any(getattr(i, "range_dependent", False) for i in imagers):
         return imagers
     systems = [i if isinstance(i, System) else _system_of(arrayify(i)) for i in imagers]
+    own = [system_structure(s) for s in systems]
     try:
-        common = common_structure([structure(s) for s in systems])
+        common = common_structure(own if structure is None else own + [structure])
     except ValueError:
-        return imagers
+        if structure is None:
+            return imagers
+        return with_common_structure(imagers)
     return [with_structure(s, common) for s in systems]
 
 

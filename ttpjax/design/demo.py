@@ -22,7 +22,8 @@ the shadow price d R50* / d limit of the aperture, the field, the array limit an
 search bound the optimum sits on), places F lambda / d against Holst's 0.41-1.0 band
 (Opt. Eng. 46(10) 103204, 2007), takes the elasticities and checks the optimum by a
 coarse brute-force grid of feasible designs (:func:`brute_force`, computed while the search
-runs); :func:`figures` draws it. The command ``ttpjax demo`` prints what :func:`run` returns.
+runs, as are the start design's task ranges); :func:`figures` draws it. The command
+``ttpjax demo`` prints what :func:`run` returns.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from .constraints import Constraint, feasibility, fixed_aperture, max_array_for_
 from .parameters import param_label
 from .problem import Problem
 from .search import optimize
+from .summary import ranges_at
 
 __all__ = ["APERTURE_MM", "BOUNDS", "DSTAR", "FOV_DEG", "HOLST_BAND", "N_MAX", "OBJECTIVE",
            "SCENARIO", "DemoResult", "GridCheck", "array_limit_f_lambda_d", "brute_force",
@@ -407,23 +409,40 @@ class DemoResult:
         ])
 
 
+def _start() -> Problem:
+    """The demo's design problem as :func:`optimum` sets it up."""
+    return Problem(demo_config(), OBJECTIVE, list(BOUNDS), bounds=BOUNDS,
+                   constraints=demo_constraints())
+
+
 def start_config() -> dict:
     """The validated config of the demo's starting design, its couplings applied (the
     ``config_initial`` of :func:`optimum`'s result)."""
-    problem = Problem(demo_config(), OBJECTIVE, list(BOUNDS), bounds=BOUNDS,
-                      constraints=demo_constraints())
+    problem = _start()
     return problem.config_at(problem.start)
+
+
+def _before_search():
+    """What does not depend on the search: the grid (:func:`grid_values`) and the start
+    design's task ranges with the problem's structure, which the search's report
+    (:meth:`~ttpjax.design.search.result.OptimizeResult.summarize`) evaluates both designs
+    with: computed here, their models are compiled by the time the report needs them."""
+    problem = _start()
+    start = problem.config_at(problem.start)
+    grid = grid_values(start)
+    ranges_at(start, structure=problem.spec.structure)
+    return grid
 
 
 def run(log=None) -> DemoResult:
     """Search the demo design, price its limits, check it on a grid (see the module).
 
-    The grid (:func:`grid_values`) does not depend on the search: it runs in a second
-    thread while the search runs, so that on a machine with more than one core its
-    compile overlaps the search's."""
+    The grid and the start design's report (:func:`_before_search`) do not depend on the
+    search: they run in a second thread while the search runs, so that on a machine with
+    more than one core their compiles overlap the search's."""
     log = log or (lambda msg: None)
     with concurrent.futures.ThreadPoolExecutor(max_workers=1) as pool:
-        grid = pool.submit(grid_values, start_config())
+        grid = pool.submit(_before_search)
         res = optimum()
         log(f"  optimised: {res.iterations} iterations, {res.evaluations} model evaluations")
         grid = grid.result()

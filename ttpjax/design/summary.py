@@ -9,8 +9,8 @@ objectives, so the initial R50 equals a ``range@0.5`` objective's initial value)
 search's scan, so that the curve reuses the executable the range search has compiled for
 the same design structure; the designs of one report (initial and optimal) are given one
 structure (:func:`ttpjax.performance.with_common_structure`), so that they share their
-executables. The tables and figures are made from these numbers by
-:mod:`ttpjax.report` and :mod:`ttpjax.plots`.
+executables (the problem's structure when the search gives it). The tables and figures are
+made from these numbers by :mod:`ttpjax.report` and :mod:`ttpjax.plots`.
 """
 
 from __future__ import annotations
@@ -39,15 +39,15 @@ def _probability_at(sc, ranges):
     return evaluate(eqx.tree_at(lambda s: s.range_km, sc, ranges)).probability
 
 
-def _scenarios(configs, task=None) -> list:
+def _scenarios(configs, task=None, structure=None) -> list:
     """The scenarios of configs, built and arrayified, for ``task`` (a :class:`ttpjax.Task`)
-    or their own, their imagers given one structure
-    (:func:`ttpjax.performance.with_common_structure`): the eager models of all of them
+    or their own, their imagers given one structure (``structure``, or theirs in common:
+    :func:`ttpjax.performance.with_common_structure`): the eager models of all of them
     compile once."""
     scs = [build(plain_config(c)) for c in configs]
     if task is not None:
         scs = [eqx.tree_at(lambda s: s.task, sc, task) for sc in scs]
-    imagers = with_common_structure([sc.imager for sc in scs])
+    imagers = with_common_structure([sc.imager for sc in scs], structure)
     return [arrayify(eqx.tree_at(lambda s: s.imager, sc, im)) for sc, im in zip(scs, imagers)]
 
 
@@ -73,10 +73,12 @@ def probability_at(config, ranges_km, task=None) -> np.ndarray:
     return _probabilities(_scenarios([config], task)[0], ranges_km)
 
 
-def ranges_at(config, probabilities=PROBABILITIES) -> dict:
+def ranges_at(config, probabilities=PROBABILITIES, structure=None) -> dict:
     """{"0.5": range km at P = 0.5 or None, ...}: None where P does not fall to p within
-    0.01-100 km (:func:`ttpjax.performance.range_at_probability`, chance removed)."""
-    return _ranges(_scenarios([config])[0], probabilities)
+    0.01-100 km (:func:`ttpjax.performance.range_at_probability`, chance removed);
+    ``structure``: the System structure to evaluate with (default the design's own; see
+    :func:`ttpjax.performance.with_common_structure`)."""
+    return _ranges(_scenarios([config], structure=structure)[0], probabilities)
 
 
 def task_label(config) -> str:
@@ -99,10 +101,13 @@ def probability_curves(configs: dict, ranges_km=None, task=None) -> dict:
     return {label: (r, _probabilities(sc, r)) for label, sc in zip(configs, scs)}
 
 
-def performance_summary(config0, config1, objective, ranges_km=None) -> dict:
+def performance_summary(config0, config1, objective, ranges_km=None, structure=None) -> dict:
     """Task performance of an initial and an optimal design (see
-    :meth:`ttpjax.design.search.result.OptimizeResult.summarize` for the keys)."""
-    sc0, sc1 = _scenarios([config0, config1])
+    :meth:`ttpjax.design.search.result.OptimizeResult.summarize` for the keys), both
+    evaluated with ``structure`` (their design problem's, so that the start's models can
+    be compiled before the optimum is known) or, by default, the structure they have in
+    common (:func:`ttpjax.performance.with_common_structure`)."""
+    sc0, sc1 = _scenarios([config0, config1], structure=structure)
     r0, r1 = _ranges(sc0, PROBABILITIES), _ranges(sc1, PROBABILITIES)
     terms = parse_objective(objective).terms if objective else ()
     if len(terms) == 1 and terms[0].kind == "probability" and terms[0].task is None:

@@ -298,6 +298,7 @@ def solve_batch(problems, solver, max_steps, tol, *, starts=None, multipliers=No
             evaluations=int(evals),
             config=problem.config_at(theta_best),
             config_initial=problem.config_at(problem.start),
+            structure=problem.spec.structure,
         )
         if n_c:
             res.constraints = {c.name: float(g_end[best][i])

@@ -41,8 +41,10 @@ class OptimizeResult:
     augmented Lagrangian's multiplier, objective units per unit of g}; shadow_prices:
     {name: {"value", "unit"}}, d objective* / d limit (e.g. km of R50 per degree of
     minimum field of view; 0 when not active, None without a limit); config_initial /
-    config: the whole validated scenario config at the start and at the optimum; summary:
-    the task performance before/after (:meth:`summarize`); files: what ``out=`` wrote.
+    config: the whole validated scenario config at the start and at the optimum;
+    structure: the problem's System structure (:func:`ttpjax.design.design_structure`, or
+    None), which :meth:`summarize` evaluates both designs with; summary: the task
+    performance before/after (:meth:`summarize`); files: what ``out=`` wrote.
     """
 
     initial: dict
@@ -69,6 +71,7 @@ class OptimizeResult:
     config_initial: dict = field(default_factory=dict)
     status: str = ""
     scenario: str = ""
+    structure: tuple | None = None
     summary: dict = field(default_factory=dict)
     files: list = field(default_factory=list)
 
@@ -86,7 +89,8 @@ class OptimizeResult:
         """
         if not self.summary or ranges_km is not None:
             self.summary = performance_summary(self.config_initial or self.config, self.config,
-                                               self.objective, ranges_km)
+                                               self.objective, ranges_km,
+                                               structure=self.structure)
         return self.summary
 
     def table(self) -> str:
