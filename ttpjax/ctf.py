@@ -70,11 +70,18 @@ def _refined_peak(pre, post, magnification, grid: FrequencyGrid, values):
     offset = jnp.where(ok, 0.5 * (y0 - y2) / jnp.where(ok, curv, -1.0), 0.0)
     s0 = s[k] + grid.step * jnp.clip(offset, -1.0, 1.0)
 
-    def g(x):
-        xi = magnification * jnp.exp(x)
-        return chain_mtf(pre, xi) * chain_mtf(post, xi)
+    def chain(pre, post, magnification):
+        def g(x):
+            xi = magnification * jnp.exp(x)
+            return chain_mtf(pre, xi) * chain_mtf(post, xi)
+        return g
 
-    dg = jax.grad(g)
+    g = chain(pre, post, magnification)
+    # the search sees the chain without its derivatives (its location has none): under an
+    # outer derivative the loop's own derivative is then known to vanish, not traced
+    fixed = chain(*jax.tree.map(lambda a: jax.lax.stop_gradient(a) if eqx.is_array(a) else a,
+                                (pre, post, magnification)))
+    dg = jax.grad(fixed)
     d2g = jax.grad(dg)
 
     def newton(_, x):
