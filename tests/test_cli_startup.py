@@ -95,6 +95,20 @@ def test_program_sets_the_cache_and_off_leaves_it_unset(tmp_path):
     assert "CACHE None" in off.stdout
 
 
+def test_the_program_leaves_jax_unstarted_until_its_command_runs(tmp_path):
+    """Setting up the cache and the program store starts no JAX backend, so that a command
+    (``sweep``) can still split the CPU into devices."""
+    code = ("import sys, jax\n"
+            "from ttpjax import cli\n"
+            "sys.argv = ['ttpjax', 'scenarios']\n"
+            "assert cli.main() == 0\n"
+            "jax.config.update('jax_num_cpu_devices', 2)\n"
+            "print('DEVICES', len(jax.devices('cpu')))\n")
+    out = _python(code, **{COMPILE_CACHE_ENV: str(tmp_path / "c")})
+    assert out.returncode == 0, out.stderr
+    assert "DEVICES 2" in out.stdout
+
+
 def test_cache_keeps_small_cpu_programs(tmp_path):
     """With the cache settings, even a tiny CPU program is written to the cache directory."""
     out = _python(

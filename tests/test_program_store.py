@@ -193,7 +193,7 @@ def test_programs_compiled_with_compiler_options_give_the_same_values(store):
     x = jnp.linspace(0.0, 2.0, 7)
     plain = model(x, 1.5, "cumulative")
     _program_store._PROGRAMS.clear()
-    _program_store.enable(store, _program_store.accepted_options(FAST_COMPILE_OPTIONS))
+    _program_store.enable(store, {**FAST_COMPILE_OPTIONS, "xla_cpu_no_such_option": True})
     fast = model(x, 1.5, "cumulative")
     np.testing.assert_array_equal(np.asarray(fast["y"]), np.asarray(plain["y"]))
     np.testing.assert_allclose(np.asarray(fast["y"]), np.cumsum(np.sin(np.asarray(x)) * 1.5),

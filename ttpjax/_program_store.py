@@ -54,7 +54,7 @@ from . import _jax  # noqa: F401  (float64 on)
 #: Bumped when the stored file's layout changes.
 FORMAT = 1
 
-_STATE = {"dir": None, "options": None}
+_STATE = {"dir": None, "requested": {}, "options": None}
 #: (function, static key, array types) -> (compiled program, output tree): this process's
 #: programs, read or exported once.
 _PROGRAMS: dict = {}
@@ -64,11 +64,21 @@ _CODE_IN_DIGEST = ("ttpjax.",)
 
 
 def enable(path, compiler_options=None) -> None:
-    """Keep programs in ``path`` (created when needed) and compile them with XLA's
-    ``compiler_options`` (a dict, or None for XLA's defaults); ``path`` None turns the store
-    off."""
+    """Keep programs in ``path`` (created when needed) and compile them with those of XLA's
+    ``compiler_options`` (a dict, or None for XLA's defaults) that this jaxlib accepts
+    (:func:`accepted_options`, checked at the first compile: not here, where JAX may not
+    have started, so that a command can still choose its CPU devices); ``path`` None turns
+    the store off."""
     _STATE["dir"] = None if path is None else Path(path)
-    _STATE["options"] = dict(compiler_options) if compiler_options else None
+    _STATE["requested"] = dict(compiler_options or {})
+    _STATE["options"] = None
+
+
+def _compiler_options() -> dict | None:
+    """The accepted compiler options of :func:`enable` (None for none), found once."""
+    if _STATE["options"] is None:
+        _STATE["options"] = accepted_options(_STATE["requested"])
+    return _STATE["options"] or None
 
 
 def accepted_options(options: dict) -> dict:
@@ -287,7 +297,7 @@ def program(fn, flat, key, arrays, sharding=None):
             stored = jax.export.deserialize(blob), out_tree
         exported, out_tree = stored
         lowered = _jit(exported.call, sharding).lower(*arrays)
-        found = (lowered.compile(compiler_options=_STATE["options"]), out_tree)
+        found = (lowered.compile(compiler_options=_compiler_options()), out_tree)
         if memo is not None:
             _PROGRAMS[memo] = found
     compiled, out_tree = found

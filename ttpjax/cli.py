@@ -1043,8 +1043,7 @@ def main(argv=None) -> int:
 
         for key, value in compile_cache_settings(cache).items():
             jax.config.update(key, value)
-        _program_store.enable(program_store_dir(cache),
-                              _program_store.accepted_options(FAST_COMPILE_OPTIONS))
+        _program_store.enable(program_store_dir(cache), FAST_COMPILE_OPTIONS)
     try:
         return int(args.func(args) or 0)
     except (ParameterError, ValueError) as err:
