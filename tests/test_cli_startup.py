@@ -80,33 +80,24 @@ def test_compile_cache_dir_from_environment(environ, expected):
     assert compile_cache_dir(env) == expected
 
 
-def test_program_sets_the_cache_and_off_leaves_it_unset(tmp_path):
-    """main() as the program points JAX's cache at TTPJAX_COMPILE_CACHE; ``off`` sets none."""
+def test_program_sets_the_cache_starts_no_backend_and_off_leaves_it_unset(tmp_path):
+    """main() as the program points JAX's cache at TTPJAX_COMPILE_CACHE (``off`` sets none)
+    and, setting up the cache and the program store, starts no JAX backend, so that a
+    command (``sweep``) can still split the CPU into devices."""
     code = ("import sys, jax\n"
             "from ttpjax import cli\n"
             "sys.argv = ['ttpjax', 'scenarios']\n"
             "assert cli.main() == 0\n"
-            "print('CACHE', jax.config.jax_compilation_cache_dir)\n")
+            "print('CACHE', jax.config.jax_compilation_cache_dir)\n"
+            "jax.config.update('jax_num_cpu_devices', 2)\n"
+            "print('DEVICES', len(jax.devices('cpu')))\n")
     on = _python(code, **{COMPILE_CACHE_ENV: str(tmp_path / "c")})
     assert on.returncode == 0, on.stderr
     assert f"CACHE {tmp_path / 'c'}" in on.stdout
+    assert "DEVICES 2" in on.stdout
     off = _python(code, **{COMPILE_CACHE_ENV: "off"})
     assert off.returncode == 0, off.stderr
     assert "CACHE None" in off.stdout
-
-
-def test_the_program_leaves_jax_unstarted_until_its_command_runs(tmp_path):
-    """Setting up the cache and the program store starts no JAX backend, so that a command
-    (``sweep``) can still split the CPU into devices."""
-    code = ("import sys, jax\n"
-            "from ttpjax import cli\n"
-            "sys.argv = ['ttpjax', 'scenarios']\n"
-            "assert cli.main() == 0\n"
-            "jax.config.update('jax_num_cpu_devices', 2)\n"
-            "print('DEVICES', len(jax.devices('cpu')))\n")
-    out = _python(code, **{COMPILE_CACHE_ENV: str(tmp_path / "c")})
-    assert out.returncode == 0, out.stderr
-    assert "DEVICES 2" in out.stdout
 
 
 def test_cache_keeps_small_cpu_programs(tmp_path):
