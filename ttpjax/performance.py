@@ -413,13 +413,15 @@ def with_common_structure(imagers, structure=None) -> list:
     if any(getattr(i, "range_dependent", False) for i in imagers):
         return imagers
     systems = [i if isinstance(i, System) else _system_of(arrayify(i)) for i in imagers]
-    own = [system_structure(s) for s in systems]
     try:
-        common = common_structure(own if structure is None else own + [structure])
+        common = common_structure([system_structure(s) for s in systems])
     except ValueError:
-        if structure is None:
-            return imagers
-        return with_common_structure(imagers)
+        return imagers
+    if structure is not None:
+        try:
+            common = common_structure([common, structure])
+        except ValueError:  # a structure of another layout: theirs in common
+            pass
     return [with_structure(s, common) for s in systems]
 
 

@@ -105,9 +105,15 @@ def optimum(*, aperture_mm=APERTURE_MM, fov_deg=FOV_DEG, n_max=N_MAX, bounds=Non
     limits: an :class:`~ttpjax.design.search.result.OptimizeResult`. Searches at other
     limits of the same kind share one compiled model (the limits are traced numbers), other
     search bounds do not."""
-    return optimize(demo_config(dstar, fov_deg), OBJECTIVE, list(BOUNDS), solver="lbfgsb",
-                    bounds={**BOUNDS, **(bounds or {})},
-                    constraints=demo_constraints(aperture_mm, n_max))
+    config, kw = _search_setup(aperture_mm, fov_deg, n_max, bounds, dstar)
+    return optimize(config, OBJECTIVE, list(BOUNDS), solver="lbfgsb", **kw)
+
+
+def _search_setup(aperture_mm=APERTURE_MM, fov_deg=FOV_DEG, n_max=N_MAX, bounds=None,
+                  dstar=DSTAR):
+    """(starting config, {bounds, constraints}) of the demo's search at these limits."""
+    return demo_config(dstar, fov_deg), {"bounds": {**BOUNDS, **(bounds or {})},
+                                         "constraints": demo_constraints(aperture_mm, n_max)}
 
 
 def f_lambda_over_d(config) -> dict:
@@ -409,17 +415,18 @@ class DemoResult:
         ])
 
 
-def _start() -> Problem:
-    """The demo's design problem as :func:`optimum` sets it up."""
-    return Problem(demo_config(), OBJECTIVE, list(BOUNDS), bounds=BOUNDS,
-                   constraints=demo_constraints())
+def _start() -> tuple[dict, tuple | None]:
+    """(the validated starting config, couplings applied; the problem's System structure)
+    of the design problem that :func:`optimum` sets up."""
+    config, kw = _search_setup()
+    problem = Problem(config, OBJECTIVE, list(BOUNDS), **kw)
+    return problem.config_at(problem.start), problem.spec.structure
 
 
 def start_config() -> dict:
     """The validated config of the demo's starting design, its couplings applied (the
     ``config_initial`` of :func:`optimum`'s result)."""
-    problem = _start()
-    return problem.config_at(problem.start)
+    return _start()[0]
 
 
 def _before_search():
@@ -427,10 +434,9 @@ def _before_search():
     design's task ranges with the problem's structure, which the search's report
     (:meth:`~ttpjax.design.search.result.OptimizeResult.summarize`) evaluates both designs
     with: computed here, their models are compiled by the time the report needs them."""
-    problem = _start()
-    start = problem.config_at(problem.start)
+    start, structure = _start()
     grid = grid_values(start)
-    ranges_at(start, structure=problem.spec.structure)
+    ranges_at(start, structure=structure)
     return grid
 
 
