@@ -201,8 +201,40 @@ def test_programs_compiled_with_compiler_options_give_the_same_values(store):
 
 
 def test_only_the_compiler_options_this_jaxlib_accepts_are_kept():
-    from ttpjax._compile_cache import FAST_COMPILE_OPTIONS
+    from ttpjax._compile_cache import FAST_COMPILE_OPTIONS, SWEEP_COMPILE_OPTIONS
 
     assert _program_store.accepted_options({"xla_cpu_no_such_option": True}) == {}
-    fast = _program_store.accepted_options(FAST_COMPILE_OPTIONS)
-    assert fast.items() <= FAST_COMPILE_OPTIONS.items()
+    for options in (FAST_COMPILE_OPTIONS, SWEEP_COMPILE_OPTIONS):
+        assert _program_store.accepted_options(options).items() <= options.items()
+
+
+def test_a_throughput_program_is_compiled_with_the_throughput_options(store, monkeypatch):
+    """A program that runs many times (a sweep's) gets :func:`enable`'s throughput options,
+    every other program its compiler options."""
+    from ttpjax._compile_cache import FAST_COMPILE_OPTIONS, SWEEP_COMPILE_OPTIONS
+
+    used = []
+    compile_lowered = jax.stages.Lowered.compile
+
+    def compile_and_record(self, compiler_options=None):
+        used.append(compiler_options)
+        return compile_lowered(self, compiler_options=compiler_options)
+
+    _program_store.enable(store, FAST_COMPILE_OPTIONS, SWEEP_COMPILE_OPTIONS)
+    want = {kind: _program_store.accepted_options(options) or None
+            for kind, options in (("fast", FAST_COMPILE_OPTIONS),
+                                  ("sweep", SWEEP_COMPILE_OPTIONS))}
+    assert want["fast"] != want["sweep"] or want["fast"] is None
+    monkeypatch.setattr(jax.stages.Lowered, "compile", compile_and_record)
+
+    def flat(_, arrays):
+        return {"y": jnp.cos(arrays[0]) * 2.0}
+
+    x = jnp.linspace(0.0, 1.0, 5)
+    for throughput in (False, True):
+        used.clear()
+        out = _program_store.program(model, flat, ("cos", throughput), [x],
+                                     throughput=throughput)([x])
+        np.testing.assert_allclose(np.asarray(out["y"]), 2.0 * np.cos(np.asarray(x)),
+                                   rtol=1e-15)
+        assert used[-1] == want["sweep" if throughput else "fast"]

@@ -2,8 +2,8 @@
 
 The ``ttpjax`` program keeps what JAX compiles in a user cache directory, so the second
 run of a command reads its programs instead of compiling them again, and compiles its
-programs with :data:`FAST_COMPILE_OPTIONS` where this jaxlib knows them
-(:func:`ttpjax._program_store.accepted_options`). Python callers
+programs with :data:`FAST_COMPILE_OPTIONS` (a sweep's with :data:`SWEEP_COMPILE_OPTIONS`)
+where this jaxlib knows them (:func:`ttpjax._program_store.accepted_options`). Python callers
 are left alone: ``jax.config.update("jax_compilation_cache_dir", ...)`` and their
 compiler options are theirs to set.
 """
@@ -15,10 +15,16 @@ from pathlib import Path
 
 #: Environment variable: the compile cache's directory, or ``0``/``off`` for no cache.
 COMPILE_CACHE_ENV = "TTPJAX_COMPILE_CACHE"
-#: XLA options of the command line's programs: XLA's older CPU fusion emitters, which
-#: compile a ttpjax model in markedly less time and run it as fast (the command line's
-#: programs run for milliseconds after compiling for seconds; see benchmarks/RESULTS.md).
-FAST_COMPILE_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+#: XLA options of a sweep's program, which runs over every chunk of its grid: XLA's older
+#: CPU fusion emitters, which compile a ttpjax model in markedly less time and run it as
+#: fast (see benchmarks/RESULTS.md).
+SWEEP_COMPILE_OPTIONS = {"xla_cpu_use_fusion_emitters": False}
+#: XLA options of the command line's other programs (an evaluation, a gradient, a search's
+#: model, a grid of a few batches): those of a sweep, with the CPU backend's (LLVM's)
+#: optimisation off. These programs run for milliseconds, a few to a few hundred times,
+#: after compiling for seconds: unoptimised machine code compiles in about half the time
+#: and runs them in about twice theirs, with the same values to rounding.
+FAST_COMPILE_OPTIONS = {**SWEEP_COMPILE_OPTIONS, "xla_backend_optimization_level": 0}
 
 
 def compile_cache_dir(environ=None) -> Path | None:

@@ -20,10 +20,10 @@ stored file that cannot be read (another version, a truncated write) is compiled
 replaced.
 
 The store is off unless :func:`enable` names a directory; the command line enables it
-beside the compilation cache, with its XLA compiler options
-(:data:`ttpjax._compile_cache.FAST_COMPILE_OPTIONS`, those :func:`accepted_options`
-keeps), which every program the store runs is
-compiled with. Python callers are left alone.
+beside the compilation cache, with its XLA compiler options, those :func:`accepted_options`
+keeps: :data:`ttpjax._compile_cache.FAST_COMPILE_OPTIONS` for its programs, and
+:data:`ttpjax._compile_cache.SWEEP_COMPILE_OPTIONS` for a sweep's, which runs many times
+(:func:`program`'s ``throughput``). Python callers are left alone.
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ from . import _jax  # noqa: F401  (float64 on)
 #: Bumped when the stored file's layout changes.
 FORMAT = 1
 
-_STATE = {"dir": None, "requested": {}, "options": None}
+_STATE = {"dir": None, "requested": {}, "options": {}}
 #: (function, static key, array types) -> (compiled program, output tree): this process's
 #: programs, read or exported once.
 _PROGRAMS: dict = {}
@@ -63,22 +63,28 @@ _ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
 _CODE_IN_DIGEST = ("ttpjax.",)
 
 
-def enable(path, compiler_options=None) -> None:
+def enable(path, compiler_options=None, throughput_options=None) -> None:
     """Keep programs in ``path`` (created when needed) and compile them with those of XLA's
-    ``compiler_options`` (a dict, or None for XLA's defaults) that this jaxlib accepts
-    (:func:`accepted_options`, checked at the first compile: not here, where JAX may not
-    have started, so that a command can still choose its CPU devices); ``path`` None turns
+    ``compiler_options`` (a dict, or None for XLA's defaults) that this jaxlib accepts, and
+    the programs that run many times (:func:`program`'s ``throughput``) with those of
+    ``throughput_options`` (default ``compiler_options``). What this jaxlib accepts
+    (:func:`accepted_options`) is checked at the first compile, not here, where JAX may not
+    have started, so that a command can still choose its CPU devices; ``path`` None turns
     the store off."""
     _STATE["dir"] = None if path is None else Path(path)
-    _STATE["requested"] = dict(compiler_options or {})
-    _STATE["options"] = None
+    options = dict(compiler_options or {})
+    _STATE["requested"] = {False: options, True: options if throughput_options is None
+                           else dict(throughput_options)}
+    _STATE["options"] = {}
 
 
-def _compiler_options() -> dict | None:
-    """The accepted compiler options of :func:`enable` (None for none), found once."""
-    if _STATE["options"] is None:
-        _STATE["options"] = accepted_options(_STATE["requested"])
-    return _STATE["options"] or None
+def _compiler_options(throughput: bool) -> dict | None:
+    """The accepted compiler options of :func:`enable` (None for none) of a program that
+    runs many times (``throughput``) or not, found once."""
+    if throughput not in _STATE["options"]:
+        _STATE["options"][throughput] = accepted_options(_STATE["requested"].get(throughput,
+                                                                                 {}))
+    return _STATE["options"][throughput] or None
 
 
 def accepted_options(options: dict) -> dict:
@@ -265,15 +271,17 @@ def _jit(f, sharding):
                                                        out_shardings=sharding)
 
 
-def program(fn, flat, key, arrays, sharding=None):
+def program(fn, flat, key, arrays, sharding=None, throughput=False):
     """The compiled program of ``flat(key, arrays)`` (:func:`ttpjax._dispatch.flat_jit`'s
     call of ``fn``), read from the store or exported and stored on the first call: a
     function of array leaves of the same types that returns ``flat``'s output tree.
 
     ``arrays`` may be shapes (``jax.ShapeDtypeStruct``); ``sharding``: the one sharding of
-    every input and output (a sweep's chunks over its devices), or None."""
+    every input and output (a sweep's chunks over its devices), or None; ``throughput``:
+    the program runs many times (a sweep's chunks), so it is compiled with
+    :func:`enable`'s ``throughput_options``."""
     avals = _types(arrays) + (() if sharding is None else (repr(sharding),))
-    memo, text = (fn, key, avals), None
+    memo, text = (fn, key, avals, throughput), None
     try:
         hash(memo)
     except TypeError:  # a key of dicts (a sweep's config): known by its text
@@ -297,7 +305,7 @@ def program(fn, flat, key, arrays, sharding=None):
             stored = jax.export.deserialize(blob), out_tree
         exported, out_tree = stored
         lowered = _jit(exported.call, sharding).lower(*arrays)
-        found = (lowered.compile(compiler_options=_compiler_options()), out_tree)
+        found = (lowered.compile(compiler_options=_compiler_options(throughput)), out_tree)
         if memo is not None:
             _PROGRAMS[memo] = found
     compiled, out_tree = found

@@ -26,6 +26,7 @@ from . import __version__
 from ._compile_cache import (
     COMPILE_CACHE_ENV,
     FAST_COMPILE_OPTIONS,
+    SWEEP_COMPILE_OPTIONS,
     compile_cache_dir,
     compile_cache_settings,
     program_store_dir,
@@ -1043,7 +1044,8 @@ def main(argv=None) -> int:
 
         for key, value in compile_cache_settings(cache).items():
             jax.config.update(key, value)
-        _program_store.enable(program_store_dir(cache), FAST_COMPILE_OPTIONS)
+        _program_store.enable(program_store_dir(cache), FAST_COMPILE_OPTIONS,
+                              SWEEP_COMPILE_OPTIONS)
     try:
         return int(args.func(args) or 0)
     except (ParameterError, ValueError) as err:

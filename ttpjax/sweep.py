@@ -181,7 +181,8 @@ class CompiledSweep:
             def chunk(_, arrays):
                 return local(arrays[0])
 
-            exe = _program_store.program(_sweep_program, chunk, key, [spec], self.sharding)
+            exe = _program_store.program(_sweep_program, chunk, key, [spec], self.sharding,
+                                         throughput=True)
             self.compiled = lambda params: exe([params])
         else:
             self.compiled = self._fn.lower(spec).compile()
