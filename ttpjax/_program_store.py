@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import copyreg
 import dataclasses
+import functools
 import hashlib
 import io
 import os
@@ -54,7 +55,7 @@ from . import _jax  # noqa: F401  (float64 on)
 #: Bumped when the stored file's layout changes.
 FORMAT = 1
 
-_STATE = {"dir": None, "requested": {}, "options": {}}
+_STATE = {"dir": None, "requested": {}}
 #: (function, static key, array types) -> (compiled program, output tree): this process's
 #: programs, read or exported once.
 _PROGRAMS: dict = {}
@@ -75,30 +76,30 @@ def enable(path, compiler_options=None, throughput_options=None) -> None:
     options = dict(compiler_options or {})
     _STATE["requested"] = {False: options, True: options if throughput_options is None
                            else dict(throughput_options)}
-    _STATE["options"] = {}
 
 
 def _compiler_options(throughput: bool) -> dict | None:
     """The accepted compiler options of :func:`enable` (None for none) of a program that
-    runs many times (``throughput``) or not, found once."""
-    if throughput not in _STATE["options"]:
-        _STATE["options"][throughput] = accepted_options(_STATE["requested"].get(throughput,
-                                                                                 {}))
-    return _STATE["options"][throughput] or None
+    runs many times (``throughput``) or not."""
+    return accepted_options(_STATE["requested"].get(throughput, {})) or None
 
 
 def accepted_options(options: dict) -> dict:
-    """The subset of the XLA compiler ``options`` that this jaxlib accepts, each tried on a
+    """The subset of the XLA compiler ``options`` that this jaxlib accepts (each tried once
+    per process, :func:`_accepts`)."""
+    return {key: value for key, value in options.items() if _accepts(key, value)}
+
+
+@functools.cache
+def _accepts(key: str, value) -> bool:
+    """Whether this jaxlib accepts the XLA compiler option ``key=value``, tried on a
     one-operation program (an unknown option raises; a jaxlib that dropped one compiles as
     it does by default)."""
-    accepted = {}
-    for key, value in options.items():
-        try:
-            jax.jit(lambda x: x + 1.0).lower(1.0).compile(compiler_options={key: value})
-        except Exception:  # noqa: BLE001  (jaxlib's error type for an unknown option varies)
-            continue
-        accepted[key] = value
-    return accepted
+    try:
+        jax.jit(lambda x: x + 1.0).lower(1.0).compile(compiler_options={key: value})
+    except Exception:  # noqa: BLE001  (jaxlib's error type for an unknown option varies)
+        return False
+    return True
 
 
 def enabled() -> bool:
