@@ -19,8 +19,8 @@ from ttpjax.scenarios import load
 GRID = ttpjax.default_grid()
 
 
-def _curve(name):
-    curves = system_curves(as_system(load(name).imager), GRID)
+def _curve(name, overrides=None):
+    curves = system_curves(as_system(load(name, overrides).imager), GRID)
     lnctf = log_ctf_sys(curves.log_eye_h, curves.noise_h, curves.gain, curves.contrast_gain)
     return lnctf, curves.magnification
 
@@ -85,20 +85,48 @@ def _wiggly(lnctf):
     return lnctf + 1.5 * jnp.sin(6.0 * jnp.asarray(GRID.s))
 
 
+def _bumped(lnctf, where):
+    """The curve with a bump (a Gaussian in s, 2.5 high) at each fraction ``where`` of the
+    stretch in band at the highest level: it splits that band in two at the levels below
+    the bump's top, and the bands join above it."""
+    s = jnp.asarray(GRID.s)
+    in_band = np.asarray(s)[np.asarray(lnctf < LEVELS[-1])]
+    lo, hi = in_band[0], in_band[-1]
+    return lnctf + sum(2.5 * jnp.exp(-((s - (lo + f * (hi - lo))) / 0.15) ** 2) for f in where)
+
+
+def _bands_at(curve, level):
+    """How many separate runs of nodes lie below ``level``."""
+    below = np.asarray(curve < level).astype(int)
+    return int(np.sum(np.diff(np.concatenate([[0], below])) == 1))
+
+
+def _valley_curves():
+    """(curve, valleys (see metric._peaks)): one band; two and three valleys, each with as
+    many separate bands at some of LEVELS (bumps on a single band, and exp25-mwir at a 45
+    um pitch: its detector MTF's zero inside the band); and a curve of 11 valleys."""
+    lnctf, _ = _curve("lwir-staring")
+    return [(lnctf, 1), (_bumped(lnctf, [0.5]), 2), (_bumped(lnctf, [0.6, 0.8]), 3),
+            (_curve("exp25-mwir", ["imager.pitch_um=45"])[0], 2), (_wiggly(lnctf), 11)]
+
+
 def _both(prep, levels, smag, limit):
     dense = jax.vmap(lambda lv: M._band_eval_dense(prep, lv, smag, GRID, limit))(levels)
     return dense, M.band_eval(prep, levels, smag, GRID, limit)
 
 
 def test_band_eval_equals_the_every_interval_rule_single_and_several_bands():
-    """band_eval integrates only the cut intervals (O(log n) per level on a single band,
-    every cut interval otherwise); the result must be the every-interval rule's, to
-    rounding, with no band limit, a limit inside an interval and a limit on a node."""
-    lnctf, smag = _curve("lwir-staring")
+    """band_eval integrates only the cut intervals of each valley of the curve (O(log n)
+    per valley and level); the result must be the every-interval rule's, to rounding, on
+    one to eleven valleys, with no band limit, a limit inside an interval and a limit on a
+    node."""
+    _, smag = _curve("lwir-staring")
     node_limit = float(smag * np.exp(GRID.s[120]))
-    for curve, single in ((lnctf, True), (_wiggly(lnctf), False)):
+    for curve, valleys in _valley_curves():
         prep = M.band_prep(curve, GRID)
-        assert bool(M._one_band(curve, LEVELS)[0]) is single
+        assert int(M._valley_count(curve, LEVELS)) == valleys
+        if valleys <= 3:
+            assert max(_bands_at(curve, lv) for lv in np.asarray(LEVELS)) == valleys
         for limit in (None, 0.05, 0.5, node_limit):
             (ttp_d, fj_d), (ttp, fj) = _both(prep, LEVELS, smag, limit)
             assert jnp.all(ttp_d > 0.0) | (limit is not None)
@@ -108,8 +136,8 @@ def test_band_eval_equals_the_every_interval_rule_single_and_several_bands():
 
 @pytest.mark.slow
 def test_band_eval_batch_mixing_single_and_several_bands():
-    """One multi-band curve in a vmapped batch sends the batch to the general rule; every
-    curve's result is still its own every-interval value."""
+    """A vmapped batch runs as many valleys as its curve with the most (a curve with fewer
+    adds empty ones); every curve's result is still its own every-interval value."""
     lnctf, smag = _curve("report-4.5")
     curves = jnp.stack([lnctf, _wiggly(lnctf), lnctf + 0.3])
     preps = jax.vmap(lambda c: M.band_prep(c, GRID))(curves)
@@ -125,8 +153,8 @@ def test_band_eval_batch_mixing_single_and_several_bands():
 def test_band_eval_gradient_equals_the_every_interval_rule():
     """The custom JVP (local derivatives of the cut pieces) against autodiff of the
     every-interval rule, reverse and forward mode, for a curve scale/offset, the levels,
-    the magnification and the band limit, on a single band and on several bands (the
-    curve is traced, so one compiled function covers both rules)."""
+    the magnification and the band limit, on a single band and on two, three and eleven
+    valleys (the curve is traced, so one compiled function covers them all)."""
     lnctf, smag = _curve("report-4.5")
     weights = jnp.arange(1.0, LEVELS.size + 1.0)
 
@@ -137,7 +165,7 @@ def test_band_eval_gradient_equals_the_every_interval_rule():
     x0 = jnp.asarray([1.0, 0.01, 0.02, 1.0, 1.0])
     want, got = (jax.jit(jax.grad(objective), static_argnums=2) for _ in range(2))
     fwd = jax.jit(jax.jacfwd(objective), static_argnums=2)
-    for curve in (lnctf, _wiggly(lnctf)):
+    for curve in [lnctf] + [c for c, _ in _valley_curves()[1:]]:
         w = want(x0, curve, True)
         assert np.all(np.abs(np.asarray(w)) > 0.0)
         np.testing.assert_allclose(got(x0, curve, False), w, rtol=1e-12)

@@ -5,7 +5,7 @@ cubic interpolant of ln CTF_sys dips below it. Checked: the value against an ana
 integral (a parabola-shaped ln CTF_sys, which the cubic reproduces exactly) and against an
 independent numpy/scipy quadrature of the interpolated curve, continuity and monotonicity as
 the level rises from the interpolant's minimum into a normal band, derivatives against
-central differences, the fast rules against the every-interval rule on curves with several
+central differences, the valley rule against the every-interval rule on curves with several
 dips, and the numpy reference path on a physical system.
 """
 
@@ -185,8 +185,8 @@ def _dips(seed):
 @pytest.mark.slow
 def test_band_eval_equals_the_every_interval_rule_on_curves_with_several_dips():
     """Values and gradients (level, curve scale and offset, band limit) of band_eval against
-    the every-interval rule, on random curves with several dips at once (general rule) and
-    on a single-band curve at levels below its nodes (the single-band rule's dip piece)."""
+    the every-interval rule, on random curves with several dips at once (many valleys) and
+    on a single-band curve at levels below its nodes (a valley's dip piece)."""
     weights = jnp.arange(1.0, 41.0)
 
     def objective(x, curve, levels, dense):
@@ -208,7 +208,7 @@ def test_band_eval_equals_the_every_interval_rule_on_curves_with_several_dips():
         low = float(jnp.min(jnp.minimum(p_min, lower))) - 1e-4
         levels = (low + jnp.geomspace(1e-5, high - low, 40) if single  # several in the dip
                   else jnp.linspace(low, high, 40))
-        assert bool(M._one_band(curve, levels)[0]) is single
+        assert bool(M._valley_count(curve, levels) == 1) is single
         assert is_dip.sum() >= (1 if single else 5)
         (ttp_d, fj_d), (ttp, fj) = (_sweep(prep, levels, SMAG, M._band_eval_dense),
                                     M.band_eval(prep, levels, SMAG, GRID))

@@ -6,9 +6,9 @@ are located *inside* grid intervals where d changes sign, or on both sides of th
 interpolant's minimum where a band is narrower than one interval (see :func:`band_eval`).
 The integrand is 1 at a band edge, so the metric and its gradient (including the boundary
 term) are continuous in every parameter, with no staircase; the error is O(ds^4). The
-evaluation works only on the intervals a band edge or the band limit cuts: for the usual
-single band (CTF_sys falls to one minimum below the target contrast, then rises) binary
-searches find them and prefix sums add the whole intervals, O(log n) per range.
+evaluation works only on the intervals a band edge or the band limit cuts: in each valley
+of CTF_sys (it falls to a minimum, then rises; usually one, a single band) binary
+searches find them and prefix sums add the whole intervals, O(log n) per valley and range.
 
 Johnson (Section 6.4): F_J = highest frequency where C_TGT > CTF_sys.
 TTPF (Eqs 6.6-6.7): P = x^E/(1 + x^E), x = N/V50, E = 1.51 + 0.24 x, and the variants of
@@ -321,7 +321,7 @@ def _pick(x, best, axis=0):
     return out
 
 
-def _pieces_at(idx, valid, coef, end, t_lim, dips, levels, grid, jac):
+def _pieces_at(idx, valid, coef, end, t_lim, levels, grid, jac):
     """In-band integral and top of the cut intervals ``idx`` (m, R: m per level) of each level.
 
     Returns (value (R,), top (R,), derivatives): with ``jac`` the derivatives of value and
@@ -331,17 +331,13 @@ def _pieces_at(idx, valid, coef, end, t_lim, dips, levels, grid, jac):
     """
     n, r = coef.shape[1], levels.shape[0]
     table = jnp.concatenate([coef, jnp.stack([end, t_lim, jnp.asarray(grid.s)[:-1]])])
-    if idx is None:  # every interval: broadcast, not gathered (no (7, n, R) copy)
-        rows = jnp.broadcast_to(table[:, :, None], table.shape + (r,))
-        idx = jnp.broadcast_to(jnp.arange(n)[:, None], (n, r))
-        dips = dips[:, None]
-    else:  # one row gather of a per-interval table (separate element gathers are slow on CPU)
-        rows = jnp.moveaxis(table.T[idx], -1, 0)  # (7, m, R)
+    # one row gather of a per-interval table (separate element gathers are slow on CPU)
+    rows = jnp.moveaxis(table.T[idx], -1, 0)  # (7, m, R)
     c_k, e_k, t_k, s_k = rows[:4], rows[4], rows[5], rows[6]
     lev = jnp.broadcast_to(levels[None, :], idx.shape)
 
     def pieces(c, t, level):
-        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t, dips,
+        v, top = _interval_pieces(c, e_k, jnp.zeros_like(t), s_k, grid.step, level, t, True,
                                   materialised=idx.shape[0] <= UNROLLED_PIECES)
         return jnp.where(valid, v, 0.0), jnp.where(valid, top, -jnp.inf)
 
@@ -366,91 +362,136 @@ def _pieces_at(idx, valid, coef, end, t_lim, dips, levels, grid, jac):
     return _sum_pieces(v), top_best, ((gc, gt, _sum_pieces(dv[5])), (hc, ht, at_best[5]))
 
 
-def _one_band(lnctf, levels):
-    """Whether ln CTF_sys has a single band at every level: with the nodes above all levels
-    flattened, it falls to its minimum and then rises (no other local minimum), so a
-    level's band is one run of nodes, or, below every node, at most a dip (a band inside
-    one interval, :func:`_interior_min`) next to the lowest node. Returns (single, left, right, m):
-    the flattened falling and rising branches and the index of the lowest node."""
+def _peaks(lnctf, levels):
+    """(c, peak): ln CTF_sys with the nodes above every level flattened (c = min(lnctf,
+    max(levels) + 1): what lies above all levels cannot change a band), and the nodes of c
+    where it stops rising (or stays level) and starts to fall, except the end of a level
+    start. Between two such nodes (or one and an end) c falls to its minimum and then
+    rises, a valley, whose band at a level is one run of nodes, or, below every node, at
+    most a dip next to the lowest node (a band inside one interval,
+    :func:`_interior_min`). Every node where the last change was a rise and the next is a
+    fall is one of them (a node after a fall and a level stretch may be too: splitting a
+    valley leaves two). A curve with none has a single band at every level."""
     c = jnp.minimum(lnctf, jnp.max(levels) + 1.0)
-    k = jnp.arange(c.size)
-    m = first_argmax(-c)
-    left, right = jnp.where(k <= m, c, c[m]), jnp.where(k >= m, c, c[m])
-    return jnp.all(jnp.diff(left) <= 0.0) & jnp.all(jnp.diff(right) >= 0.0), left, right, m
+    d = jnp.sign(jnp.diff(c))
+    first = first_argmax(d != 0.0)  # the first change; a fall there ends a level start
+    k = jnp.arange(1, d.size)
+    no = jnp.zeros(1, bool)
+    return c, jnp.concatenate([no, (d[:-1] >= 0.0) & (d[1:] < 0.0) & (k != first), no])
 
 
-def _single_band(coef, lnctf, whole, t_lim, levels, left, right, m, grid, jac, limited):
-    """The band of each level when it is one run of nodes [a, b] (see :func:`_one_band`).
+def _valley_count(lnctf, levels):
+    """How many valleys ln CTF_sys has at these levels (see :func:`_peaks`)."""
+    return 1 + jnp.sum(_peaks(lnctf, levels)[1])
 
-    Binary searches on the falling and rising branches find a and b; the full intervals
-    [a, hi) (hi = min(b, intervals below the band limit)) add a difference of prefix sums,
-    and only three intervals are cut: the entry (a - 1), the exit (b) and the band-limit
-    interval when it lies inside the band (``limited``, static: without a band limit that
-    third piece is never cut and is not evaluated). A level below every node (a > b) can
-    only have a dip next to the lowest node m: the entry and exit pieces are then the two
-    intervals beside it (m - 1 and m).
-    O(log n) per level.
+
+def _valley(coef, lnctf, t_lim, levels, c, peak, prefix, lo, first, grid, jac, limited):
+    """The band of each level inside one valley of the curve (see :func:`_peaks`): the one
+    from node ``lo`` to the next peak (or the last node). Returns (the next valley's first
+    node, the band's (integral, top) at each level, and with ``jac`` its derivative parts).
+
+    In the valley a level's band is one run of nodes [a, b]: binary searches on the
+    valley's falling and rising branches find a and b; the full intervals [a, hi) (hi =
+    min(b, intervals below the band limit)) add a difference of prefix sums, and only the
+    entry (a - 1) and exit (b) intervals inside the valley are cut. A level below every
+    node of the valley (a > b) can only have a dip next to its lowest node m: the entry
+    and exit pieces are then the two intervals beside it (m - 1 and m). The ``first``
+    valley also takes the band-limit interval when both its nodes are in band
+    (``limited``, static: without a band limit that piece is never cut and is not
+    evaluated). O(log n) per level.
     """
     n = coef.shape[1]
-    a = jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled")
-    b = jnp.searchsorted(right, levels, side="left", method="scan_unrolled") - 1
+    k = jnp.arange(n + 1)
+    hi_node = jnp.min(jnp.where(peak & (k > lo), k, n))
+    m = first_argmax(jnp.where((k >= lo) & (k <= hi_node), -c, -jnp.inf))
+    # the valley's branches over all nodes, extended flat beyond it (monotone throughout)
+    left = jnp.where(k < lo, c[lo], jnp.where(k <= m, c, c[m]))
+    right = jnp.where(k > hi_node, c[hi_node], jnp.where(k >= m, c, c[m]))
+    a = jnp.maximum(jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled"), lo)
+    b = jnp.minimum(jnp.searchsorted(right, levels, side="left", method="scan_unrolled") - 1,
+                    hi_node)
     below = jnp.sum(t_lim >= 1.0)  # intervals wholly below the band limit: 0 .. below-1
-    k_lim = jnp.minimum(below, n - 1)
-    has_lim = (below < n) & (t_lim[k_lim] > 0.0)
     hi = jnp.minimum(b, below)
     some = a <= b
     entry = jnp.where(some, jnp.maximum(a - 1, 0), jnp.maximum(m - 1, 0))
     leave = jnp.where(some, jnp.minimum(b, n - 1), jnp.minimum(m, n - 1))
-    valid = [jnp.where(some, a >= 1, m >= 1) & (t_lim[entry] > 0.0),
-             jnp.where(some, b <= n - 1, m <= n - 1) & (t_lim[leave] > 0.0)]
+    valid = [jnp.where(some, a > lo, m > lo) & (t_lim[entry] > 0.0),
+             jnp.where(some, b < hi_node, m < hi_node) & (t_lim[leave] > 0.0)]
     idx = [entry, leave]
     if limited:
-        valid.append(has_lim & (a <= k_lim) & (k_lim + 1 <= b))
-        idx.append(jnp.broadcast_to(k_lim, a.shape))
+        k_lim = jnp.minimum(below, n - 1)
+        valid.append(first & (below < n) & (t_lim[k_lim] > 0.0) & (c[k_lim] < levels)
+                     & (c[k_lim + 1] < levels))
+        idx.append(jnp.broadcast_to(k_lim, levels.shape))
     valid, idx = jnp.stack(valid), jnp.stack(idx)
-    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, True, levels, grid,
-                                       jac)
-    prefix = jnp.concatenate([jnp.zeros(1), jax.lax.associative_scan(jnp.add, whole)])
+    value, cut_top, deriv = _pieces_at(idx, valid, coef, lnctf[1:], t_lim, levels, grid, jac)
     has_full = hi > a
     total = jnp.where(has_full, prefix[jnp.clip(hi, 0, n)] - prefix[jnp.clip(a, 0, n)], 0.0)
     top = jnp.maximum(cut_top, jnp.where(has_full, jnp.asarray(grid.s)[jnp.clip(hi, 0, n)],
                                          -jnp.inf))
     if not jac:
-        return total + value, top
-    k = jnp.arange(n)[None]
-    full = has_full[:, None] & (k >= a[:, None]) & (k < hi[:, None])
-    return (total + value, top), (full, deriv, cut_top)
+        return hi_node, (total + value, top)
+    j = jnp.arange(n)[None]
+    full = has_full[:, None] & (j >= a[:, None]) & (j < hi[:, None])
+    return hi_node, (total + value, top), (full, deriv, cut_top)
 
 
-def _any_bands(coef, lnctf, whole, t_lim, levels, left, right, m, grid, jac, limited):
-    """The general rule: every interval not wholly in band, at every level (any number of
-    bands and dips, :func:`_next_to_node_min`); left, right and m (the single-band rule's
-    branches and lowest node) and ``limited`` are not used."""
-    lev = levels[:, None]
-    in0, in1 = coef[None, 0] < lev, lnctf[None, 1:] < lev
-    full = in0 & in1 & (t_lim[None] >= 1.0)
-    cut = ~full & (t_lim[None] > 0.0)  # a piece with no band in it adds 0
-    value, cut_top, deriv = _pieces_at(None, cut.T, coef, lnctf[1:], t_lim,
-                                       _next_to_node_min(lnctf), levels, grid, jac)
-    top = jnp.maximum(cut_top, jnp.max(jnp.where(full, jnp.asarray(grid.s)[None, 1:],
-                                                 -jnp.inf), 1))
-    out = (full.astype(float) @ whole + value, top)
-    return (out, (full, deriv, cut_top)) if jac else out
+def _add_valley(acc, new, jac):
+    """One curve's bands of the valleys so far with the next valley's (:func:`_valley`):
+    integrals add and the top is the highest; with the derivative parts (``jac``), those
+    of the integral add and those of the top come from the valley whose cut piece is
+    highest."""
+    if not jac:
+        return acc[0] + new[0], jnp.maximum(acc[1], new[1])
+    (value, top), (full, ((gc, gt, gl), (hc, ht, hl)), cut_top) = acc
+    (v2, top2), (full2, ((gc2, gt2, gl2), (hc2, ht2, hl2)), cut_top2) = new
+    up = cut_top2 > cut_top  # (R,): the new valley holds the highest cut piece
+    tops = (jnp.where(up[None, :, None], hc2, hc), jnp.where(up[:, None], ht2, ht),
+            jnp.where(up, hl2, hl))
+    return ((value + v2, jnp.maximum(top, top2)),
+            (full | full2, ((gc + gc2, gt + gt2, gl + gl2), tops),
+             jnp.maximum(cut_top, cut_top2)))
 
 
 def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
-    """:func:`_band_sums` for a batch of curves (leading axis).
+    """:func:`_band_sums` for a batch of curves (leading axis): the bands of every valley
+    (:func:`_valley`), one valley of every curve at a time, for as many valleys as the
+    batch's curve with the most has (usually one, a single band; a curve with fewer adds
+    empty valleys, whose pieces are not valid)."""
+    c, peak = jax.vmap(_peaks)(lnctf, levels)
+    count = 1 + jnp.max(jnp.sum(peak, axis=1))
+    prefix = jax.vmap(lambda w: jnp.concatenate(
+        [jnp.zeros(1), jax.lax.associative_scan(jnp.add, w)]))(whole)
 
-    When every curve of the batch has a single band at all its levels (the usual case)
-    the O(log n) rule runs (:func:`_single_band`, which takes the dip next to the lowest
-    node too), otherwise the general one; the choice is one scalar for the whole batch, so
-    no work of the other rule is done.
-    """
-    single, left, right, m = jax.vmap(_one_band)(lnctf, levels)
-    rules = [jax.vmap(functools.partial(rule, grid=grid, jac=jac, limited=limited))
-             for rule in (_any_bands, _single_band)]
-    return jax.lax.cond(jnp.all(single), rules[1], rules[0], coef, lnctf, whole, t_lim, levels,
-                        left, right, m)
+    def valley(lo, first):
+        out = jax.vmap(functools.partial(_valley, grid=grid, jac=jac, limited=limited),
+                       in_axes=(0,) * 8 + (None,))(coef, lnctf, t_lim, levels, c, peak,
+                                                   prefix, lo, first)
+        return out[0], out[1:] if jac else out[1]
+
+    def step(state):
+        i, lo, acc = state
+        lo, new = valley(lo, i == 0)
+        return i + 1, lo, jax.vmap(functools.partial(_add_valley, jac=jac))(acc, new)
+
+    # the start: integrals and derivative parts 0, tops -inf, nothing full; made from the
+    # batch's values, so that under shard_map the loop's carry varies like its outputs
+    seed = jnp.zeros_like(levels[:, 0] + lnctf[:, 0] + coef[:, 0, 0] + whole[:, 0]
+                          + t_lim[:, 0])
+
+    def filled(x, value=0.0):
+        ones = (1,) * (len(x.shape) - 1)
+        return jnp.broadcast_to(seed.reshape((-1,) + ones) + value, x.shape).astype(x.dtype)
+
+    lo = filled(jax.ShapeDtypeStruct(seed.shape, int))
+    out = jax.eval_shape(valley, lo, True)[1]
+    if jac:
+        (value, top), (full, deriv, cut_top) = out
+        none = ((filled(value), filled(top, -jnp.inf)),
+                (filled(full), jax.tree.map(filled, deriv), filled(cut_top, -jnp.inf)))
+    else:
+        none = filled(out[0]), filled(out[1], -jnp.inf)
+    return jax.lax.while_loop(lambda state: state[0] < count, step, (0, lo, none))[2]
 
 
 @functools.cache
@@ -485,7 +526,8 @@ def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
 
     Equal to summing :func:`_interval_pieces` over every interval
     (``_band_eval_dense``), but only the cut intervals (a band edge, a dip or the band-limit
-    cut inside them) run the edge solve and partial Simpson rule; wholly
+    cut inside them, found valley by valley: :func:`_band_batch`) run the edge solve and
+    partial Simpson rule; wholly
     in-band intervals add their prepared whole-interval integrals. The derivative (custom
     JVP) is assembled from each cut piece's local derivative, so it equals the dense rule's
     and works in reverse mode.
@@ -524,8 +566,8 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     (f = e^s) at an edge, so TTP is smooth in every parameter; it rises from 0 at the
     interpolant's minimum like sqrt(log_contrast - min ln CTF_sys) (finite derivative above
     the minimum, 0 at and below it). Only the cut and dip intervals run the edge solve
-    (:func:`_band_sums`): on a single band that is 3 intervals and O(log n) work per
-    level.
+    (:func:`_band_sums`): two per valley of the curve (usually one) and the band-limit
+    interval, O(log n) work per valley and level.
     ``log_contrast``: a scalar or a 1-D array of levels (e.g. one per range).
     Returns (ttp, f_j) in cy/mrad (object space), shaped like ``log_contrast``; f_j = 0
     when there is no band.
