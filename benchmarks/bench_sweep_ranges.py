@@ -10,9 +10,9 @@ same designs, in two sets:
 - "sweep grid" (exp25-mwir): the grid of the README's ``ttpjax sweep`` example, F#
   1.4-3 x pitch 28.5-45 um (100 x 100), in the chunks that command computes (four of its
   79 chunks, spread over the grid, timed one after the other). Its pitches above about
-  41 um give curves with more than one band (the detector MTF's zero inside the band),
-  which every chunk of this grid holds, so it runs the general band rule (O(n) per level)
-  where near-nominal designs run the single-band one.
+  41 um give CTF_sys curves of two valleys near the task's contrasts (the detector MTF's
+  zero inside the band), which every chunk of this grid holds, so its band rule runs two
+  valleys per curve (``ttpjax.metric._band_batch``) where near-nominal designs have one.
 
 Chunks of 128 designs, the calls of the two sweeps taken in turn (so a drift in the
 machine's speed moves both alike), the minimum of the repeats. The ratio (with R / P-only)
