@@ -101,13 +101,21 @@ def _bands_at(curve, level):
     return int(np.sum(np.diff(np.concatenate([[0], below])) == 1))
 
 
+def _valleys(curve, levels):
+    """Valleys of the curve with the nodes above max(levels) + 1 flattened, counted in
+    numpy: one more than the strict maxima of its values with repeats dropped."""
+    c = np.minimum(np.asarray(curve), float(np.max(levels)) + 1.0)
+    c = c[np.concatenate([[True], np.diff(c) != 0.0])]
+    return 1 + int(np.sum((c[1:-1] > c[:-2]) & (c[1:-1] > c[2:])))
+
+
 def _valley_curves():
-    """(curve, valleys (see metric._peaks)): one band; two and three valleys, each with as
+    """(curve, valleys, or None for many): one band; two and three valleys, each with as
     many separate bands at some of LEVELS (bumps on a single band, and exp25-mwir at a 45
-    um pitch: its detector MTF's zero inside the band); and a curve of 11 valleys."""
+    um pitch: its detector MTF's zero inside the band); and a curve of many valleys."""
     lnctf, _ = _curve("lwir-staring")
     return [(lnctf, 1), (_bumped(lnctf, [0.5]), 2), (_bumped(lnctf, [0.6, 0.8]), 3),
-            (_curve("exp25-mwir", ["imager.pitch_um=45"])[0], 2), (_wiggly(lnctf), 11)]
+            (_curve("exp25-mwir", ["imager.pitch_um=45"])[0], 2), (_wiggly(lnctf), None)]
 
 
 def _both(prep, levels, smag, limit):
@@ -118,14 +126,17 @@ def _both(prep, levels, smag, limit):
 def test_band_eval_equals_the_every_interval_rule_single_and_several_bands():
     """band_eval integrates only the cut intervals of each valley of the curve (O(log n)
     per valley and level); the result must be the every-interval rule's, to rounding, on
-    one to eleven valleys, with no band limit, a limit inside an interval and a limit on a
+    one to many valleys, with no band limit, a limit inside an interval and a limit on a
     node."""
     _, smag = _curve("lwir-staring")
     node_limit = float(smag * np.exp(GRID.s[120]))
     for curve, valleys in _valley_curves():
         prep = M.band_prep(curve, GRID)
-        assert int(M._valley_count(curve, LEVELS)) == valleys
-        if valleys <= 3:
+        assert int(M._valley_count(curve, LEVELS)) == _valleys(curve, LEVELS)
+        if valleys is None:
+            assert _valleys(curve, LEVELS) > 3
+        else:
+            assert _valleys(curve, LEVELS) == valleys
             assert max(_bands_at(curve, lv) for lv in np.asarray(LEVELS)) == valleys
         for limit in (None, 0.05, 0.5, node_limit):
             (ttp_d, fj_d), (ttp, fj) = _both(prep, LEVELS, smag, limit)
@@ -153,7 +164,7 @@ def test_band_eval_batch_mixing_single_and_several_bands():
 def test_band_eval_gradient_equals_the_every_interval_rule():
     """The custom JVP (local derivatives of the cut pieces) against autodiff of the
     every-interval rule, reverse and forward mode, for a curve scale/offset, the levels,
-    the magnification and the band limit, on a single band and on two, three and eleven
+    the magnification and the band limit, on a single band and on two, three and many
     valleys (the curve is traced, so one compiled function covers them all)."""
     lnctf, smag = _curve("report-4.5")
     weights = jnp.arange(1.0, LEVELS.size + 1.0)

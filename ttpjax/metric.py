@@ -385,10 +385,12 @@ def _valley_count(lnctf, levels):
     return 1 + jnp.sum(_peaks(lnctf, levels)[1])
 
 
-def _valley(coef, lnctf, t_lim, levels, c, peak, prefix, lo, first, grid, jac, limited):
+def _valley(coef, lnctf, t_lim, levels, c, peak, prefix, below, lo, first, grid, jac, limited):
     """The band of each level inside one valley of the curve (see :func:`_peaks`): the one
-    from node ``lo`` to the next peak (or the last node). Returns (the next valley's first
-    node, the band's (integral, top) at each level, and with ``jac`` its derivative parts).
+    from node ``lo`` to the next peak (or the last node). ``prefix``: the prefix sums of the
+    whole-interval integrals; ``below``: how many intervals lie wholly below the band limit
+    (both the curve's, not the valley's). Returns (the next valley's first node, the
+    band's (integral, top) at each level, and with ``jac`` its derivative parts).
 
     In the valley a level's band is one run of nodes [a, b]: binary searches on the
     valley's falling and rising branches find a and b; the full intervals [a, hi) (hi =
@@ -410,7 +412,6 @@ def _valley(coef, lnctf, t_lim, levels, c, peak, prefix, lo, first, grid, jac, l
     a = jnp.maximum(jnp.searchsorted(-left, -levels, side="right", method="scan_unrolled"), lo)
     b = jnp.minimum(jnp.searchsorted(right, levels, side="left", method="scan_unrolled") - 1,
                     hi_node)
-    below = jnp.sum(t_lim >= 1.0)  # intervals wholly below the band limit: 0 .. below-1
     hi = jnp.minimum(b, below)
     some = a <= b
     entry = jnp.where(some, jnp.maximum(a - 1, 0), jnp.maximum(m - 1, 0))
@@ -460,13 +461,16 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
     empty valleys, whose pieces are not valid)."""
     c, peak = jax.vmap(_peaks)(lnctf, levels)
     count = 1 + jnp.max(jnp.sum(peak, axis=1))
+    # what does not depend on the valley, once: prefix sums of the whole intervals and the
+    # intervals wholly below the band limit (0 .. below - 1)
     prefix = jax.vmap(lambda w: jnp.concatenate(
         [jnp.zeros(1), jax.lax.associative_scan(jnp.add, w)]))(whole)
+    below = jnp.sum(t_lim >= 1.0, axis=1)
 
     def valley(lo, first):
         out = jax.vmap(functools.partial(_valley, grid=grid, jac=jac, limited=limited),
-                       in_axes=(0,) * 8 + (None,))(coef, lnctf, t_lim, levels, c, peak,
-                                                   prefix, lo, first)
+                       in_axes=(0,) * 9 + (None,))(coef, lnctf, t_lim, levels, c, peak,
+                                                   prefix, below, lo, first)
         return out[0], out[1:] if jac else out[1]
 
     def step(state):
