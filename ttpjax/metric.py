@@ -258,6 +258,7 @@ def _band_limit(grid: FrequencyGrid, magnification, band_limit):
     if band_limit is None:
         return None, jnp.ones_like(s_k)
     s_lim = jnp.log(jnp.asarray(band_limit, float) / magnification)
+    s_k = jnp.reshape(s_k, (1,) * max(s_lim.ndim - 1, 0) + s_k.shape)  # (batch, 1) limits
     return s_lim, jnp.clip((s_lim - s_k) / grid.step, 0.0, 1.0)
 
 
@@ -487,14 +488,20 @@ def _band_batch(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
         ones = (1,) * (len(x.shape) - 1)
         return jnp.broadcast_to(seed.reshape((-1,) + ones) + value, x.shape).astype(x.dtype)
 
-    lo = filled(jax.ShapeDtypeStruct(seed.shape, int))
-    out = jax.eval_shape(valley, lo, True)[1]
+    # the shapes of a valley's output (:func:`_valley`, :func:`_pieces_at`), written out
+    # rather than found by tracing the valley once more
+    (b, r), n = levels.shape, coef.shape[2]
+    lo = filled(jax.ShapeDtypeStruct((b,), int))
+    per_level = jax.ShapeDtypeStruct((b, r), float)
+    per_interval = jax.ShapeDtypeStruct((b, r, n), float)
+    value, top = filled(per_level), filled(per_level, -jnp.inf)
     if jac:
-        (value, top), (full, deriv, cut_top) = out
-        none = ((filled(value), filled(top, -jnp.inf)),
-                (filled(full), jax.tree.map(filled, deriv), filled(cut_top, -jnp.inf)))
+        parts = (filled(jax.ShapeDtypeStruct((b, 4, r, n), float)), filled(per_interval),
+                 filled(per_level))
+        none = ((value, top), (filled(jax.ShapeDtypeStruct((b, r, n), bool)), (parts, parts),
+                               filled(per_level, -jnp.inf)))
     else:
-        none = filled(out[0]), filled(out[1], -jnp.inf)
+        none = value, top
     return jax.lax.while_loop(lambda state: state[0] < count, step, (0, lo, none))[2]
 
 
@@ -517,39 +524,34 @@ def _band_core(grid: FrequencyGrid, jac: bool, limited: bool):
     return core
 
 
-def _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, jac, limited):
-    """:func:`_band_core` for one curve (no batch axis)."""
-    out = _band_core(grid, jac, limited)(coef[None], lnctf[None], whole[None], t_lim[None],
-                                levels[None])
-    return jax.tree.map(lambda y: y[0], out)
-
-
 @functools.partial(jax.custom_jvp, nondiff_argnums=(5, 6))
 def _band_sums(coef, lnctf, whole, t_lim, levels, grid, limited):
-    """(integral of F over the band, top s of the band) at each level (1-D ``levels``).
+    """(integral of F over the band, top s of the band) at each level, for a batch of
+    curves (leading axis; ``levels`` (batch, R)).
 
     Equal to summing :func:`_interval_pieces` over every interval
     (``_band_eval_dense``), but only the cut intervals (a band edge, a dip or the band-limit
     cut inside them, found valley by valley: :func:`_band_batch`) run the edge solve and
-    partial Simpson rule; wholly
-    in-band intervals add their prepared whole-interval integrals. The derivative (custom
-    JVP) is assembled from each cut piece's local derivative, so it equals the dense rule's
-    and works in reverse mode.
+    partial Simpson rule; wholly in-band intervals add their prepared whole-interval
+    integrals. The derivative (custom JVP) is assembled from each cut piece's local
+    derivative, so it equals the dense rule's and works in reverse mode.
     """
-    return _band_pass_all(coef, lnctf, whole, t_lim, levels, grid, False, limited)
+    return _band_core(grid, False, limited)(coef, lnctf, whole, t_lim, levels)
 
 
 @_band_sums.defjvp
 def _band_sums_jvp(grid, limited, primals, tangents):
     coef, lnctf, whole, t_lim, levels = primals
     d_coef, _, d_whole, d_tlim, d_lev = tangents  # node values only classify intervals
-    out, (full, ((gc, gt, gl), (hc, ht, hl)), cut_top) = _band_pass_all(
-        coef, lnctf, whole, t_lim, levels, grid, True, limited)
+    out, (full, ((gc, gt, gl), (hc, ht, hl)), cut_top) = _band_core(grid, True, limited)(
+        coef, lnctf, whole, t_lim, levels)
     # the top moves only when a cut piece holds it (a full interval's top is a grid node)
     moves = (out[1] == cut_top).astype(float)
-    d_value = (full.astype(float) @ d_whole + jnp.einsum("crn,cn->r", gc, d_coef)
-               + gt @ d_tlim + gl * d_lev)
-    d_top = moves * (jnp.einsum("crn,cn->r", hc, d_coef) + ht @ d_tlim + hl * d_lev)
+    d_value = (jnp.einsum("brn,bn->br", full.astype(float), d_whole)
+               + jnp.einsum("bcrn,bcn->br", gc, d_coef)
+               + jnp.einsum("brn,bn->br", gt, d_tlim) + gl * d_lev)
+    d_top = moves * (jnp.einsum("bcrn,bcn->br", hc, d_coef)
+                     + jnp.einsum("brn,bn->br", ht, d_tlim) + hl * d_lev)
     return out, (d_value, d_top)
 
 
@@ -576,12 +578,33 @@ def band_eval(prep: BandPrep, log_contrast, magnification, grid: FrequencyGrid, 
     Returns (ttp, f_j) in cy/mrad (object space), shaped like ``log_contrast``; f_j = 0
     when there is no band.
     """
+    batch = jax.tree.map(lambda x: x[None], prep)
+    limit = None if band_limit is None else jnp.reshape(jnp.asarray(band_limit, float), (1,))
+    ttp, f_j = band_eval_batch(batch, log_contrast, magnification, grid, limit)
+    return ttp[0], f_j[0]
+
+
+@functools.partial(jax.jit, static_argnums=(3,))
+def band_eval_batch(preps: BandPrep, log_contrast, magnification, grid: FrequencyGrid,
+                    band_limits=None):
+    """:func:`band_eval` for a batch of prepared curves (leading axis, e.g. H and V) at the
+    same levels and magnification, as one traced computation (a vmap of
+    :func:`band_eval` would trace it twice).
+
+    ``band_limits``: None, or one band limit per curve (cy/mrad; inf: no cut). Returns
+    (ttp, f_j), each (batch,) + the shape of ``log_contrast``.
+    """
     log_contrast = jnp.asarray(log_contrast, float)
-    _, t_lim = _band_limit(grid, magnification, band_limit)
-    value, top = _band_sums(prep.coef, prep.lnctf, prep.whole, t_lim,
-                            jnp.atleast_1d(log_contrast), grid, band_limit is not None)
-    shape = log_contrast.shape
-    return _result(value.reshape(shape), top.reshape(shape), log_contrast, magnification)
+    b, n = preps.coef.shape[0], preps.coef.shape[2]
+    limits = None if band_limits is None else jnp.asarray(band_limits, float)[:, None]
+    _, t_lim = _band_limit(grid, magnification, limits)
+    levels = jnp.broadcast_to(jnp.reshape(log_contrast, (1, -1)), (b, log_contrast.size))
+    value, top = _band_sums(preps.coef, preps.lnctf, preps.whole,
+                            jnp.broadcast_to(t_lim, (b, n)), levels, grid,
+                            band_limits is not None)
+    shape = (b,) + log_contrast.shape
+    return _result(value.reshape(shape), top.reshape(shape),
+                   jnp.broadcast_to(log_contrast, shape), magnification)
 
 
 def band_integral(d, magnification, grid: FrequencyGrid, band_limit=None):

@@ -33,7 +33,7 @@ from .metric import (
     TTPF_VARIANTS,
     VARIANT_V50,
     add_chance,
-    band_eval,
+    band_eval_batch,
     band_prep,
     ttpf,
 )
@@ -209,11 +209,9 @@ def _bands(preps, log_c, smag, grid, limits):
 
     A missing band limit of one direction is +inf there (no cut).
     """
-    if limits[0] is None and limits[1] is None:
-        ttp, f_j = jax.vmap(lambda p: band_eval(p, log_c, smag, grid))(preps)
-    else:
-        lim = jnp.stack([jnp.asarray(jnp.inf if x is None else x, float) for x in limits])
-        ttp, f_j = jax.vmap(lambda p, x: band_eval(p, log_c, smag, grid, x))(preps, lim)
+    lim = None if limits[0] is None and limits[1] is None else jnp.stack(
+        [jnp.asarray(jnp.inf if x is None else x, float) for x in limits])
+    ttp, f_j = band_eval_batch(preps, log_c, smag, grid, lim)
     return ttp[0], f_j[0], ttp[1], f_j[1]
 
 
