@@ -485,7 +485,8 @@ def evaluate(
     frequency, Appendix A). ``probabilities`` (a p or an array of them, each in (0, 1)):
     also the range at which P (chance removed) falls to each, by
     :func:`range_at_probability` on the same prepared model (its default 0.01-100 km
-    bracket). Called eagerly it is compiled once per structure of the specialised System
+    bracket; in line, its scan is evaluated with ``range_km`` in one evaluation of the
+    model). Called eagerly it is compiled once per structure of the specialised System
     (:func:`ttpjax.system.specialise`) and number of ranges (padded to a multiple of 32);
     inside a transformation it is traced in line; vmap-able over designs.
     """
@@ -496,14 +497,35 @@ def evaluate(
     inline, model = _model(imager, target, task, (range_km, probabilities), atmosphere,
                            enhancement, grid, (band_limit_h, band_limit_v))
     imager, terms, target, task, atmosphere, enhancement, grid, limits = model
-    perf = (_evaluate_inline if inline else _evaluate_eager)(
-        imager, terms, target, task, as_float(range_km), atmosphere, enhancement, grid, limits)
+    if probabilities is None or not inline:
+        perf = (_evaluate_inline if inline else _evaluate_eager)(
+            imager, terms, target, task, as_float(range_km), atmosphere, enhancement, grid,
+            limits)
+        at_scan = None
+    else:  # the range search's scan and these ranges in one evaluation
+        perf, at_scan = _evaluate_with_scan(model, as_float(range_km), _scan_bounds(
+            R_MIN_KM, R_MAX_KM))
     if probabilities is None:
         return perf
     r, ok = (_range_at_inline if inline else _range_at_eager)(
-        *model[:4], as_float(probabilities), *model[4:], R_MIN_KM, R_MAX_KM, False)
+        *model[:4], as_float(probabilities), *model[4:], R_MIN_KM, R_MAX_KM, False,
+        *(() if at_scan is None else (at_scan,)))
     return eqx.tree_at(lambda q: (q.range_at_probability, q.bracketed), perf, (r, ok),
                        is_leaf=lambda x: x is None)
+
+
+def _evaluate_with_scan(model, range_km, bounds):
+    """An in-line evaluate at ``range_km`` and the probability (chance removed) at the range
+    search's scan points (:func:`_scan_points`), from one evaluation of the model at both
+    (the scan's without gradient: it only brackets the roots)."""
+    imager, terms, target, task, atmosphere, enhancement, grid, limits = model
+    shape = jnp.shape(jnp.atleast_1d(range_km))
+    r = jnp.reshape(jnp.asarray(range_km, float), (-1,))
+    both = jnp.concatenate([r, jnp.exp(_scan_points(jnp, bounds))])
+    perf = _evaluate_inline(imager, terms, target, task, both, atmosphere, enhancement, grid,
+                            limits)
+    mine = jax.tree.map(lambda y: y[:r.size].reshape(shape) if y.ndim else y, perf)
+    return mine, jax.lax.stop_gradient(perf.probability[r.size:])
 
 
 def _evaluate_eager(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
@@ -562,12 +584,23 @@ def _residual(model, p, x, *, grid, measured):
     return out.reshape(jnp.shape(x)) - p
 
 
-def _scan_start(xp, p, bounds, residual_at):
+def _scan_bounds(r_min, r_max):
+    """The search's bracket in ln R from its ranges (km)."""
+    return float(np.log(r_min)), float(np.log(r_max))
+
+
+def _scan_points(xp, bounds):
+    """The shared scan's RANGE_SCAN points in ln R, evenly over ``bounds``."""
+    return xp.linspace(bounds[0], bounds[1], RANGE_SCAN)
+
+
+def _scan_start(xp, p, bounds, at_scan):
     """The shared scan: for each of the [k] probabilities, the bracket [lo, hi] around its
     first crossing with the residuals there, and the residuals at r_min and r_max (whether
-    p is bracketed at all), none converged yet; the carry of :func:`_bracket_step`."""
-    xs = xp.linspace(bounds[0], bounds[1], RANGE_SCAN)
-    d = residual_at(xs)[None, :] - p[:, None]
+    p is bracketed at all), none converged yet; the carry of :func:`_bracket_step`.
+    ``at_scan``: P at the scan points (:func:`_scan_points`)."""
+    xs = _scan_points(xp, bounds)
+    d = at_scan[None, :] - p[:, None]
     k = xp.clip(xp.argmax(d < 0.0, axis=1), 1, RANGE_SCAN - 1)
     return xs[k - 1], xs[k], xp.take_along_axis(d, k[:, None] - 1, axis=1)[:, 0], \
         xp.take_along_axis(d, k[:, None], axis=1)[:, 0], xp.zeros_like(d[:, 0]), d[:, 0], \
@@ -617,9 +650,9 @@ def _scan_root(xp, carry, bounds):
 
 
 @eqx.filter_custom_jvp
-def _log_range_root(model, p, *, grid, bounds, measured):
-    """ln R where P(R) = p for each of the [k] probabilities p: the shared scan, then
-    Anderson-Bjorck steps (see :data:`ROOT_MAX_STEPS`)."""
+def _log_range_root(model, p, at_scan, *, grid, bounds, measured):
+    """ln R where P(R) = p for each of the [k] probabilities p: the shared scan (``at_scan``,
+    P at its points), then Anderson-Bjorck steps (see :data:`ROOT_MAX_STEPS`)."""
     def residual_at(xs):
         return _residual(model, 0.0, xs, grid=grid, measured=measured)
 
@@ -629,19 +662,20 @@ def _log_range_root(model, p, *, grid, bounds, measured):
 
     _, carry = jax.lax.while_loop(
         more, lambda loop: (loop[0] + 1, _bracket_step(jnp, p, residual_at, loop[1])),
-        (0, _scan_start(jnp, p, bounds, residual_at)))
+        (0, _scan_start(jnp, p, bounds, at_scan)))
     return _scan_root(jnp, carry, bounds)
 
 
 @_log_range_root.def_jvp
 def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
     """Implicit function theorem: dx = -(dF/dtheta . dtheta) / (dF/dx) at each root; 0 where
-    p is not bracketed (the end is returned, whatever the design).
+    p is not bracketed (the end is returned, whatever the design). The scan only brackets
+    the roots: its tangent is not used.
 
     Both derivatives come from one linearisation of the residual at the root, so its
     derivative pieces (the TTP bands' cut intervals) are built once, not once per JVP."""
-    model, p = primals
-    x = _log_range_root(model, p, grid=grid, bounds=bounds, measured=measured)
+    x = _log_range_root(*primals, grid=grid, bounds=bounds, measured=measured)
+    primals, tangents = primals[:2], tangents[:2]
     inside = (x >= bounds[0]) & (x <= bounds[1])
     xc = jnp.clip(x, *bounds)
     dyn, static = eqx.partition(primals, eqx.is_inexact_array)
@@ -660,11 +694,17 @@ def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
 
 
 def _range_at_inline(imager, terms, target, task, p, atmosphere, enhancement, grid, limits,
-                     r_min, r_max, measured):
+                     r_min, r_max, measured, at_scan=None):
+    """An in-line range_at_probability; ``at_scan``: P (with chance when ``measured``) at
+    the scan points, if the caller has evaluated it (:func:`_evaluate_with_scan`)."""
     # range-independent curves and SRRs (terms) are computed once, not in every round
-    bounds = (float(np.log(r_min)), float(np.log(r_max)))
-    x = _log_range_root((imager, terms, target, task, atmosphere, enhancement, limits),
-                        jnp.reshape(p, (-1,)), grid=grid, bounds=bounds, measured=measured)
+    bounds = _scan_bounds(r_min, r_max)
+    model = (imager, terms, target, task, atmosphere, enhancement, limits)
+    if at_scan is None:
+        at_scan = jax.lax.stop_gradient(_residual(model, 0.0, _scan_points(jnp, bounds),
+                                                  grid=grid, measured=measured))
+    x = _log_range_root(model, jnp.reshape(p, (-1,)), at_scan, grid=grid, bounds=bounds,
+                        measured=measured)
     bracketed = (x >= bounds[0]) & (x <= bounds[1])
     return (jnp.exp(jnp.clip(x, *bounds)).reshape(jnp.shape(p)),
             bracketed.reshape(jnp.shape(p)))
@@ -675,7 +715,7 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
     """An eager range_at_probability: the same scan and steps run on the host, each one call
     of the compiled evaluation at RANGE_SCAN ranges (the executable that an eager evaluate
     of up to 32 ranges uses: no second model is compiled)."""
-    bounds = (float(np.log(r_min)), float(np.log(r_max)))
+    bounds = _scan_bounds(r_min, r_max)
     shape = np.shape(p)
     p = np.reshape(np.asarray(p, float), (-1,))
     key, arrays = flatten(((imager, terms, target, task, atmosphere, enhancement, grid, limits),
@@ -692,7 +732,7 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
                 perf.probability_measured if measured else perf.probability)[:part.size]
         return out.reshape(np.shape(xs))
 
-    carry = _scan_start(np, p, bounds, residual_at)
+    carry = _scan_start(np, p, bounds, residual_at(_scan_points(np, bounds)))
     for _ in range(ROOT_MAX_STEPS):
         if np.all(carry[-1]):
             break
