@@ -497,19 +497,18 @@ def evaluate(
     inline, model = _model(imager, target, task, (range_km, probabilities), atmosphere,
                            enhancement, grid, (band_limit_h, band_limit_v))
     imager, terms, target, task, atmosphere, enhancement, grid, limits = model
-    if probabilities is None or not inline:
+    range_km = as_float(range_km)
+    p = None if probabilities is None else as_float(probabilities)
+    search = (*model[:4], p, *model[4:], R_MIN_KM, R_MAX_KM, False)
+    if inline and probabilities is not None:  # the search's scan and these ranges at once
+        perf, at_scan = _evaluate_with_scan(model, range_km, _scan_bounds(R_MIN_KM, R_MAX_KM))
+        r, ok = _range_at_inline(*search, at_scan)
+    else:
         perf = (_evaluate_inline if inline else _evaluate_eager)(
-            imager, terms, target, task, as_float(range_km), atmosphere, enhancement, grid,
-            limits)
-        at_scan = None
-    else:  # the range search's scan and these ranges in one evaluation
-        perf, at_scan = _evaluate_with_scan(model, as_float(range_km), _scan_bounds(
-            R_MIN_KM, R_MAX_KM))
-    if probabilities is None:
-        return perf
-    r, ok = (_range_at_inline if inline else _range_at_eager)(
-        *model[:4], as_float(probabilities), *model[4:], R_MIN_KM, R_MAX_KM, False,
-        *(() if at_scan is None else (at_scan,)))
+            imager, terms, target, task, range_km, atmosphere, enhancement, grid, limits)
+        if probabilities is None:
+            return perf
+        r, ok = _range_at_eager(*search)
     return eqx.tree_at(lambda q: (q.range_at_probability, q.bracketed), perf, (r, ok),
                        is_leaf=lambda x: x is None)
 
