@@ -418,7 +418,7 @@ def test_demo_writes_figures(tmp_path):
     prices = {row["name"]: row for row in out["shadow_prices"]}
     assert prices["fixed aperture"]["price_unit"] == "km per mm"
     assert prices["field of view"]["price_unit"] == "km per deg"
-    assert prices["maximum array size"]["price_unit"] == "km per 1000 pixels"
+    assert prices["maximum array size"]["price_unit"] == "km per pixel"
     for row in prices.values():
         assert set(row) >= {"name", "limit", "unit", "value", "price", "price_unit", "active"}
         assert isinstance(row["price"], float)

@@ -182,7 +182,7 @@ OUTPUT_KEYS = {
         "shadow_prices": "list of objects, one per limit (aperture, field, array, each search "
                          "bound the optimum sits on): name, limit, unit, value (at the "
                          "optimum), price (d R50* / d limit), price_unit (km per mm, per "
-                         "deg, per 1000 pixels, per um...), active",
+                         "deg, per pixel, per um...), active",
         "f_lambda_d": "object: value (F lambda / d at the optimum), wavelength_um (the "
                       "band's response-weighted mean), holst_band ([0.41, 1.0]), where "
                       "(inside/below/above), initial (at the start)",

@@ -299,8 +299,8 @@ def _prices(result, center, r0, dlog) -> list:
         g = result.constraints[c.name]
         sp = (result.shadow_prices or {}).get(c.name) or {"value": 0.0}
         rows.append({"name": c.name, "limit": float(c.values[0]), "unit": c.unit,
-                     "value": float(c.values[0]) * (1.0 - g), "price": 1e3 * sp["value"],
-                     "price_unit": f"km per 1000 {c.unit}s", "active": g < 1e-4})
+                     "value": float(c.values[0]) * (1.0 - g), "price": sp["value"],
+                     "price_unit": f"km per {c.unit}", "active": g < 1e-4})
     for p in BOUNDS:
         lo, hi = result.bounds[p]
         x = result.optimal[p]
