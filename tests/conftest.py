@@ -45,8 +45,16 @@ def _jax_flag(name, value):
 
 @pytest.fixture
 def no_compilation_cache():
-    """The run's compilation cache off, for a test that asserts that something compiles."""
-    yield from _jax_flag("jax_enable_compilation_cache", False)
+    """The run's compilation cache off (no reads, no writes), for a test that asserts that
+    something compiles or whose executables are not to be stored. JAX decides once per
+    process whether it uses the cache, so the decision is reset on both sides of the flag."""
+    from jax.experimental.compilation_cache import compilation_cache
+
+    compilation_cache.reset_cache()
+    try:
+        yield from _jax_flag("jax_enable_compilation_cache", False)
+    finally:
+        compilation_cache.reset_cache()
 
 
 @pytest.fixture

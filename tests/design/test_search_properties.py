@@ -4,7 +4,6 @@ and satisfying its constraints."""
 
 import math
 
-import jax
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
@@ -36,24 +35,14 @@ def searches(draw):
             cfg, fov)
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _no_cache_writes():
-    """No executable of this file is written to the run's compilation cache: writing one
-    of these searches' (jax compilation_cache.put_executable_and_time, in XLA's serialize)
-    has aborted the process under pytest-xdist, and the random searches would not reuse
-    them anyway. JAX decides once per process whether it uses the cache, so the cache
-    cannot be turned off here; the minimum compile time for a write is read at each one."""
-    saved = jax.config.jax_persistent_cache_min_compile_time_secs
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1e9)
-    yield
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", saved)
-
-
+# the run's compilation cache is off here: writing one of these searches' executables to it
+# (jax compilation_cache.put_executable_and_time, in XLA's serialize) has aborted the
+# process under pytest-xdist, and no other test reuses them
 @pytest.mark.slow
 @settings(max_examples=8, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow])
+          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(case=searches())
-def test_any_search_stays_inside_its_domain_and_constraints(case):
+def test_any_search_stays_inside_its_domain_and_constraints(case, no_compilation_cache):
     solver, bounds, cfg, fov = case
     for path, (lo, hi) in bounds.items():
         d_lo, d_hi = param_limits(cfg, path)
