@@ -115,3 +115,42 @@ def test_probability_outside_zero_one_is_an_error(bad):
     sc = scenarios.load("report-4.5")
     with pytest.raises(ValueError, match="strictly between 0 and 1"):
         ttpjax.range_at_probability(sc.imager, sc.target, sc.task, bad)
+
+
+@pytest.mark.parametrize("mistakes", [False, True])
+def test_measured_probability_is_the_model_probability_with_chance_removed(mistakes):
+    """Eq 6.11 (A-6 with mistakes): R at a measured p is R at the model probability
+    (p - P_chance)/(top - P_chance); a measured p at or below chance is reached at every
+    range (r_max, not bracketed), one at or above the ceiling at none (r_min)."""
+    sc = scenarios.load("report-4.5")
+    task = ttpjax.Task.preset("identify-9-target", mistakes=mistakes)  # chance 1/9
+    top = 0.9 if mistakes else 1.0
+    measured = np.asarray([0.3, 0.5, 0.8])
+    model_p = (measured - 1.0 / 9.0) / (top - 1.0 / 9.0)
+    r_m, ok_m = ttpjax.range_at_probability(sc.imager, sc.target, task, measured,
+                                            measured=True, **_kw(sc))
+    r, ok = ttpjax.range_at_probability(sc.imager, sc.target, task, model_p, **_kw(sc))
+    assert np.all(np.asarray(ok_m)) and np.all(np.asarray(ok))
+    np.testing.assert_allclose(np.asarray(r_m), np.asarray(r), rtol=RTOL)
+    unreachable = [0.05, 0.95] if mistakes else [0.05]  # below chance; above 0.9
+    r_x, ok_x = ttpjax.range_at_probability(sc.imager, sc.target, task,
+                                            np.asarray(unreachable), measured=True,
+                                            r_min_km=0.1, r_max_km=50.0, **_kw(sc))
+    assert not np.any(np.asarray(ok_x))
+    np.testing.assert_allclose(np.asarray(r_x), [50.0, 0.1][:len(unreachable)], rtol=1e-12)
+
+
+def test_without_extinction_one_step_reaches_the_root(monkeypatch):
+    """With no extinction the apparent contrast, so TTP, does not change with range, and
+    ln N(R) - ln N_p is linear in ln R (Eq 6.5): the first chord step of the search is
+    the root (ttpjax.performance.RANGE_SCAN)."""
+    from ttpjax import performance
+
+    sc = scenarios.load("exp25-mwir")
+    assert float(sc.atmosphere.extinction_per_km) == 0.0
+    args = (sc.imager, sc.target, sc.task, np.asarray(PROBS))
+    r, ok = ttpjax.range_at_probability(*args, **_kw(sc))
+    monkeypatch.setattr(performance, "ROOT_MAX_STEPS", 1)
+    r_one, ok_one = ttpjax.range_at_probability(*args, **_kw(sc))
+    assert np.all(np.asarray(ok)) and np.all(np.asarray(ok_one))
+    np.testing.assert_allclose(np.asarray(r_one), np.asarray(r), rtol=1e-14)

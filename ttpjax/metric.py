@@ -614,8 +614,23 @@ def band_integral(d, magnification, grid: FrequencyGrid, band_limit=None):
 
 # --- target transfer probability functions -------------------------------------------
 
-TTPF_VARIANTS = ("default", "appendix-a", "appendix-d", "johnson")
 VARIANT_V50 = {"appendix-a": 20.8, "appendix-d": 28.0, "johnson": 6.98}
+
+#: Each TTPF variant's (shift, E0, E1): x = max(N - shift, 0)/V50, E = E0 + E1 x,
+#: P = x^E/(1 + x^E) (see :func:`ttpf`).
+TTPF_FORMS = {
+    "default": (0.0, 1.51, 0.24),  # Eqs 6.6-6.7
+    "appendix-a": (2.6, 1.33, 0.33),  # A-3, A-4
+    "appendix-d": (0.0, 1.33, 0.23),  # D.24
+    "johnson": (1.6, 1.33, 0.23),  # A-5 (N_J, N50)
+}
+TTPF_VARIANTS = tuple(TTPF_FORMS)
+
+
+def _ttpf_form(variant):
+    if variant not in TTPF_FORMS:
+        raise ValueError(f"ttpf variant={variant!r}: use one of {', '.join(TTPF_VARIANTS)}")
+    return TTPF_FORMS[variant]
 
 
 def _logistic(x, exponent):
@@ -630,20 +645,33 @@ def ttpf(n, v50, variant="default"):
     N - 2.6, E = 1.33 + 0.33 N/V50), "appendix-d" (D.24: E = 1.33 + 0.23 N/V50) or
     "johnson" (A-5: N_J - 1.6, E = 1.33 + 0.23 N/N50). Shifted N is not allowed below 0.
     """
+    shift, e0, e1 = _ttpf_form(variant)
     n = jnp.asarray(n, float)
-    if variant == "default":
-        x = n / v50
-        return _logistic(x, 1.51 + 0.24 * x)
-    if variant == "appendix-a":
-        x = jnp.maximum(n - 2.6, 0.0) / v50
-        return _logistic(x, 1.33 + 0.33 * x)
-    if variant == "appendix-d":
-        x = n / v50
-        return _logistic(x, 1.33 + 0.23 * x)
-    if variant == "johnson":
-        x = jnp.maximum(n - 1.6, 0.0) / v50
-        return _logistic(x, 1.33 + 0.23 * x)
-    raise ValueError(f"ttpf variant={variant!r}: use one of {', '.join(TTPF_VARIANTS)}")
+    x = (n if shift == 0.0 else jnp.maximum(n - shift, 0.0)) / v50
+    return _logistic(x, e0 + e1 * x)
+
+
+#: Newton steps of :func:`ttpf_cycles` (7 reach the root to rounding for every p in
+#: [1e-15, 1 - 1e-15]).
+TTPF_INVERSE_STEPS = 12
+
+
+def ttpf_cycles(p, v50, variant="default", xp=jnp):
+    """The cycles N (N_J for "johnson") at which :func:`ttpf` equals p, for p in (0, 1).
+
+    Solves E(x) ln x = ln(p / (1 - p)), x = (N - shift)/V50, for u = ln x by Newton's
+    method: h(u) = (E0 + E1 e^u) u is strictly increasing (h' = E0 + E1 e^u (1 + u) >=
+    E0 - E1 e^-2 > 0), concave below u = -2 and convex above, and the start min(L/E0, 4)
+    lies where the steps converge monotonically. ``xp``: the array namespace (numpy for
+    host-side callers). No derivative is defined through the fixed steps.
+    """
+    shift, e0, e1 = _ttpf_form(variant)
+    logit = xp.log(p) - xp.log1p(-p)
+    u = xp.minimum(logit / e0, 4.0)
+    for _ in range(TTPF_INVERSE_STEPS):
+        eu = e1 * xp.exp(u)
+        u = u - ((e0 + eu) * u - logit) / (e0 + eu * (1.0 + u))
+    return shift + v50 * xp.exp(u)
 
 
 def remove_chance(p_measured, p_chance, mistakes=False):

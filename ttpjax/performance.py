@@ -35,7 +35,9 @@ from .metric import (
     add_chance,
     band_eval_batch,
     band_prep,
+    remove_chance,
     ttpf,
+    ttpf_cycles,
 )
 from .params import REASON_PROBABILITY, Param, check_fields, params_by_name
 from .sampling import sampling_factor, system_srr
@@ -514,9 +516,9 @@ def evaluate(
 
 
 def _evaluate_with_scan(model, range_km, bounds):
-    """An in-line evaluate at ``range_km`` and the probability (chance removed) at the range
-    search's scan points (:func:`_scan_points`), from one evaluation of the model at both
-    (the scan's without gradient: it only brackets the roots)."""
+    """An in-line evaluate at ``range_km`` and ln N at the range search's scan points
+    (:func:`_scan_points`), from one evaluation of the model at both (the scan's without
+    gradient: it only brackets the roots)."""
     imager, terms, target, task, atmosphere, enhancement, grid, limits = model
     shape = jnp.shape(jnp.atleast_1d(range_km))
     r = jnp.reshape(jnp.asarray(range_km, float), (-1,))
@@ -524,7 +526,7 @@ def _evaluate_with_scan(model, range_km, bounds):
     perf = _evaluate_inline(imager, terms, target, task, both, atmosphere, enhancement, grid,
                             limits)
     mine = jax.tree.map(lambda y: y[:r.size].reshape(shape) if y.ndim else y, perf)
-    return mine, jax.lax.stop_gradient(perf.probability[r.size:])
+    return mine, jax.lax.stop_gradient(_log_cycles(jnp, perf, task)[r.size:])
 
 
 def _evaluate_eager(imager, terms, target, task, range_km, atmosphere, enhancement, grid,
@@ -555,32 +557,74 @@ def probability(imager, target, task, range_km, **kwargs):
     return evaluate(imager, target, task, range_km, **kwargs).probability
 
 
-#: R(P = p): one scan of RANGE_SCAN log-spaced ranges over [r_min, r_max], shared by every p,
-#: brackets each p's first crossing (a bracket 0.3 wide in ln R for the default 1e4 span);
-#: then Anderson-Bjorck steps (regula falsi that scales down the residual of an end kept
-#: twice, so both ends move; superlinear, never leaves the bracket) solve for ln R until
-#: every p is converged (see :func:`_bracket_step`) or ROOT_MAX_STEPS steps are taken: on every
-#: embedded scenario 5 steps reach the root to 1 ulp; a design whose P(R) bends sharply
-#: inside the bracket takes more, and on a discontinuous P(R) (a Johnson TTPF) the
-#: bracket closes in on the jump. Each step evaluates P at one range per p; all
-#: probabilities share every evaluation.
+#: R(P = p): P is the TTPF of the cycles on target N(R) (N_J for a Johnson TTPF), rising
+#: in N, so P(R) = p where ln N(R) = ln N_p, N_p = TTPF^-1(p) (:func:`ttpf_cycles`; p with
+#: chance removed first for a measured p). That residual, ln N(R) - ln N_p = ln(size TTP
+#: SF) - ln R - ln N_p (Eqs 6.5, 7.5), is close to linear in ln R: TTP changes with R only
+#: through the apparent contrast, while P(R) - p bends through the TTPF's S-shape. One scan
+#: of RANGE_SCAN log-spaced ranges over [r_min, r_max], shared by every p, brackets each
+#: p's first crossing (a bracket 0.3 wide in ln R for the default 1e4 span); then
+#: Anderson-Bjorck steps (regula falsi that scales down the residual of an end kept twice,
+#: so both ends move; superlinear, never leaves the bracket) solve for ln R until every p
+#: is converged (see :func:`_bracket_step`) or ROOT_MAX_STEPS steps are taken. Where the
+#: apparent contrast does not change with range (no extinction) the residual is linear and
+#: the first step lands on the root; on the embedded scenarios with extinction 4 or 5 steps
+#: reach it to 1 ulp; a design whose N(R) bends sharply inside the bracket takes more, and
+#: on a discontinuous N(R) (a Johnson cutoff jumping between valleys) the bracket closes in
+#: on the jump. Each step evaluates the model at one range per p; all probabilities share
+#: every evaluation.
 RANGE_SCAN = 32
 ROOT_MAX_STEPS = 48
-ROOT_P_TOL = 1e-14  # |P - p| at the last step
+ROOT_TOL = 1e-14  # |ln N - ln N_p| at the last step (relative, in N)
 ROOT_X_TOL = 1e-13  # or the bracket's width in ln R
+#: N below this is taken as this (no band at all: ln N finite); and ln N_p for a p that
+#: no range reaches (a measured p at or above the ceiling, or at or below chance).
+CYCLES_FLOOR = 1e-300
+UNREACHED_LOG_CYCLES = 1e3
 
 
-def _residual(model, p, x, *, grid, measured):
-    """P(e^x) - p at any shape of x (one evaluation for all of them; p broadcasts against
-    x); model = (imager, terms, target, task, atmosphere, enhancement, band limits), terms
-    None for range-dependent front ends. The band limits may be traced (a free pitch's
-    half-sample frequency), so they are differentiated like the rest of the model."""
+def _at_log_ranges(model, x, *, grid):
+    """The Performance at R = e^x, x of any shape (flattened: one evaluation for all of
+    them); model = (imager, terms, target, task, atmosphere, enhancement, band limits),
+    terms None for range-dependent front ends. The band limits may be traced (a free
+    pitch's half-sample frequency), so they are differentiated like the rest of the
+    model."""
     imager, terms, target, task, atmosphere, enhancement, limits = model
     r = jnp.exp(jnp.reshape(x, (-1,)))
     terms = _design_terms(imager, r, grid, enhancement) if terms is None else terms
-    perf = _at_ranges(terms, target, task, r, atmosphere, enhancement, grid, limits)
+    return _at_ranges(terms, target, task, r, atmosphere, enhancement, grid, limits)
+
+
+def _residual(model, p, x, *, grid, measured):
+    """P(e^x) - p at any shape of x (p broadcasts against x): the residual whose implicit
+    derivative :func:`_log_range_root_jvp` takes."""
+    perf = _at_log_ranges(model, x, grid=grid)
     out = perf.probability_measured if measured else perf.probability
     return out.reshape(jnp.shape(x)) - p
+
+
+def _log_cycles(xp, perf, task):
+    """ln N of a Performance: what its task's TTPF takes (N_J for "johnson", N_sampled
+    otherwise), floored at CYCLES_FLOOR. ``xp``: the array namespace."""
+    n = perf.n_johnson if task.ttpf == "johnson" else perf.n_sampled
+    return xp.log(xp.maximum(n, CYCLES_FLOOR))
+
+
+def _log_cycles_at(model, x, *, grid):
+    """ln N at R = e^x, shaped like x (see :func:`_at_log_ranges`)."""
+    return _log_cycles(jnp, _at_log_ranges(model, x, grid=grid), model[3]).reshape(jnp.shape(x))
+
+
+def _target_log_cycles(xp, task, p, measured):
+    """ln N_p for each probability p (the search's target, :data:`RANGE_SCAN`): the cycles
+    at which the task's TTPF gives p, chance removed first when p is ``measured`` (Eq 6.11);
+    -UNREACHED_LOG_CYCLES where that leaves p <= 0 (every range reaches it) and
+    +UNREACHED_LOG_CYCLES where it leaves p >= 1 (none does)."""
+    v50 = xp.asarray(task.v50)
+    q = remove_chance(p, xp.asarray(task.p_chance), task.mistakes) if measured else p
+    ok = (q > 0.0) & (q < 1.0)
+    n = ttpf_cycles(xp.where(ok, q, 0.5), v50, task.ttpf, xp=xp)
+    return xp.where(ok, xp.log(n), xp.where(q <= 0.0, -1.0, 1.0) * UNREACHED_LOG_CYCLES)
 
 
 def _scan_bounds(r_min, r_max):
@@ -593,13 +637,13 @@ def _scan_points(xp, bounds):
     return xp.linspace(bounds[0], bounds[1], RANGE_SCAN)
 
 
-def _scan_start(xp, p, bounds, at_scan):
-    """The shared scan: for each of the [k] probabilities, the bracket [lo, hi] around its
+def _scan_start(xp, target, bounds, at_scan):
+    """The shared scan: for each of the [k] targets (ln N_p), the bracket [lo, hi] around its
     first crossing with the residuals there, and the residuals at r_min and r_max (whether
-    p is bracketed at all), none converged yet; the carry of :func:`_bracket_step`.
-    ``at_scan``: P at the scan points (:func:`_scan_points`)."""
+    it is bracketed at all), none converged yet; the carry of :func:`_bracket_step`.
+    ``at_scan``: ln N at the scan points (:func:`_scan_points`)."""
     xs = _scan_points(xp, bounds)
-    d = at_scan[None, :] - p[:, None]
+    d = at_scan[None, :] - target[:, None]
     k = xp.clip(xp.argmax(d < 0.0, axis=1), 1, RANGE_SCAN - 1)
     return xs[k - 1], xs[k], xp.take_along_axis(d, k[:, None] - 1, axis=1)[:, 0], \
         xp.take_along_axis(d, k[:, None], axis=1)[:, 0], xp.zeros_like(d[:, 0]), d[:, 0], \
@@ -612,18 +656,18 @@ def _chord(xp, lo, hi, d_lo, d_hi):
     return xp.clip(x, lo, hi)
 
 
-def _bracket_step(xp, p, residual_at, carry):
-    """One Anderson-Bjorck step for every p: evaluate at the chord's root and keep the sign
-    change; when the new point replaces the previous one (the same end moves twice in a
-    row), the residual of the end kept is scaled by m = 1 - d_new/d_replaced (0.5 where
-    m <= 0: the Illinois factor), so both ends converge. ``side`` remembers which end
-    was kept last: -1 lo, +1 hi, 0 neither. A residual of exactly 0 moves lo onto the
-    root. A p already converged (``done``) keeps its bracket; one is converged when
-    |P - p| <= ROOT_P_TOL at the new point or its bracket is narrower than ROOT_X_TOL in
-    ln R."""
+def _bracket_step(xp, target, residual_at, carry):
+    """One Anderson-Bjorck step for every target (ln N_p): evaluate at the chord's root and
+    keep the sign change; when the new point replaces the previous one (the same end moves
+    twice in a row), the residual of the end kept is scaled by m = 1 - d_new/d_replaced
+    (0.5 where m <= 0: the Illinois factor), so both ends converge. ``side`` remembers
+    which end was kept last: -1 lo, +1 hi, 0 neither. A residual of exactly 0 moves lo
+    onto the root. A target already converged (``done``) keeps its bracket; one is
+    converged when |ln N - ln N_p| <= ROOT_TOL at the new point or its bracket is narrower
+    than ROOT_X_TOL in ln R. ``residual_at``: ln N at ln R."""
     lo, hi, d_lo, d_hi, side, first_lo, first_hi, done = carry
     x = _chord(xp, lo, hi, d_lo, d_hi)
-    d = residual_at(x) - p
+    d = residual_at(x) - target
     new_hi = d < 0.0  # the root lies below x
     replaced = xp.where(new_hi, d_hi, d_lo)
     m = 1.0 - d / xp.where(replaced != 0.0, replaced, 1.0)
@@ -634,7 +678,7 @@ def _bracket_step(xp, p, residual_at, carry):
     hi, d_hi = xp.where(new_hi, x, hi), xp.where(new_hi, d, d_hi)
     side = xp.where(new_hi, -1.0, 1.0)
     new = tuple(xp.where(done, old, n) for old, n in zip(carry, (lo, hi, d_lo, d_hi, side)))
-    done = done | (xp.abs(d) <= ROOT_P_TOL) | (new[1] - new[0] <= ROOT_X_TOL)
+    done = done | (xp.abs(d) <= ROOT_TOL) | (new[1] - new[0] <= ROOT_X_TOL)
     return (*new, first_lo, first_hi, done)
 
 
@@ -651,17 +695,20 @@ def _scan_root(xp, carry, bounds):
 @eqx.filter_custom_jvp
 def _log_range_root(model, p, at_scan, *, grid, bounds, measured):
     """ln R where P(R) = p for each of the [k] probabilities p: the shared scan (``at_scan``,
-    P at its points), then Anderson-Bjorck steps (see :data:`ROOT_MAX_STEPS`)."""
+    ln N at its points), then Anderson-Bjorck steps on ln N(R) - ln N_p (see
+    :data:`RANGE_SCAN`)."""
+    target = _target_log_cycles(jnp, model[3], p, measured)
+
     def residual_at(xs):
-        return _residual(model, 0.0, xs, grid=grid, measured=measured)
+        return _log_cycles_at(model, xs, grid=grid)
 
     def more(loop):
         step, carry = loop
         return (step < ROOT_MAX_STEPS) & ~jnp.all(carry[-1])
 
     _, carry = jax.lax.while_loop(
-        more, lambda loop: (loop[0] + 1, _bracket_step(jnp, p, residual_at, loop[1])),
-        (0, _scan_start(jnp, p, bounds, at_scan)))
+        more, lambda loop: (loop[0] + 1, _bracket_step(jnp, target, residual_at, loop[1])),
+        (0, _scan_start(jnp, target, bounds, at_scan)))
     return _scan_root(jnp, carry, bounds)
 
 
@@ -694,14 +741,14 @@ def _log_range_root_jvp(primals, tangents, *, grid, bounds, measured):
 
 def _range_at_inline(imager, terms, target, task, p, atmosphere, enhancement, grid, limits,
                      r_min, r_max, measured, at_scan=None):
-    """An in-line range_at_probability; ``at_scan``: P (with chance when ``measured``) at
-    the scan points, if the caller has evaluated it (:func:`_evaluate_with_scan`)."""
+    """An in-line range_at_probability; ``at_scan``: ln N at the scan points, if the caller
+    has evaluated it (:func:`_evaluate_with_scan`)."""
     # range-independent curves and SRRs (terms) are computed once, not in every round
     bounds = _scan_bounds(r_min, r_max)
     model = (imager, terms, target, task, atmosphere, enhancement, limits)
     if at_scan is None:
-        at_scan = jax.lax.stop_gradient(_residual(model, 0.0, _scan_points(jnp, bounds),
-                                                  grid=grid, measured=measured))
+        at_scan = jax.lax.stop_gradient(_log_cycles_at(model, _scan_points(jnp, bounds),
+                                                       grid=grid))
     x = _log_range_root(model, jnp.reshape(p, (-1,)), at_scan, grid=grid, bounds=bounds,
                         measured=measured)
     bracketed = (x >= bounds[0]) & (x <= bounds[1])
@@ -727,15 +774,15 @@ def _range_at_eager(imager, terms, target, task, p, atmosphere, enhancement, gri
             part = x[i:i + RANGE_SCAN]
             r = np.exp(np.pad(part, (0, RANGE_SCAN - part.size), "edge"))
             perf = _evaluate_compiled.flat(key, [*arrays[:-1], r])
-            out[i:i + part.size] = np.asarray(
-                perf.probability_measured if measured else perf.probability)[:part.size]
+            out[i:i + part.size] = _log_cycles(np, perf, task)[:part.size]
         return out.reshape(np.shape(xs))
 
-    carry = _scan_start(np, p, bounds, residual_at(_scan_points(np, bounds)))
+    target = _target_log_cycles(np, task, p, measured)
+    carry = _scan_start(np, target, bounds, residual_at(_scan_points(np, bounds)))
     for _ in range(ROOT_MAX_STEPS):
         if np.all(carry[-1]):
             break
-        carry = _bracket_step(np, p, residual_at, carry)
+        carry = _bracket_step(np, target, residual_at, carry)
     x = _scan_root(np, carry, bounds)
     return (jnp.asarray(np.exp(np.clip(x, *bounds)).reshape(shape)),
             jnp.asarray(((bounds[0] <= x) & (x <= bounds[1])).reshape(shape)))
@@ -760,10 +807,11 @@ def range_at_probability(
 
     ``p`` is a probability or an array of them (any shape; the ranges and flags have its
     shape); all are solved together, sharing every evaluation of the model. Over designs,
-    vmap it. P(R) falls monotonically with range; the root of P(R) - p is bracketed on one
-    log scan of [r_min, r_max] and refined by Anderson-Bjorck steps (:data:`ROOT_MAX_STEPS`). Its
-    derivative with respect to any design leaf comes from the implicit function theorem (a
-    custom JVP), not from unrolling.
+    vmap it. P(R) falls monotonically with range; its crossing of p, where the cycles on
+    target reach the TTPF's N_p, is bracketed on one log scan of [r_min, r_max] and refined
+    by Anderson-Bjorck steps on ln N(R) - ln N_p (:data:`RANGE_SCAN`). Its derivative with
+    respect to any design leaf comes from the implicit function theorem (a custom JVP), not
+    from unrolling.
     When p is not reached inside the bracket the nearer end is returned with
     ``bracketed = False``. ``measured=True`` solves for the probability with chance (and
     mistakes) put back.
