@@ -5,6 +5,7 @@ removed after it: a model that several test files (or both xdist workers) compil
 compiled once, and no run reads what an earlier run compiled.
 """
 
+import gc
 import os
 import shutil
 import tempfile
@@ -31,6 +32,33 @@ def pytest_unconfigure(config):
     if cache is not None:
         shutil.rmtree(cache, ignore_errors=True)
         os.environ.pop(_CACHE_ENV, None)
+
+
+#: JAX keeps every executable it has compiled, each code object in three memory maps, and
+#: Linux allows a process 65530 maps by default (vm.max_map_count): a long test process
+#: (an xdist worker of the slow suite) reaches that, and XLA then aborts the process when
+#: a compile or a cache write cannot map memory. Past this many maps, the executables of
+#: a finished test module are dropped (``jax.clear_caches``).
+MAX_MEMORY_MAPS = 20_000
+
+
+def _memory_maps():
+    """How many memory maps this process has (0 where /proc is not there)."""
+    try:
+        with open("/proc/self/maps") as maps:
+            return sum(1 for _ in maps)
+    except OSError:
+        return 0
+
+
+@pytest.fixture(autouse=True, scope="module")
+def bounded_memory_maps():
+    """Drop JAX's compiled executables after a test module when the process has more than
+    MAX_MEMORY_MAPS memory maps."""
+    yield
+    if _memory_maps() > MAX_MEMORY_MAPS:
+        jax.clear_caches()
+        gc.collect()
 
 
 def _jax_flag(name, value):

@@ -35,14 +35,11 @@ def searches(draw):
             cfg, fov)
 
 
-# the run's compilation cache is off here: writing one of these searches' executables to it
-# (jax compilation_cache.put_executable_and_time, in XLA's serialize) has aborted the
-# process under pytest-xdist, and no other test reuses them
 @pytest.mark.slow
 @settings(max_examples=8, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
+          suppress_health_check=[HealthCheck.too_slow])
 @given(case=searches())
-def test_any_search_stays_inside_its_domain_and_constraints(case, no_compilation_cache):
+def test_any_search_stays_inside_its_domain_and_constraints(case):
     solver, bounds, cfg, fov = case
     for path, (lo, hi) in bounds.items():
         d_lo, d_hi = param_limits(cfg, path)
