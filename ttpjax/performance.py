@@ -285,7 +285,8 @@ def _inline(*trees) -> bool:
     The model is then traced in line rather than through its own jit: the jit would turn
     every array leaf into an argument, while in line the values that are not traced stay
     concrete, so identity MTFs are skipped (``MTF.is_identity``) and XLA folds what does
-    not depend on the traced values (sweeps close over every unswept number).
+    not depend on the traced values (sweeps close over every unswept number;
+    ``benchmarks/bench_inline.py`` times a sweep both ways).
     """
     return any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(trees))
 
