@@ -45,3 +45,26 @@ def test_every_api_page_is_in_the_navigation():
     nav = (ROOT / "mkdocs.yml").read_text()
     missing = sorted(p.name for p in API.glob("*.md") if f"api/{p.name}" not in nav)
     assert not missing, f"API pages not in mkdocs.yml nav: {missing}"
+
+
+def test_architecture_lists_every_module_and_the_layer_contract():
+    """docs/architecture.md's module tree names every top-level module and subpackage,
+    and its layer table is the import-linter contract's (pyproject.toml), layer by layer."""
+    import tomllib
+
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    tree = {m.group(1) for m in re.finditer(r"^      (\w+(?:\.py|/))\s", text, re.M)}
+    package = {p.name + ("/" if p.is_dir() else "") for p in (ROOT / "ttpjax").iterdir()
+               if (p.suffix == ".py" or (p / "__init__.py").exists())}
+    assert package - tree == set(), f"modules missing from the tree: {sorted(package - tree)}"
+    assert tree - package == set(), f"the tree names what is not there: {sorted(tree - package)}"
+    block = text.split("## Layers", 1)[1].split("\n\n")[2]
+    doc_layers = [set(re.findall(r"[\w]+", line)) for line in block.splitlines()]
+    # the table wraps its last layer over two lines
+    doc_layers = doc_layers[:-2] + [doc_layers[-2] | doc_layers[-1]]
+    contract = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    (layers,) = [c["layers"] for c in contract["tool"]["importlinter"]["contracts"]
+                 if c["id"] == "layers"]
+    code_layers = [{m.strip().removeprefix("ttpjax.") for m in layer.split(":")}
+                   for layer in layers]
+    assert doc_layers == code_layers
