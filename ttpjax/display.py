@@ -14,6 +14,7 @@ import jax.numpy as jnp
 
 from ._numerics import as_float, concrete
 from .mtf import Gaussian, Reconstruction
+from .params import Domain, Param, check_fields, check_relation, params_by_name
 from .units import MRAD_PER_RAD
 
 RECONSTRUCTIONS = ("none", "replicate", "bilinear", "bicubic")
@@ -66,8 +67,6 @@ class Display(eqx.Module):
             out = out + (Reconstruction(pixel_pitch_mrad, method=self.reconstruction),)
         return out
 
-
-from .params import Domain, Param, check_fields, check_relation, params_by_name  # noqa: E402
 
 DISPLAY_DOMAIN = Domain(
     "display",

@@ -24,6 +24,7 @@ import jax.numpy as jnp
 
 from ._numerics import as_float
 from .mtf import MTF
+from .params import Domain, Param, check_fields, params_by_name
 
 
 def _kept(components: tuple[MTF, ...]) -> tuple[bool, ...]:
@@ -208,8 +209,6 @@ def specialise(system: System) -> System:
         return system
     return with_structure(system, structure(system))
 
-
-from .params import Domain, Param, check_fields, params_by_name  # noqa: E402
 
 OBSERVER_DOMAIN = Domain(
     "observer",
