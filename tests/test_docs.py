@@ -59,9 +59,9 @@ def test_architecture_lists_every_module_and_the_layer_contract():
     assert package - tree == set(), f"modules missing from the tree: {sorted(package - tree)}"
     assert tree - package == set(), f"the tree names what is not there: {sorted(tree - package)}"
     block = text.split("## Layers", 1)[1].split("\n\n")[2]
-    doc_layers = [set(re.findall(r"[\w]+", line)) for line in block.splitlines()]
-    # the table wraps its last layer over two lines
-    doc_layers = doc_layers[:-2] + [doc_layers[-2] | doc_layers[-1]]
+    # one layer per line; a line ending in a comma continues on the next
+    doc_layers = [set(re.findall(r"\w+", layer))
+                  for layer in re.sub(r",\s*\n", ", ", block).splitlines()]
     contract = tomllib.loads((ROOT / "pyproject.toml").read_text())
     (layers,) = [c["layers"] for c in contract["tool"]["importlinter"]["contracts"]
                  if c["id"] == "layers"]

@@ -661,9 +661,10 @@ def ttpf_cycles(p, v50, variant="default", xp=jnp):
 
     Solves E(x) ln x = ln(p / (1 - p)), x = (N - shift)/V50, for u = ln x by Newton's
     method: h(u) = (E0 + E1 e^u) u is strictly increasing (h' = E0 + E1 e^u (1 + u) >=
-    E0 - E1 e^-2 > 0), concave below u = -2 and convex above, and the start min(L/E0, 4)
-    lies where the steps converge monotonically. ``xp``: the array namespace (numpy for
-    host-side callers). No derivative is defined through the fixed steps.
+    E0 - E1 e^-2 > 0), so the root is unique; the start min(L/E0, 4) lies left of it for
+    p < 1/2 and right of it for p > 1/2, and :data:`TTPF_INVERSE_STEPS` steps reach it.
+    ``xp``: the array namespace (numpy for host-side callers). No derivative is defined
+    through the fixed steps.
     """
     shift, e0, e1 = _ttpf_form(variant)
     logit = xp.log(p) - xp.log1p(-p)

@@ -229,6 +229,11 @@ def directional(h, v, direction):
                      f"{', '.join(repr(d) for d in METRIC_DIRECTIONS)}")
 
 
+def _task_cycles(task, n_sampled, n_johnson):
+    """The cycles the task's TTPF takes: N_J for "johnson", N_sampled otherwise."""
+    return n_johnson if task.ttpf == "johnson" else n_sampled
+
+
 def _at_ranges(terms, target, task, range_km, atmosphere, enhancement, grid, limits):
     curves, srr, preps = terms
     c, kappa, noise_scale = enhancement.apply(
@@ -255,7 +260,7 @@ def _at_ranges(terms, target, task, range_km, atmosphere, enhancement, grid, lim
     srr_h, srr_v = (jnp.broadcast_to(x, range_km.shape) for x in srr)
     n_samp = n_res * sampling_factor(srr_h, srr_v)
     n_j = target.size_m * directional(fj_h, fj_v, task.direction) / range_km
-    p = ttpf(n_j if task.ttpf == "johnson" else n_samp, task.v50, task.ttpf)
+    p = ttpf(_task_cycles(task, n_samp, n_j), task.v50, task.ttpf)
     return Performance(
         range_km=range_km,
         contrast=c,
@@ -605,10 +610,9 @@ def _residual(model, p, x, *, grid, measured):
 
 
 def _log_cycles(xp, perf, task):
-    """ln N of a Performance: what its task's TTPF takes (N_J for "johnson", N_sampled
-    otherwise), floored at CYCLES_FLOOR. ``xp``: the array namespace."""
-    n = perf.n_johnson if task.ttpf == "johnson" else perf.n_sampled
-    return xp.log(xp.maximum(n, CYCLES_FLOOR))
+    """ln N of a Performance, the cycles its task's TTPF takes (:func:`_task_cycles`),
+    floored at CYCLES_FLOOR. ``xp``: the array namespace."""
+    return xp.log(xp.maximum(_task_cycles(task, perf.n_sampled, perf.n_johnson), CYCLES_FLOOR))
 
 
 def _log_cycles_at(model, x, *, grid):
